@@ -1,0 +1,22 @@
+#include "common/log.h"
+
+#include <atomic>
+#include <mutex>
+
+namespace ne::log {
+namespace {
+std::atomic<int> g_level{static_cast<int>(Level::info)};
+std::mutex g_mutex;
+}  // namespace
+
+Level level() { return static_cast<Level>(g_level.load()); }
+void set_level(Level l) { g_level.store(static_cast<int>(l)); }
+
+void write(Level l, const std::string& line) {
+  if (static_cast<int>(l) > g_level.load()) return;
+  std::lock_guard<std::mutex> lock(g_mutex);
+  std::fputs(line.c_str(), stderr);
+  std::fputc('\n', stderr);
+  std::fflush(stderr);
+}
+}  // namespace ne::log

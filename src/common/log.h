@@ -1,0 +1,16 @@
+#pragma once
+// Tagged log lines on stderr: NE_LOG_INFO("[train] epoch {}", e). Verbosity is process-wide.
+#include <cstdio>
+
+#include <fmt/format.h>
+
+namespace ne::log {
+enum class Level { quiet = 0, info = 1, debug = 2 };
+Level level();
+void set_level(Level l);
+void write(Level l, const std::string& line);
+}  // namespace ne::log
+
+#define NE_LOG_INFO(...) ::ne::log::write(::ne::log::Level::info, fmt::format(__VA_ARGS__))
+#define NE_LOG_DEBUG(...) ::ne::log::write(::ne::log::Level::debug, fmt::format(__VA_ARGS__))
+#define NE_LOG_WARN(...) ::ne::log::write(::ne::log::Level::quiet, "warning: " + fmt::format(__VA_ARGS__))

@@ -1,0 +1,90 @@
+#include "common/skeleton_layout.h"
+
+#include <set>
+
+#include "common/error.h"
+
+namespace ne {
+
+void SkeletonLayout::validate(const std::string& what) const {
+  NE_CHECK(num_joints > 0 && num_joints <= 1000, DataError, "{}: joints must be in 1..1000, got {}", what, num_joints);
+  NE_CHECK(center >= 0 && center < num_joints, DataError, "{}: centre joint {} out of range 0..{}", what, center,
+           num_joints - 1);
+  std::set<int> children;
+  for (auto [a, b] : inward) {
+    NE_CHECK(a >= 0 && a < num_joints && b >= 0 && b < num_joints, DataError,
+             "{}: edge ({}, {}) out of range 0..{} (edges are 0-based)", what, a, b, num_joints - 1);
+    NE_CHECK(a != b, DataError, "{}: self edge ({}, {}) in the edge list", what, a, b);
+  }
+  for (auto [a, b] : bone_pairs)
+    NE_CHECK(a >= 0 && a < num_joints && b >= 0 && b < num_joints, DataError,
+             "{}: bone pair ({}, {}) out of range 0..{}", what, a, b, num_joints - 1);
+}
+
+nlohmann::json SkeletonLayout::to_json() const {
+  nlohmann::json j;
+  j["name"] = name;
+  j["index_base"] = 0;
+  j["num_joints"] = num_joints;
+  j["center"] = center;
+  j["inward_edges"] = inward;
+  j["bone_pairs"] = bone_pairs;
+  return j;
+}
+
+SkeletonLayout SkeletonLayout::from_json(const nlohmann::json& j, const std::string& what) {
+  SkeletonLayout l;
+  try {
+    int base = j.value("index_base", 0);
+    NE_CHECK(base == 0 || base == 1, DataError, "{}: index_base must be 0 or 1", what);
+    l.name = j.value("name", std::string("custom"));
+    l.num_joints = j.at("num_joints").get<int>();
+    l.center = j.at("center").get<int>() - base;
+    for (auto& e : j.at("inward_edges")) l.inward.emplace_back(e.at(0).get<int>() - base, e.at(1).get<int>() - base);
+    if (j.contains("bone_pairs")) {
+      for (auto& e : j.at("bone_pairs")) l.bone_pairs.emplace_back(e.at(0).get<int>() - base, e.at(1).get<int>() - base);
+    } else {
+      l.bone_pairs = bones_from_edges(l.num_joints, l.center, l.inward);
+    }
+  } catch (const nlohmann::json::exception& e) {
+    throw DataError(fmt::format("{}: bad skeleton graph: {}", what, e.what()));
+  }
+  l.validate(what);
+  return l;
+}
+
+std::vector<std::pair<int, int>> SkeletonLayout::bones_from_edges(int num_joints, int center,
+                                                                   const std::vector<std::pair<int, int>>& inward) {
+  std::vector<int> parent(num_joints, -1);
+  for (auto [c, p] : inward)
+    if (parent[c] < 0) parent[c] = p;
+  std::vector<std::pair<int, int>> bones;
+  for (int v = 0; v < num_joints; ++v) bones.emplace_back(v, v == center || parent[v] < 0 ? v : parent[v]);
+  return bones;
+}
+
+SkeletonLayout ntu25_layout() {
+  SkeletonLayout l;
+  l.name = "ntu25";
+  l.num_joints = 25;
+  l.center = 20;
+  // The 24 inward edges (child, parent), 1-based, as in CTR-GCN's graph/ntu_rgb_d.py.
+  const int e[24][2] = {{1, 2},   {2, 21},  {3, 21},  {4, 3},   {5, 21},  {6, 5},   {7, 6},   {8, 7},
+                        {9, 21},  {10, 9},  {11, 10}, {12, 11}, {13, 1},  {14, 13}, {15, 14}, {16, 15},
+                        {17, 1},  {18, 17}, {19, 18}, {20, 19}, {22, 23}, {23, 8},  {24, 25}, {25, 12}};
+  for (auto& p : e) l.inward.emplace_back(p[0] - 1, p[1] - 1);
+  // The 25 bone pairs of the CTR-GCN feeder (bone 21 = (21, 21) is identically zero).
+  const int b[25][2] = {{1, 2},   {2, 21},  {3, 21},  {4, 3},   {5, 21},  {6, 5},   {7, 6},
+                        {8, 7},   {9, 21},  {10, 9},  {11, 10}, {12, 11}, {13, 1},  {14, 13},
+                        {15, 14}, {16, 15}, {17, 1},  {18, 17}, {19, 18}, {20, 19}, {22, 23},
+                        {21, 21}, {23, 8},  {24, 25}, {25, 12}};
+  for (auto& p : b) l.bone_pairs.emplace_back(p[0] - 1, p[1] - 1);
+  return l;
+}
+
+SkeletonLayout layout_by_name(const std::string& name) {
+  if (name == "ntu25") return ntu25_layout();
+  throw DataError(fmt::format("unknown skeleton layout '{}' (known: ntu25)", name));
+}
+
+}  // namespace ne

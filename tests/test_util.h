@@ -1,0 +1,49 @@
+#pragma once
+// Helpers shared by the tests: temporary folders and running the noiseerasar binary.
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <random>
+#include <string>
+
+namespace ne::test {
+
+// A fresh folder under the system temp dir, removed when the object dies.
+struct TempDir {
+  std::filesystem::path path;
+  explicit TempDir(const std::string& tag = "ne") {
+    std::random_device rd;
+    path = std::filesystem::temp_directory_path() / (tag + "-" + std::to_string(rd()) + std::to_string(rd()));
+    std::filesystem::create_directories(path);
+  }
+  ~TempDir() {
+    std::error_code ec;
+    std::filesystem::remove_all(path, ec);
+  }
+  std::filesystem::path operator/(const std::string& s) const { return path / s; }
+};
+
+struct RunResult {
+  int code = -1;
+  std::string output;  // stdout + stderr
+};
+
+// Runs `noiseerasar <args>` through the shell and captures its output and exit code.
+inline RunResult run_cli(const std::string& args) {
+  std::string cmd = std::string(NE_BINARY) + " " + args + " 2>&1";
+  RunResult r;
+  FILE* p = popen(cmd.c_str(), "r");
+  if (!p) return r;
+  char buf[4096];
+  std::size_t n;
+  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+  int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  return r;
+}
+
+inline bool shared_data_available(const std::string& sub) {
+  return std::filesystem::exists(std::filesystem::path(NE_SHARED_DATA) / sub);
+}
+
+}  // namespace ne::test
