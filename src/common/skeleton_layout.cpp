@@ -82,9 +82,25 @@ SkeletonLayout ntu25_layout() {
   return l;
 }
 
+SkeletonLayout ucla20_layout() {
+  SkeletonLayout l;
+  l.name = "ucla20";
+  l.num_joints = 20;
+  l.center = 2;
+  // CTR-GCN graph/ucla.py inward edges (child, parent), 1-based; centre joint 3.
+  const int e[19][2] = {{1, 2},   {2, 3},   {4, 3},   {5, 3},   {6, 5},   {7, 6},   {8, 7},
+                        {9, 3},   {10, 9},  {11, 10}, {12, 11}, {13, 1},  {14, 13}, {15, 14},
+                        {16, 15}, {17, 1},  {18, 17}, {19, 18}, {20, 19}};
+  for (auto& p : e) l.inward.emplace_back(p[0] - 1, p[1] - 1);
+  // The UCLA bone pairs are the edges plus (3, 3): bone 3 is identically zero.
+  l.bone_pairs = SkeletonLayout::bones_from_edges(l.num_joints, l.center, l.inward);
+  return l;
+}
+
 SkeletonLayout layout_by_name(const std::string& name) {
   if (name == "ntu25") return ntu25_layout();
-  throw DataError(fmt::format("unknown skeleton layout '{}' (known: ntu25)", name));
+  if (name == "ucla20") return ucla20_layout();
+  throw DataError(fmt::format("unknown skeleton layout '{}' (known: ntu25, ucla20)", name));
 }
 
 }  // namespace ne

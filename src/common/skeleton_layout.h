@@ -25,6 +25,7 @@ struct SkeletonLayout {
 };
 
 SkeletonLayout ntu25_layout();   // Kinect v2, 25 joints, centre joint 21 (1-based)
-SkeletonLayout layout_by_name(const std::string& name);  // "ntu25" (others added by importers)
+SkeletonLayout ucla20_layout();  // Kinect v1 (NW-UCLA), 20 joints, centre joint 3 (1-based)
+SkeletonLayout layout_by_name(const std::string& name);  // "ntu25", "ucla20"
 
 }  // namespace ne
