@@ -19,7 +19,6 @@ function(ne_add_test_folder folder)
     NE_BINARY="$<TARGET_FILE:noiseerasar>"
     NE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
     NE_SHARED_DATA="${NE_SHARED_DATA}")
-  add_dependencies(${tgt} noiseerasar)
   catch_discover_tests(${tgt} TEST_PREFIX "${folder}: " PROPERTIES TIMEOUT 900)
 endfunction()
 

@@ -1,0 +1,115 @@
+// noiseerasar noise --dataset DIR --type symmetric|asymmetric|instance --ratio R --seed N --name NAME
+// Writes DIR/labels/NAME.npy (int64 noisy training labels) and DIR/labels/NAME.json (report).
+#include <iostream>
+
+#include "cli/command.h"
+#include "common/error.h"
+#include "common/json_util.h"
+#include "common/npy.h"
+#include "data/dataset.h"
+#include "data/descriptors.h"
+#include "noise/noise.h"
+
+namespace ne::cli {
+namespace {
+
+std::vector<int> read_partner_map(const std::string& path, int K) {
+  auto j = json::read_file(path);
+  std::vector<int> p(K, -1);
+  if (j.is_array()) {
+    NE_CHECK(static_cast<int>(j.size()) == K, ConfigError, "{}: {} partners for {} classes", path, j.size(), K);
+    for (int c = 0; c < K; ++c) p[c] = j[c].get<int>();
+  } else {
+    NE_CHECK(j.is_object(), ConfigError, "{}: expected a list or an object {{\"class\": partner}}", path);
+    auto cyc = noise::cyclic_partners(K);
+    p = cyc;
+    for (auto it = j.begin(); it != j.end(); ++it) {
+      int c = std::stoi(it.key());
+      NE_CHECK(c >= 0 && c < K, ConfigError, "{}: class {} out of range", path, c);
+      p[c] = it.value().get<int>();
+    }
+  }
+  return p;
+}
+
+std::vector<int> partners_from_scores(const std::string& path, const data::Dataset& ds, const std::string& split) {
+  std::vector<std::int64_t> shape;
+  auto scores = npy::load<float>(path, &shape);
+  const auto& sp = ds.split(split);
+  const int K = ds.meta().num_classes;
+  NE_CHECK(shape.size() == 2 && shape[0] == sp.size() && shape[1] == K, DataError,
+           "{}: scores must have shape ({}, {}) to match split '{}'", path, sp.size(), K, split);
+  std::vector<std::vector<std::int64_t>> cm(K, std::vector<std::int64_t>(K, 0));
+  for (std::int64_t i = 0; i < sp.size(); ++i) {
+    const float* row = scores.data() + i * K;
+    cm[sp.labels()[i]][std::max_element(row, row + K) - row]++;
+  }
+  return noise::partners_from_confusion(cm);
+}
+
+int run_noise(int argc, char** argv) {
+  cxxopts::Options opts(argv[0], "Inject label noise into a dataset's training labels (test labels are never touched)");
+  opts.add_options()("dataset", "dataset folder", cxxopts::value<std::string>())(
+      "type", "symmetric | asymmetric | instance", cxxopts::value<std::string>())(
+      "ratio", "noise ratio r in [0, 1]", cxxopts::value<double>())(
+      "seed", "random seed", cxxopts::value<std::uint64_t>()->default_value("1"))(
+      "name", "label-file name: writes labels/NAME.npy and NAME.json", cxxopts::value<std::string>())(
+      "split", "split to corrupt", cxxopts::value<std::string>()->default_value("train"))(
+      "variant", "symmetric: exact (floor(rN) flips to other classes) | uniform-all",
+      cxxopts::value<std::string>()->default_value("exact"))(
+      "partner-prob", "asymmetric: probability q of flipping to the partner class", cxxopts::value<double>()->default_value("0.6"))(
+      "partners", "asymmetric: JSON file, a list or {\"class\": partner} (default: cyclic next class)",
+      cxxopts::value<std::string>())(
+      "from-confusion", "asymmetric: partners = most-confused class in these scores (.npy, N x K)",
+      cxxopts::value<std::string>())(
+      "confusion-split", "split the --from-confusion scores belong to", cxxopts::value<std::string>()->default_value("test"))(
+      "instance-sd", "instance: sd of the per-sample flip rate", cxxopts::value<double>()->default_value("0.1"))(
+      "report", "print the realised rate per class and the transition matrix");
+  add_common(opts);
+  cxxopts::ParseResult r;
+  if (!parse(opts, argc, argv, r)) return 0;
+  NE_CHECK(r.count("dataset") && r.count("name"), ConfigError, "--dataset and --name are required");
+  data::Dataset ds(r["dataset"].as<std::string>());
+  const auto& meta = ds.meta();
+  const std::string name = r["name"].as<std::string>(), split = r["split"].as<std::string>();
+  NE_CHECK(split != "test", ConfigError, "refusing to corrupt the test split");
+  NE_CHECK(!name.empty() && name.find('/') == std::string::npos, ConfigError, "--name must be a plain file name");
+  const auto& sp = ds.split(split);
+  if (!r.count("type")) {  // report on an existing label file
+    NE_CHECK(r.count("report"), ConfigError, "--type is required (or --report to describe an existing label file)");
+    auto res = noise::summarise(sp.labels(), ds.noisy_labels(name, split), meta.num_classes);
+    std::cout << noise::format_report(res, meta.class_names);
+    return 0;
+  }
+  NE_CHECK(r.count("ratio"), ConfigError, "--ratio is required");
+  noise::NoiseOptions o;
+  o.type = noise::parse_noise_type(r["type"].as<std::string>());
+  o.ratio = r["ratio"].as<double>();
+  o.seed = r["seed"].as<std::uint64_t>();
+  o.variant = r["variant"].as<std::string>();
+  o.partner_prob = r["partner-prob"].as<double>();
+  o.instance_sd = r["instance-sd"].as<double>();
+  if (r.count("partners")) o.partners = read_partner_map(r["partners"].as<std::string>(), meta.num_classes);
+  if (r.count("from-confusion"))
+    o.partners = partners_from_scores(r["from-confusion"].as<std::string>(), ds, r["confusion-split"].as<std::string>());
+  std::vector<float> feats;
+  int D = 0;
+  if (o.type == noise::NoiseType::instance) feats = data::sequence_descriptors(sp, meta, &D);
+  auto res = noise::inject(sp.labels(), meta.num_classes, o, &feats, D);
+  auto path = data::noisy_label_path(ds.dir(), name);
+  auto report = res.to_json(o);
+  report["dataset"] = meta.name;
+  report["split"] = split;
+  report["name"] = name;
+  npy::save(path, res.labels);
+  json::write_file(path.parent_path() / (name + ".json"), report);
+  std::cout << fmt::format("wrote {} ({} noise, ratio {}, seed {}): realised rate {:.4f}\n", path.string(),
+                           noise::noise_type_name(o.type), o.ratio, o.seed, res.realised_rate);
+  if (r.count("report")) std::cout << "\n" << noise::format_report(res, meta.class_names);
+  return 0;
+}
+
+NE_COMMAND("noise", "inject label noise into the training labels (labels/NAME.npy)", run_noise);
+
+}  // namespace
+}  // namespace ne::cli
