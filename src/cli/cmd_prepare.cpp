@@ -1,0 +1,62 @@
+// noiseerasar prepare <ntu|ntu-npz|nw-ucla|generic> ...: import a real dataset into the dataset
+// folder format (docs/importers.md).
+#include <iostream>
+#include <sstream>
+
+#include "cli/command.h"
+#include "common/error.h"
+#include "data/importers/import_common.h"
+#include "data/importers/nw_ucla.h"
+
+namespace ne::cli {
+namespace {
+
+namespace imp = ne::data::import;
+
+std::string req(const cxxopts::ParseResult& r, const char* key) {
+  NE_CHECK(r.count(key), ConfigError, "--{} is required", key);
+  return r[key].as<std::string>();
+}
+
+int finish(const imp::Report& rep) {
+  std::cout << rep.summary();
+  return 0;
+}
+
+int run_nw_ucla(int argc, char** argv) {
+  cxxopts::Options opts("noiseerasar prepare nw-ucla", "NW-UCLA all_sqe JSON -> cross-view dataset (train v1+v2, test v3)");
+  opts.add_options()("raw", "folder with the aAA_sSS_eEE_vVV.json files", cxxopts::value<std::string>())(
+      "out", "dataset folder to write", cxxopts::value<std::string>())(
+      "skip-bad", "log and skip unreadable files instead of stopping");
+  add_common(opts);
+  cxxopts::ParseResult r;
+  if (!parse(opts, argc, argv, r)) return 0;
+  imp::UclaOptions o;
+  o.raw = req(r, "raw");
+  o.out = req(r, "out");
+  o.skip_bad = r.count("skip-bad") > 0;
+  return finish(imp::import_nw_ucla(o));
+}
+
+const char* kUsage =
+    "usage: noiseerasar prepare <kind> [options]   (noiseerasar prepare <kind> --help)\n"
+    "kinds:\n"
+    "  nw-ucla   --raw ALL_SQE_DIR --out DIR\n";
+
+int run_prepare(int argc, char** argv) {
+  if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
+    std::cout << kUsage;
+    return argc < 2 ? 2 : 0;
+  }
+  const std::string kind = argv[1];
+  // Shift so that the kind's own parser sees "<prog> --opt ...".
+  std::string prog = std::string(argv[0]) + " " + kind;
+  argv[1] = prog.data();
+  if (kind == "nw-ucla") return run_nw_ucla(argc - 1, argv + 1);
+  throw ConfigError(fmt::format("unknown kind '{}' (valid: ntu, ntu-npz, nw-ucla, generic)", kind));
+}
+
+NE_COMMAND("prepare", "import a dataset: ntu (raw .skeleton), ntu-npz, nw-ucla, generic", run_prepare);
+
+}  // namespace
+}  // namespace ne::cli

@@ -1,0 +1,73 @@
+#include "data/importers/import_common.h"
+
+#include <charconv>
+#include <cmath>
+#include <cstring>
+
+#include <fmt/format.h>
+
+namespace ne::data::import {
+
+std::string Report::summary() const {
+  std::string s;
+  for (const auto& d : datasets) {
+    s += fmt::format("wrote {}:", d.dir.string());
+    for (const auto& [name, n] : d.splits) s += fmt::format(" {} {}", name, n);
+    s += "\n";
+  }
+  if (skipped.empty()) {
+    s += "skipped files: none\n";
+  } else {
+    s += fmt::format("skipped files ({}):\n", skipped.size());
+    for (const auto& k : skipped) s += "  " + k + "\n";
+  }
+  return s;
+}
+
+void tmvc_to_ctvm(const float* tmvc, int frames, int T, int V, int M, int C, float* out) {
+  std::memset(out, 0, sizeof(float) * static_cast<std::size_t>(C) * T * V * M);
+  for (int t = 0; t < frames; ++t)
+    for (int m = 0; m < M; ++m)
+      for (int v = 0; v < V; ++v)
+        for (int c = 0; c < C; ++c)
+          out[((static_cast<std::size_t>(c) * T + t) * V + v) * M + m] =
+              tmvc[((static_cast<std::size_t>(t) * M + m) * V + v) * C + c];
+}
+
+bool parse_double(std::string_view tok, double& out) {
+  if (tok.empty()) return false;
+  const char* b = tok.data();
+  const char* e = b + tok.size();
+  if (*b == '+') ++b;  // from_chars rejects a leading '+'
+  auto r = std::from_chars(b, e, out);
+  return r.ec == std::errc() && r.ptr == e && std::isfinite(out);
+}
+
+bool parse_int64(std::string_view tok, std::int64_t& out) {
+  if (tok.empty()) return false;
+  const char* b = tok.data();
+  const char* e = b + tok.size();
+  if (*b == '+') ++b;
+  auto r = std::from_chars(b, e, out);
+  return r.ec == std::errc() && r.ptr == e;
+}
+
+void split_ws(std::string_view line, std::vector<std::string_view>& out) {
+  out.clear();
+  std::size_t i = 0, n = line.size();
+  while (n > 0 && (line[n - 1] == '\r' || line[n - 1] == ' ' || line[n - 1] == '\t')) --n;
+  while (i < n) {
+    while (i < n && (line[i] == ' ' || line[i] == '\t')) ++i;
+    std::size_t s = i;
+    while (i < n && line[i] != ' ' && line[i] != '\t') ++i;
+    if (i > s) out.push_back(line.substr(s, i - s));
+  }
+}
+
+std::string join(const std::vector<std::string>& v, const std::string& sep) {
+  std::string r;
+  for (std::size_t i = 0; i < v.size(); ++i) r += (i ? sep : "") + v[i];
+  return r;
+}
+
+}  // namespace ne::data::import

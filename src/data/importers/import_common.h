@@ -1,0 +1,38 @@
+#pragma once
+// Shared pieces of the `prepare` importers: the import report, the (C, T, V, M) sample layout and
+// strict number parsing with file:line error messages.
+#include <cstdint>
+#include <filesystem>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace ne::data::import {
+
+// What an importer did: the dataset folders written (with their split counts) and the input files
+// it skipped under --skip-bad ("file: reason").
+struct Report {
+  struct Written {
+    std::filesystem::path dir;
+    std::vector<std::pair<std::string, std::int64_t>> splits;
+  };
+  std::vector<Written> datasets;
+  std::vector<std::string> skipped;
+  std::string summary() const;  // human-readable, one line per dataset, then the skipped files
+};
+
+// Copies frames laid out [t][m][v][c] (frames x persons x joints x channels, C-order) into a
+// zeroed (C, T, V, M) sample of T >= frames frames.
+void tmvc_to_ctvm(const float* tmvc, int frames, int T, int V, int M, int C, float* out);
+
+// Parses a whole token as a number (no trailing characters). Returns false on failure.
+bool parse_double(std::string_view tok, double& out);
+bool parse_int64(std::string_view tok, std::int64_t& out);
+
+// Splits a line into whitespace-separated tokens (spaces, tabs; a trailing '\r' is ignored).
+void split_ws(std::string_view line, std::vector<std::string_view>& out);
+
+// "1, 2, 3" for log lines.
+std::string join(const std::vector<std::string>& v, const std::string& sep = ", ");
+
+}  // namespace ne::data::import
