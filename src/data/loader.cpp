@@ -1,0 +1,122 @@
+#include <torch/torch.h>
+
+#include "data/loader.h"
+
+#include "common/error.h"
+
+namespace ne::data {
+
+Loader::Loader(const Split& split, const SkeletonLayout& layout, LoaderOptions opts, std::vector<std::int64_t> labels)
+    : split_(split), layout_(layout), opts_(std::move(opts)), labels_(std::move(labels)) {
+  NE_CHECK(opts_.batch_size >= 1, ConfigError, "batch size must be >= 1");
+  NE_CHECK(opts_.window >= 2, ConfigError, "window must be >= 2 frames");
+  NE_CHECK(opts_.p_min > 0 && opts_.p_min <= opts_.p_max && opts_.p_max <= 1.0, ConfigError,
+           "crop interval must satisfy 0 < p_min <= p_max <= 1");
+  NE_CHECK(!opts_.modalities.empty(), ConfigError, "loader needs at least one modality");
+  if (labels_.empty()) labels_ = split_.labels();
+  NE_CHECK(static_cast<std::int64_t>(labels_.size()) == split_.size(), DataError, "{} labels for {} samples in split {}",
+           labels_.size(), split_.size(), split_.name());
+  if (opts_.subset.empty()) {
+    order_base_.resize(split_.size());
+    for (std::int64_t i = 0; i < split_.size(); ++i) order_base_[i] = i;
+  } else {
+    order_base_ = opts_.subset;
+    for (auto i : order_base_)
+      NE_CHECK(i >= 0 && i < split_.size(), DataError, "subset index {} outside split {} (N = {})", i, split_.name(),
+               split_.size());
+  }
+}
+
+Loader::~Loader() { stop(); }
+
+std::int64_t Loader::batches_per_epoch() const {
+  const std::int64_t n = size(), b = opts_.batch_size;
+  return opts_.drop_last ? n / b : (n + b - 1) / b;
+}
+
+Batch Loader::make_batch(const std::vector<std::int64_t>& idx, Rng& rng, std::int64_t batch_index) const {
+  const auto B = static_cast<std::int64_t>(idx.size());
+  const auto& shape = split_.array().shape();  // (N, C, T, V, M)
+  auto x = torch::empty({B, shape[1], shape[2], shape[3], shape[4]}, torch::kFloat);
+  std::vector<std::int32_t> valid(B);
+  std::vector<std::int64_t> y(B), yt(B);
+  for (std::int64_t b = 0; b < B; ++b) {
+    split_.copy_sample(idx[b], x[b].data_ptr<float>());
+    split_.release(idx[b]);
+    valid[b] = split_.frames()[idx[b]];
+    y[b] = labels_[idx[b]];
+    yt[b] = split_.labels()[idx[b]];
+  }
+  auto plan = plan_crop(valid, opts_.augment, opts_.p_min, opts_.p_max, opts_.test_p, opts_.min_crop, rng);
+  auto joints = crop_resize(x, plan, opts_.window);
+  if (opts_.augment && opts_.random_rot && joints.size(1) == 3) joints = random_rotate(joints, opts_.rot_theta, rng);
+  Batch batch;
+  for (auto m : opts_.modalities) batch.x.push_back(make_modality(joints, m, layout_).contiguous());
+  batch.y = torch::tensor(y, torch::kLong);
+  batch.y_true = torch::tensor(yt, torch::kLong);
+  batch.index = torch::tensor(idx, torch::kLong);
+  batch.batch_index = batch_index;
+  return batch;
+}
+
+void Loader::produce(int epoch, std::int64_t first_batch) {
+  try {
+    auto order = order_base_;
+    if (opts_.shuffle) {
+      Rng order_rng(derive_seed(opts_.seed, 0x5EED0000ULL + static_cast<std::uint64_t>(epoch)));
+      order_rng.shuffle(order);
+    }
+    const std::int64_t nb = batches_per_epoch(), bs = opts_.batch_size;
+    for (std::int64_t b = first_batch; b < nb; ++b) {
+      std::vector<std::int64_t> idx(order.begin() + b * bs,
+                                    order.begin() + std::min<std::int64_t>(size(), (b + 1) * bs));
+      Rng aug(derive_seed(opts_.seed, (static_cast<std::uint64_t>(epoch) << 32) + static_cast<std::uint64_t>(b)));
+      Batch batch = make_batch(idx, aug, b);
+      std::unique_lock<std::mutex> lk(mu_);
+      cv_.wait(lk, [&] { return stop_ || static_cast<int>(queue_.size()) < std::max(1, opts_.prefetch); });
+      if (stop_) return;
+      queue_.push_back(std::move(batch));
+      cv_.notify_all();
+    }
+  } catch (...) {
+    std::lock_guard<std::mutex> lk(mu_);
+    error_ = std::current_exception();
+  }
+  std::lock_guard<std::mutex> lk(mu_);
+  done_ = true;
+  cv_.notify_all();
+}
+
+void Loader::stop() {
+  {
+    std::lock_guard<std::mutex> lk(mu_);
+    stop_ = true;
+    cv_.notify_all();
+  }
+  if (worker_.joinable()) worker_.join();
+  queue_.clear();
+  stop_ = false;
+  done_ = true;
+}
+
+void Loader::start_epoch(int epoch, std::int64_t first_batch) {
+  stop();
+  error_ = nullptr;
+  done_ = false;
+  worker_ = std::thread([this, epoch, first_batch] { produce(epoch, first_batch); });
+}
+
+std::optional<Batch> Loader::next() {
+  std::unique_lock<std::mutex> lk(mu_);
+  cv_.wait(lk, [&] { return !queue_.empty() || done_; });
+  if (!queue_.empty()) {
+    Batch b = std::move(queue_.front());
+    queue_.pop_front();
+    cv_.notify_all();
+    return b;
+  }
+  if (error_) std::rethrow_exception(error_);
+  return std::nullopt;
+}
+
+}  // namespace ne::data

@@ -1,0 +1,80 @@
+#pragma once
+// Batches from a memory-mapped split, built on a background thread with a bounded prefetch
+// queue. Each epoch's order and each batch's augmentation draws depend only on (seed, epoch,
+// batch index), so an epoch can be resumed at any batch with identical data.
+#include <torch/torch.h>
+
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include "data/augment.h"
+#include "data/dataset.h"
+#include "data/features.h"
+
+namespace ne::data {
+
+struct LoaderOptions {
+  int batch_size = 64;
+  bool shuffle = true;
+  bool drop_last = true;
+  bool augment = true;           // random crop in [p_min, p_max] + random rotation; else centre crop
+  int window = 64;               // frames after crop + resize
+  double p_min = 0.5, p_max = 1.0;
+  double test_p = 0.95;
+  int min_crop = 64;             // the reference's hard-coded minimum crop length
+  bool random_rot = true;
+  double rot_theta = 0.3;
+  std::vector<Modality> modalities = {Modality::joint};  // one tensor per modality, same draws
+  std::uint64_t seed = 1;
+  int prefetch = 2;              // batches built ahead
+  std::vector<std::int64_t> subset;  // dataset indices to use (empty = all)
+};
+
+struct Batch {
+  std::vector<torch::Tensor> x;  // per modality (B, C, window, V, M) float
+  torch::Tensor y;               // (B,) long: the labels used for training (noisy if given)
+  torch::Tensor y_true;          // (B,) long: the dataset's true labels
+  torch::Tensor index;           // (B,) long: dataset indices (positions in the split)
+  std::int64_t batch_index = 0;
+};
+
+class Loader {
+ public:
+  // labels: training labels per split position (e.g. noisy); empty = the split's true labels.
+  Loader(const Split& split, const SkeletonLayout& layout, LoaderOptions opts, std::vector<std::int64_t> labels = {});
+  ~Loader();
+  Loader(const Loader&) = delete;
+  Loader& operator=(const Loader&) = delete;
+
+  std::int64_t size() const { return static_cast<std::int64_t>(order_base_.size()); }  // samples per epoch
+  std::int64_t batches_per_epoch() const;
+  // Starts producing epoch `epoch` from batch `first_batch` (for exact mid-epoch resume).
+  void start_epoch(int epoch, std::int64_t first_batch = 0);
+  std::optional<Batch> next();  // nullopt at the end of the epoch; rethrows loader errors
+  const LoaderOptions& options() const { return opts_; }
+  // Builds one batch synchronously from explicit indices and an RNG (used by tests and scoring).
+  Batch make_batch(const std::vector<std::int64_t>& indices, Rng& rng, std::int64_t batch_index) const;
+
+ private:
+  void stop();
+  void produce(int epoch, std::int64_t first_batch);
+
+  const Split& split_;
+  SkeletonLayout layout_;
+  LoaderOptions opts_;
+  std::vector<std::int64_t> labels_;
+  std::vector<std::int64_t> order_base_;
+  std::thread worker_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::deque<Batch> queue_;
+  bool done_ = true, stop_ = false;
+  std::exception_ptr error_;
+};
+
+}  // namespace ne::data

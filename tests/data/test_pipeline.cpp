@@ -1,0 +1,215 @@
+#include <catch2/catch.hpp>
+
+#include <torch/torch.h>
+
+#include <fstream>
+
+#include "common/error.h"
+#include "common/npy.h"
+#include "data/augment.h"
+#include "data/dataset.h"
+#include "data/features.h"
+#include "data/frames.h"
+#include "data/loader.h"
+#include "data/synth.h"
+#include "test_util.h"
+
+using namespace ne;
+using namespace ne::data;
+
+namespace {
+// Tiny synthetic dataset written once per test binary.
+const std::filesystem::path& tiny_dataset() {
+  static test::TempDir dir("ne-data");
+  static bool made = false;
+  if (!made) {
+    SynthOptions o;
+    o.classes = 4;
+    o.subjects = 2;
+    o.views = 2;
+    o.reps = 2;
+    o.max_frames = 60;
+    o.min_length = 20;
+    o.max_length = 60;
+    write_synth_dataset(o, dir.path / "ds");
+    made = true;
+  }
+  static auto p = dir.path / "ds";
+  return p;
+}
+}  // namespace
+
+TEST_CASE("bone = joint[v1] - joint[v2] over the NTU pairs; joint 21's bone is zero", "[unit][features]") {
+  auto layout = ntu25_layout();
+  auto x = torch::randn({2, 3, 5, 25, 2});
+  auto b = to_bone(x, layout);
+  // bone of joint 4 (1-based) = joint 4 - joint 3
+  REQUIRE(torch::allclose(b.select(3, 3), x.select(3, 3) - x.select(3, 2)));
+  // bone of joint 1 = joint 1 - joint 2
+  REQUIRE(torch::allclose(b.select(3, 0), x.select(3, 0) - x.select(3, 1)));
+  REQUIRE(b.select(3, 20).abs().max().item<float>() == 0.f);
+  // the hand tip 22 pairs with the thumb 23
+  REQUIRE(torch::allclose(b.select(3, 21), x.select(3, 21) - x.select(3, 22)));
+}
+
+TEST_CASE("motion: frame differences with the last frame zero", "[unit][features]") {
+  auto x = torch::arange(2 * 3 * 4 * 2 * 1, torch::kFloat).view({2, 3, 4, 2, 1}).pow(2);
+  auto m = to_motion(x);
+  REQUIRE(torch::allclose(m.narrow(2, 0, 3), x.narrow(2, 1, 3) - x.narrow(2, 0, 3)));
+  REQUIRE(m.select(2, 3).abs().max().item<float>() == 0.f);
+  auto bm = make_modality(torch::randn({1, 3, 6, 25, 2}), Modality::bone_motion, ntu25_layout());
+  REQUIRE(bm.select(2, 5).abs().max().item<float>() == 0.f);
+  REQUIRE_THROWS_AS(parse_modality("skeleton"), ConfigError);
+  REQUIRE(parse_modality("bm") == Modality::bone_motion);
+}
+
+TEST_CASE("test-time crop keeps the centre 95%, train crop respects min length and bounds", "[unit][augment]") {
+  Rng rng(1);
+  auto plan = plan_crop({100, 40, 300}, false, 0.5, 1.0, 0.95, 64, rng);
+  REQUIRE(plan.start == std::vector<std::int64_t>{2, 1, 7});  // int((1 - 0.95) * valid / 2)
+  REQUIRE(plan.length == std::vector<std::int64_t>{96, 38, 286});
+  for (int k = 0; k < 200; ++k) {
+    auto p = plan_crop({120, 50}, true, 0.5, 1.0, 0.95, 64, rng);
+    REQUIRE(p.length[0] >= 64);
+    REQUIRE(p.length[0] <= 120);
+    REQUIRE(p.start[0] + p.length[0] <= 120);
+    REQUIRE(p.length[1] == 50);  // shorter than the minimum crop: keeps all valid frames
+    REQUIRE(p.start[1] == 0);
+  }
+}
+
+TEST_CASE("crop_resize is F.interpolate(bilinear, align_corners=False) along time", "[unit][augment]") {
+  // a linear ramp is resampled exactly at the half-pixel centres
+  auto x = torch::arange(10, torch::kFloat).view({1, 1, 10, 1, 1});
+  CropPlan plan{{2}, {4}};  // frames 2..5 = values 2,3,4,5
+  auto up = crop_resize(x, plan, 8).flatten();
+  // src = 0.5*(j+0.5)-0.5, clamped at 0: 0, .25, .75, 1.25, 1.75, 2.25, 2.75, 3 (clamped top)
+  std::vector<float> want = {2.f, 2.25f, 2.75f, 3.25f, 3.75f, 4.25f, 4.75f, 5.f};
+  for (int j = 0; j < 8; ++j) REQUIRE(up[j].item<float>() == Approx(want[j]));
+  // downsampling 4 -> 2: src = 2*(j+0.5)-0.5 = 0.5, 2.5
+  auto down = crop_resize(x, plan, 2).flatten();
+  REQUIRE(down[0].item<float>() == Approx(2.5f));
+  REQUIRE(down[1].item<float>() == Approx(4.5f));
+  // identity when the crop already has the window length
+  auto y = torch::randn({3, 3, 16, 25, 2});
+  REQUIRE(torch::allclose(crop_resize(y, CropPlan{{0, 0, 0}, {16, 16, 16}}, 16), y));
+}
+
+TEST_CASE("random rotation is Rz*Ry*Rx, orthonormal, keeps zero persons zero", "[unit][augment]") {
+  auto R = rotation_matrix(0.1, -0.2, 0.3);
+  REQUIRE(torch::allclose(R.matmul(R.t()), torch::eye(3), 1e-5, 1e-6));
+  // Rx in the reference convention: rows (1,0,0), (0,c,s), (0,-s,c)
+  auto Rx = rotation_matrix(0.3, 0, 0);
+  REQUIRE(Rx[1][2].item<float>() == Approx(std::sin(0.3)));
+  auto x = torch::randn({4, 3, 8, 25, 2});
+  x.select(4, 1).zero_();
+  Rng rng(3);
+  auto r = random_rotate(x, 0.3, rng);
+  REQUIRE(r.select(4, 1).abs().max().item<float>() == 0.f);
+  // norms of xyz vectors are preserved
+  REQUIRE(torch::allclose(r.norm(2, 1), x.norm(2, 1), 1e-4, 1e-5));
+}
+
+TEST_CASE("valid frames follow the feeder rule (non-zero frame sums)", "[unit][data]") {
+  std::vector<float> x(3 * 10 * 2 * 1, 0.f);
+  for (int c = 0; c < 3; ++c)
+    for (int t = 0; t < 6; ++t) x[(c * 10 + t) * 2] = 1.f + t;
+  REQUIRE(count_valid_frames(x.data(), 3, 10, 2, 1) == 6);
+}
+
+TEST_CASE("loader: shapes, labels, determinism by (seed, epoch), exact mid-epoch resume", "[unit][loader]") {
+  Dataset ds(tiny_dataset());
+  const auto& train = ds.split("train");
+  LoaderOptions o;
+  o.batch_size = 3;
+  o.window = 16;
+  o.modalities = {Modality::joint, Modality::bone, Modality::motion};
+  o.seed = 5;
+  std::vector<std::int64_t> noisy(train.size(), 1);
+  Loader a(train, ds.meta().layout, o, noisy);
+  REQUIRE(a.batches_per_epoch() == train.size() / 3);
+  a.start_epoch(0);
+  std::vector<Batch> first;
+  while (auto b = a.next()) first.push_back(*b);
+  REQUIRE(static_cast<std::int64_t>(first.size()) == a.batches_per_epoch());
+  REQUIRE(first[0].x.size() == 3);
+  REQUIRE(first[0].x[0].sizes() == torch::IntArrayRef({3, 3, 16, 25, 2}));
+  REQUIRE(first[0].y.eq(1).all().item<bool>());  // the given (noisy) labels
+  for (auto& b : first)
+    for (std::int64_t k = 0; k < b.index.size(0); ++k)
+      REQUIRE(b.y_true[k].item<std::int64_t>() == train.labels()[b.index[k].item<std::int64_t>()]);
+  // bone stream computed from the same augmented joints
+  REQUIRE(torch::allclose(first[1].x[1], to_bone(first[1].x[0], ds.meta().layout)));
+  // every sample exactly once per epoch (N divisible here or drop_last cut)
+  std::set<std::int64_t> seen;
+  for (auto& b : first)
+    for (std::int64_t k = 0; k < b.index.size(0); ++k) seen.insert(b.index[k].item<std::int64_t>());
+  REQUIRE(static_cast<std::int64_t>(seen.size()) == a.batches_per_epoch() * 3);
+  // resume at batch 2 gives the same batches 2..
+  Loader b(train, ds.meta().layout, o, noisy);
+  b.start_epoch(0, 2);
+  auto r = b.next();
+  REQUIRE(r);
+  REQUIRE(r->batch_index == 2);
+  REQUIRE(torch::equal(r->index, first[2].index));
+  REQUIRE(torch::equal(r->x[0], first[2].x[0]));
+  // another epoch: another order
+  b.start_epoch(1);
+  REQUIRE_FALSE(torch::equal(b.next()->index, first[0].index));
+}
+
+TEST_CASE("loader without augmentation is deterministic and keeps all samples", "[unit][loader]") {
+  Dataset ds(tiny_dataset());
+  const auto& test = ds.split("test");
+  LoaderOptions o;
+  o.batch_size = 5;
+  o.window = 20;
+  o.augment = false;
+  o.shuffle = false;
+  o.drop_last = false;
+  Loader l(test, ds.meta().layout, o);
+  l.start_epoch(0);
+  std::int64_t n = 0, expect = 0;
+  while (auto b = l.next()) {
+    for (std::int64_t k = 0; k < b->index.size(0); ++k) REQUIRE(b->index[k].item<std::int64_t>() == expect++);
+    n += b->index.size(0);
+  }
+  REQUIRE(n == test.size());
+}
+
+TEST_CASE("dataset reader rejects wrong shapes, bad labels and NaN with the file named", "[unit][data]") {
+  test::TempDir d;
+  std::filesystem::copy(tiny_dataset(), d / "ds", std::filesystem::copy_options::recursive);
+  auto dir = d / "ds";
+  {
+    Dataset ok(dir);
+    REQUIRE(ok.split("train").size() > 0);
+    REQUIRE_THROWS_WITH(ok.split("val"), Catch::Contains("no split 'val'"));
+  }
+  // wrong shape: a (2, 3) array in place of the data
+  std::vector<float> small(6, 0.f);
+  npy::save(dir / "test_data.npy", {2, 3}, small.data());
+  REQUIRE_THROWS_WITH(Dataset(dir).split("test"), Catch::Contains("test_data.npy") && Catch::Contains("shape"));
+  // label out of range
+  auto labels = npy::load<std::int64_t>(dir / "train_label.npy");
+  labels[0] = 99;
+  npy::save(dir / "train_label.npy", labels);
+  REQUIRE_THROWS_WITH(Dataset(dir).split("train"), Catch::Contains("train_label.npy") && Catch::Contains("99"));
+  // NaN in a sample is reported on access, naming file and sample
+  std::filesystem::copy(tiny_dataset() / "train_label.npy", dir / "train_label.npy",
+                        std::filesystem::copy_options::overwrite_existing);
+  {
+    std::vector<std::int64_t> shape;
+    auto x = npy::load<float>(dir / "train_data.npy", &shape);
+    x[3 * 60 * 25 * 2 + 7] = std::nanf("");
+    npy::save(dir / "train_data.npy", shape, x.data());
+  }
+  Dataset bad(dir);
+  std::vector<float> buf(bad.split("train").sample_floats());
+  REQUIRE_NOTHROW(bad.split("train").copy_sample(0, buf.data()));
+  REQUIRE_THROWS_WITH(bad.split("train").copy_sample(1, buf.data()),
+                      Catch::Contains("train_data.npy") && Catch::Contains("sample 1") && Catch::Contains("NaN"));
+  // missing meta.json
+  std::filesystem::remove(dir / "meta.json");
+  REQUIRE_THROWS_WITH(Dataset(dir), Catch::Contains("no meta.json"));
+}
