@@ -1,0 +1,69 @@
+#include "models/checkpoint_io.h"
+
+#include <torch/torch.h>
+
+#include <unistd.h>
+
+#include "common/error.h"
+#include "models/state_dict.h"
+
+namespace ne::models {
+
+void save_classifier(const std::filesystem::path& path, const ModelSpec& spec, ClassifierImpl& model) {
+  torch::serialize::OutputArchive ar;
+  nlohmann::json meta = {{"format_version", kCheckpointFormatVersion}, {"kind", "noiseerasar-classifier"}, {"spec", spec.to_json()}};
+  ar.write("__noiseerasar_meta__", c10::IValue(meta.dump()));
+  for (auto& [k, v] : module_state_dict(model)) ar.write(k, v.detach().to(torch::kCPU), /*is_buffer=*/!v.requires_grad());
+  auto tmp = path;
+  tmp += ".tmp-" + std::to_string(::getpid());
+  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
+  try {
+    ar.save_to(tmp.string());
+  } catch (const c10::Error& e) {
+    std::error_code ec;
+    std::filesystem::remove(tmp, ec);
+    throw CheckpointError(fmt::format("{}: cannot write checkpoint: {}", path.string(), e.what_without_backtrace()));
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+std::pair<ModelSpec, Classifier> load_classifier(const std::filesystem::path& path, torch::Device device) {
+  const std::string what = path.string();
+  NE_CHECK(std::filesystem::exists(path), CheckpointError, "{}: no such checkpoint", what);
+  torch::serialize::InputArchive ar;
+  try {
+    ar.load_from(path.string());
+  } catch (const c10::Error& e) {
+    throw CheckpointError(fmt::format("{}: not a noiseerasar checkpoint ({})", what, e.what_without_backtrace()));
+  }
+  c10::IValue metav;
+  NE_CHECK(ar.try_read("__noiseerasar_meta__", metav) && metav.isString(), CheckpointError,
+           "{}: no noiseerasar metadata (a plain PyTorch state dict? use `noiseerasar import-weights`)", what);
+  nlohmann::json meta;
+  try {
+    meta = nlohmann::json::parse(metav.toStringRef());
+  } catch (const nlohmann::json::exception& e) {
+    throw CheckpointError(fmt::format("{}: bad metadata JSON: {}", what, e.what()));
+  }
+  const int version = meta.value("format_version", -1);
+  NE_CHECK(version == kCheckpointFormatVersion, CheckpointError, "{}: checkpoint format_version {} (this build reads {})",
+           what, version, kCheckpointFormatVersion);
+  ModelSpec spec;
+  try {
+    spec = ModelSpec::from_json(meta.at("spec"));
+  } catch (const std::exception& e) {
+    throw CheckpointError(fmt::format("{}: bad model spec: {}", what, e.what()));
+  }
+  auto model = make_classifier(spec);
+  StateDict entries;
+  for (auto& [k, v] : module_state_dict(*model)) {
+    torch::Tensor t;
+    NE_CHECK(ar.try_read(k, t), CheckpointError, "{}: missing key '{}' (expected shape {})", what, k, c10::str(v.sizes()));
+    entries.emplace_back(k, t);
+  }
+  load_classifier_state(*model, entries, what);
+  model->to(device);
+  return {spec, model};
+}
+
+}  // namespace ne::models
