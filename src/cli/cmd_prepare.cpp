@@ -6,6 +6,7 @@
 #include "cli/command.h"
 #include "common/error.h"
 #include "data/importers/import_common.h"
+#include "data/importers/ntu_import.h"
 #include "data/importers/nw_ucla.h"
 
 namespace ne::cli {
@@ -38,9 +39,37 @@ int run_nw_ucla(int argc, char** argv) {
   return finish(imp::import_nw_ucla(o));
 }
 
+int run_ntu(int argc, char** argv) {
+  cxxopts::Options opts("noiseerasar prepare ntu",
+                        "raw NTU RGB+D 60/120 .skeleton files -> DIR/xsub, DIR/xview (NTU-120: DIR/xsub, DIR/xset)");
+  opts.add_options()("raw", "folder with the <name>.skeleton files", cxxopts::value<std::string>())(
+      "stats", "statistics folder (skes_available_name.txt, label/performer/camera/setup/replication.txt)",
+      cxxopts::value<std::string>())("out", "output folder (one dataset folder per benchmark)",
+                                     cxxopts::value<std::string>())(
+      "benchmarks", "comma-separated subset: xsub,xview (NTU-60) or xsub,xset (NTU-120); default all",
+      cxxopts::value<std::vector<std::string>>())(
+      "skip-bad", "log and skip corrupt files instead of stopping; the summary lists them")(
+      "max-frames", "frames T of the output (pad at the end)", cxxopts::value<int>()->default_value("300"))(
+      "pad", "second actor of one-actor sequences: auto (NTU-60 zeros, NTU-120 copy, as the official scripts), zeros, copy",
+      cxxopts::value<std::string>()->default_value("auto"));
+  add_common(opts);
+  cxxopts::ParseResult r;
+  if (!parse(opts, argc, argv, r)) return 0;
+  imp::NtuOptions o;
+  o.raw = req(r, "raw");
+  o.stats = req(r, "stats");
+  o.out = req(r, "out");
+  if (r.count("benchmarks")) o.benchmarks = r["benchmarks"].as<std::vector<std::string>>();
+  o.skip_bad = r.count("skip-bad") > 0;
+  o.max_frames = r["max-frames"].as<int>();
+  o.pad = r["pad"].as<std::string>();
+  return finish(imp::import_ntu(o));
+}
+
 const char* kUsage =
     "usage: noiseerasar prepare <kind> [options]   (noiseerasar prepare <kind> --help)\n"
     "kinds:\n"
+    "  ntu       --raw SKELETON_DIR --stats STATISTICS_DIR --out DIR [--benchmarks xsub,xview] [--skip-bad]\n"
     "  nw-ucla   --raw ALL_SQE_DIR --out DIR\n";
 
 int run_prepare(int argc, char** argv) {
@@ -52,6 +81,7 @@ int run_prepare(int argc, char** argv) {
   // Shift so that the kind's own parser sees "<prog> --opt ...".
   std::string prog = std::string(argv[0]) + " " + kind;
   argv[1] = prog.data();
+  if (kind == "ntu") return run_ntu(argc - 1, argv + 1);
   if (kind == "nw-ucla") return run_nw_ucla(argc - 1, argv + 1);
   throw ConfigError(fmt::format("unknown kind '{}' (valid: ntu, ntu-npz, nw-ucla, generic)", kind));
 }

@@ -1,0 +1,111 @@
+#include "data/importers/ntu_import.h"
+
+#include <map>
+#include <set>
+
+#include "common/error.h"
+#include "common/fs.h"
+#include "common/log.h"
+#include "common/skeleton_layout.h"
+#include "data/dataset.h"
+#include "data/importers/ntu_denoise.h"
+#include "data/importers/ntu_stats.h"
+
+namespace ne::data::import {
+namespace fs = std::filesystem;
+
+namespace {
+
+NtuPad pad_mode(const std::string& s, bool ntu120) {
+  if (s == "zeros") return NtuPad::zeros;
+  if (s == "copy") return NtuPad::copy;
+  NE_CHECK(s == "auto", ConfigError, "--pad must be auto, zeros or copy, got '{}'", s);
+  // The NTU-60 script pads a missing second actor with zeros, the NTU-120 script copies actor 1.
+  return ntu120 ? NtuPad::copy : NtuPad::zeros;
+}
+
+}  // namespace
+
+Report import_ntu(const NtuOptions& opt) {
+  NE_CHECK(fs::is_directory(opt.raw), ConfigError, "--raw {}: not a folder", opt.raw.string());
+  NE_CHECK(opt.max_frames >= 1 && opt.max_frames <= 100000, ConfigError, "--max-frames must be in 1..100000");
+  NtuStats st = load_ntu_stats(opt.stats);
+  const std::string ds_name = st.ntu120 ? "ntu120" : "ntu60";
+  auto benchmarks = opt.benchmarks.empty() ? ntu_benchmarks(st.ntu120) : opt.benchmarks;
+  const NtuPad pad = pad_mode(opt.pad, st.ntu120);
+
+  // The listed names present in SKELETON_DIR (a subset of NTU is fine).
+  std::vector<NtuEntry> present;
+  for (const auto& e : st.entries)
+    if (fs::exists(opt.raw / (e.name + ".skeleton"))) present.push_back(e);
+  NE_LOG_INFO("[prepare ntu] {}: {} names in the statistics ({} excluded by the missing-skeleton list), {} found in {}",
+              ds_name, st.entries.size() + st.excluded.size(), st.excluded.size(), present.size(), opt.raw.string());
+  NE_CHECK(!present.empty(), DataError, "{}: none of the {} names of {} has a .skeleton file here", opt.raw.string(),
+           st.entries.size(), (opt.stats / "skes_available_name.txt").string());
+  std::vector<NtuSplit> splits;
+  for (const auto& b : benchmarks) splits.push_back(ntu_split(present, b, st.ntu120));  // validates the names first
+
+  Report rep;
+  std::map<std::string, std::string> bad;  // name -> reason, so later benchmarks skip without re-reading
+  const int T = opt.max_frames;
+  std::vector<float> sample(static_cast<std::size_t>(3) * T * kNtuJoints * 2);
+  for (std::size_t bi = 0; bi < benchmarks.size(); ++bi) {
+    DatasetMeta meta;
+    meta.name = ds_name;
+    meta.num_classes = st.num_classes();
+    meta.channels = 3;
+    meta.max_frames = T;
+    meta.persons = 2;
+    meta.units = "m";
+    meta.benchmark = benchmarks[bi];
+    meta.layout = ntu25_layout();
+    meta.provenance = {{"importer", "prepare ntu"},
+                       {"raw", fs::absolute(opt.raw).string()},
+                       {"stats", fs::absolute(opt.stats).string()},
+                       {"pipeline", "CTR-GCN data/ntu(120) get_raw_skes_data + get_raw_denoised_data + seq_transformation"},
+                       {"second_actor_padding", pad == NtuPad::zeros ? "zeros" : "copy of actor 1"},
+                       {"order", "official: grouped by training subject / camera / setup ID, file order within"}};
+    fs::path dir = opt.out / benchmarks[bi];
+    DatasetWriter w(dir, meta);
+    Report::Written written{dir, {}};
+    for (const auto& [split, idx] : {std::pair{std::string("train"), &splits[bi].train}, {"test", &splits[bi].test}}) {
+      w.begin_split(split);
+      std::int64_t n = 0, done = 0;
+      for (int i : *idx) {
+        const auto& e = present[i];
+        ++done;
+        if (bad.count(e.name)) continue;
+        fs::path file = opt.raw / (e.name + ".skeleton");
+        try {
+          auto seq = read_ntu_skeleton(file);
+          auto actors = ntu_denoise(seq, file.string());
+          ntu_center(actors, file.string());
+          ntu_to_sample(actors, T, pad, sample.data(), file.string());
+        } catch (const DataError& err) {
+          if (!opt.skip_bad) throw;
+          NE_LOG_WARN("[prepare ntu] skipping {}", err.what());
+          bad[e.name] = err.what();
+          rep.skipped.push_back(err.what());
+          continue;
+        }
+        w.add(sample.data(), e.label, e.name);
+        ++n;
+        if (done % 1000 == 0)
+          NE_LOG_INFO("[prepare ntu] {} {}: {}/{} sequences", benchmarks[bi], split, done, idx->size());
+      }
+      w.end_split();
+      written.splits.emplace_back(split, n);
+      NE_LOG_INFO("[prepare ntu] {} {}: {} sequences written", benchmarks[bi], split, n);
+    }
+    w.finish();
+    if (!bad.empty()) {
+      std::string text;
+      for (const auto& [name, why] : bad) text += why + "\n";
+      ne::fs::write_text_atomic(dir / "skipped.txt", text);
+    }
+    rep.datasets.push_back(written);
+  }
+  return rep;
+}
+
+}  // namespace ne::data::import

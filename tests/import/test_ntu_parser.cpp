@@ -1,0 +1,160 @@
+// The raw NTU .skeleton parser: the 21 real files (skipped when ../shared/data is absent) and one
+// committed corrupt fixture per error path.
+#include <catch2/catch.hpp>
+
+#include <fstream>
+#include <map>
+#include <sstream>
+
+#include "common/error.h"
+#include "data/importers/ntu_skeleton.h"
+#include "test_util.h"
+
+using namespace ne;
+namespace imp = ne::data::import;
+namespace fs = std::filesystem;
+
+namespace {
+
+const fs::path kFixtures = fs::path(__FILE__).parent_path() / "data" / "ntu";
+
+std::vector<std::string> text_lines(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::vector<std::string> v;
+  std::string l;
+  while (std::getline(in, l)) {
+    if (!l.empty() && l.back() == '\r') l.pop_back();
+    if (!l.empty()) v.push_back(l);
+  }
+  return v;
+}
+
+std::vector<double> numbers(const std::string& line) {
+  std::istringstream ss(line);
+  std::vector<double> v;
+  double x;
+  while (ss >> x) v.push_back(x);
+  return v;
+}
+
+}  // namespace
+
+TEST_CASE("NTU parser reads all 21 real files: frames, bodies, first and last joint values", "[smoke][ntu]") {
+  if (!test::shared_data_available("ntu-rgbd-60-raw-samples/nturgb+d_skeletons")) {
+    WARN("skipped: " NE_SHARED_DATA "/ntu-rgbd-60-raw-samples is absent");
+    return;
+  }
+  const fs::path dir = fs::path(NE_SHARED_DATA) / "ntu-rgbd-60-raw-samples/nturgb+d_skeletons";
+  // frames and bodies per frame, from SOURCE.md
+  const std::map<std::string, std::pair<int, int>> table = {
+      {"S001C001P001R001A001", {103, 1}}, {"S001C001P001R001A002", {158, 1}}, {"S001C001P001R001A003", {104, 1}},
+      {"S001C001P001R001A004", {99, 1}},  {"S001C001P001R001A005", {54, 1}},  {"S001C001P001R001A006", {75, 1}},
+      {"S001C001P001R001A007", {86, 1}},  {"S001C001P001R001A008", {71, 1}},  {"S001C001P001R001A009", {67, 1}},
+      {"S001C001P001R001A010", {69, 1}},  {"S001C001P001R001A011", {82, 1}},  {"S001C001P001R001A050", {74, 2}},
+      {"S001C003P008R002A058", {70, 2}},  {"S002C001P003R001A003", {100, 1}}, {"S003C001P015R001A034", {71, 1}},
+      {"S004C002P003R001A017", {124, 1}}, {"S017C003P020R002A054", {42, 2}},  {"S017C003P020R002A055", {66, 2}},
+      {"S017C003P020R002A056", {80, 2}},  {"S017C003P020R002A057", {76, 2}},  {"S017C003P020R002A058", {65, 2}}};
+  int seen = 0;
+  for (const auto& [name, fb] : table) {
+    INFO(name);
+    const fs::path file = dir / (name + ".skeleton");
+    REQUIRE(fs::exists(file));
+    auto s = imp::read_ntu_skeleton(file);
+    ++seen;
+    REQUIRE(s.name == name);
+    REQUIRE(s.file_frames == fb.first);
+    REQUIRE(s.valid_frames == fb.first);
+    REQUIRE(s.dropped.empty());
+    REQUIRE(!s.bodies.empty());
+    // Body-frames from the text: every body-info line has 10 tokens.
+    auto lines = text_lines(file);
+    int info_lines = 0;
+    for (const auto& l : lines) info_lines += numbers(l).size() == 10;
+    int body_frames = 0;
+    for (const auto& b : s.bodies) body_frames += b.frames();
+    REQUIRE(body_frames == info_lines);
+    if (fb.second == 1) REQUIRE(body_frames == fb.first);
+    if (name == "S001C001P001R001A050") REQUIRE(body_frames == 2 * fb.first);
+    if (fb.second == 2) REQUIRE(s.bodies.size() >= 2);
+    if (s.bodies.size() > 1)
+      for (const auto& b : s.bodies) REQUIRE(b.motion > 0);
+    // First joint line (line 5) = joint 1 of the first body in frame 1.
+    auto first = numbers(lines[4]);
+    REQUIRE(first.size() == 12);
+    CHECK(s.bodies[0].joints[0] == static_cast<float>(first[0]));
+    CHECK(s.bodies[0].joints[1] == static_cast<float>(first[1]));
+    CHECK(s.bodies[0].joints[2] == static_cast<float>(first[2]));
+    // Last line = joint 25 of the last body of the last frame; its body-info line is 26 lines up.
+    auto last = numbers(lines.back());
+    std::string last_id = lines[lines.size() - 27].substr(0, lines[lines.size() - 27].find(' '));
+    const imp::NtuBody* lb = nullptr;
+    for (const auto& b : s.bodies)
+      if (b.id == last_id) lb = &b;
+    REQUIRE(lb != nullptr);
+    const float* lj = &lb->joints[lb->joints.size() - 3];
+    CHECK(lj[0] == static_cast<float>(last[0]));
+    CHECK(lj[1] == static_cast<float>(last[1]));
+    CHECK(lj[2] == static_cast<float>(last[2]));
+  }
+  REQUIRE(seen == 21);
+}
+
+TEST_CASE("NTU parser accepts CRLF and LF alike", "[unit][ntu]") {
+  auto a = imp::read_ntu_skeleton(kFixtures / "valid.skeleton");
+  auto b = imp::read_ntu_skeleton(kFixtures / "valid_lf.skeleton");
+  REQUIRE(a.file_frames == 2);
+  REQUIRE(a.valid_frames == 2);
+  REQUIRE(a.bodies.size() == 1);
+  REQUIRE(a.bodies[0].id == "72057594037931101");
+  REQUIRE(a.bodies[0].frames() == 2);
+  REQUIRE(a.bodies[0].joints == b.bodies[0].joints);
+  CHECK(a.bodies[0].joints[3 * 24 + 1] == Approx(0.04 * 24 - 0.5));
+}
+
+TEST_CASE("NTU parser: each corrupt file is an error naming the file and line", "[unit][ntu]") {
+  struct Case {
+    const char* file;
+    const char* where;  // ":<line>:"
+    const char* what;
+  };
+  const Case cases[] = {
+      {"bad_token.skeleton", ":10:", "bad token '25O.5'"},
+      {"truncated.skeleton", ":41:", "unexpected end of file"},
+      {"frame_count_mismatch.skeleton", ":30:", "frame count mismatch"},
+      {"joint_count.skeleton", ":4:", "joint count 24"},
+      {"absurd_frames.skeleton", ":1:", "absurd frame count 1000000000"},
+      {"absurd_bodies.skeleton", ":2:", "absurd body count 1000000"},
+      {"body_info_tokens.skeleton", ":3:", "body info line has 3 tokens"},
+      {"joint_tokens.skeleton", ":34:", "joint line has 11 tokens"},
+      {"no_bodies.skeleton", "no_bodies.skeleton", "all 2 frames have no body"},
+  };
+  for (const auto& c : cases) {
+    INFO(c.file);
+    REQUIRE_THROWS_AS(imp::read_ntu_skeleton(kFixtures / c.file), DataError);
+    REQUIRE_THROWS_WITH(imp::read_ntu_skeleton(kFixtures / c.file),
+                        Catch::Contains(std::string(c.file) + (c.where[0] == ':' ? c.where : "")) &&
+                            Catch::Contains(c.what));
+  }
+}
+
+TEST_CASE("NTU parser: absurd frame count that the file cannot hold, and frames without bodies", "[unit][ntu]") {
+  // 5000 frames declared in a few bytes: rejected before any allocation.
+  REQUIRE_THROWS_WITH(imp::parse_ntu_skeleton("5000\n0\n", "x", "mem.skeleton"),
+                      Catch::Contains("mem.skeleton:1:") && Catch::Contains("frame count mismatch"));
+  // Frames with 0 bodies are dropped and do not advance the valid-frame index.
+  std::string text = "3\n0\n";
+  auto body = [](float x) {
+    std::string s = "1\n7 0 1 1 1 1 0 0 0 2\n25\n";
+    for (int j = 0; j < 25; ++j) s += fmt::format("{} 0.5 3 0 0 0 0 0 0 0 0 2\n", x + j);
+    return s;
+  };
+  text += body(1) + body(2);
+  auto s = imp::parse_ntu_skeleton(text, "x", "drop.skeleton");
+  REQUIRE(s.file_frames == 3);
+  REQUIRE(s.valid_frames == 2);
+  REQUIRE(s.dropped == std::vector<int>{0});
+  REQUIRE(s.bodies.size() == 1);
+  REQUIRE(s.bodies[0].start == 0);
+  REQUIRE(s.bodies[0].frames() == 2);
+  REQUIRE(s.bodies[0].joints[75] == 2.f);
+}
