@@ -1,0 +1,83 @@
+#include "models/moe.h"
+
+#include <torch/torch.h>
+
+#include "common/error.h"
+#include "models/graph.h"
+#include "models/init.h"
+#include "models/trunk.h"
+
+namespace ne::models {
+
+GateImpl::GateImpl(const GateOptions& o, const SkeletonLayout& layout) : opt(o) {
+  const auto A = ctrgcn_graph(layout);
+  const int64_t b = o.base_channels;
+  data_bn = register_module("data_bn", torch::nn::BatchNorm1d(o.persons * o.in_channels * layout.num_joints));
+  l1 = register_module("l1", TcnGcnUnit(std::make_shared<UnitGcnImpl>(o.in_channels, b, A), o.in_channels, b, 1, false, false));
+  l2 = register_module("l2", TcnGcnUnit(std::make_shared<UnitGcnImpl>(b, 2 * b, A), b, 2 * b, 2, true, false));
+  drop_out = register_module("drop_out", torch::nn::Dropout(o.dropout));
+  fc = register_module("fc", torch::nn::Linear(2 * b, o.num_experts));  // PyTorch default init
+  bn_init(data_bn, 1.0);
+}
+
+torch::Tensor GateImpl::forward(torch::Tensor x) {
+  TORCH_CHECK(x.dim() == 5 && x.size(1) == opt.in_channels && x.size(4) == opt.persons,
+              "gate: expected (N, ", opt.in_channels, ", T, V, M=", opt.persons, "), got ", x.sizes());
+  const int64_t n = x.size(0), m = x.size(4);
+  auto y = apply_data_bn(data_bn, x);
+  y = l1->as<TcnGcnUnitImpl>()->forward(y);
+  y = l2->as<TcnGcnUnitImpl>()->forward(y);
+  y = y.view({n, m, y.size(1), -1}).mean(3).mean(1);
+  return torch::softmax(fc(drop_out(y)), 1);
+}
+
+MoeFuse parse_moe_fuse(const std::string& s) {
+  if (s == "logits") return MoeFuse::logits;
+  if (s == "probs") return MoeFuse::probs;
+  throw ConfigError(fmt::format("unknown MoE fuse mode '{}' (valid: logits, probs)", s));
+}
+
+MoEImpl::MoEImpl(Classifier joint, Classifier bone, Classifier motion, Gate g, MoeFuse f) : gate(std::move(g)), fuse(f) {
+  experts[0] = register_module("expert_joint", std::move(joint));
+  experts[1] = register_module("expert_bone", std::move(bone));
+  experts[2] = register_module("expert_motion", std::move(motion));
+  register_module("gate", gate);
+  set_experts_frozen(true);
+}
+
+void MoEImpl::set_experts_frozen(bool frozen) {
+  frozen_ = frozen;
+  for (auto& e : experts) {
+    for (auto& p : e->parameters()) p.set_requires_grad(!frozen);
+    e->train(frozen ? false : is_training());
+  }
+}
+
+void MoEImpl::train(bool on) {
+  torch::nn::Module::train(on);
+  if (frozen_)
+    for (auto& e : experts) e->eval();
+}
+
+MoeOutput MoEImpl::forward(const torch::Tensor& joint, const torch::Tensor& bone, const torch::Tensor& motion) {
+  auto w = gate(torch::cat({joint, bone, motion}, 1));  // (N, 3)
+  torch::Tensor outs[3];
+  const torch::Tensor* in[3] = {&joint, &bone, &motion};
+  for (int k = 0; k < 3; ++k) {
+    if (frozen_) {
+      torch::NoGradGuard ng;
+      outs[k] = experts[k]->forward(*in[k]);
+    } else {
+      outs[k] = experts[k]->forward(*in[k]);
+    }
+  }
+  auto stacked = torch::stack({outs[0], outs[1], outs[2]}, 1);  // (N, 3, K)
+  torch::Tensor fused;
+  if (fuse == MoeFuse::logits)
+    fused = (stacked * w.unsqueeze(-1)).sum(1);
+  else
+    fused = torch::logsumexp(torch::log_softmax(stacked, -1) + torch::log(w).unsqueeze(-1), 1);  // log sum_k w_k p_k
+  return {fused, w};
+}
+
+}  // namespace ne::models

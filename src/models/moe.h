@@ -1,0 +1,64 @@
+#pragma once
+// CM-MoE (NoiseEraSAR final/model/ctrgcn.py `Gate`, `Model_moe`): three experts (joint, bone,
+// motion classifiers) fused by a gate that sees the concatenated 9-channel input.
+#include <torch/torch.h>
+
+#include <string>
+
+#include "common/skeleton_layout.h"
+#include "models/classifier.h"
+
+namespace ne::models {
+
+struct GateOptions {
+  int64_t in_channels = 9;  // joint | bone | motion, 3 channels each
+  int64_t num_joints = 25;
+  int64_t persons = 2;
+  int64_t base_channels = 64;  // units 9 -> base, base -> 2*base (stride 2)
+  int64_t num_experts = 3;
+  double dropout = 0.1;
+};
+
+// data_bn (M*9*V) -> TCN-GCN unit 9->64 (no unit residual) -> unit 64->128 stride 2 -> mean over
+// T*V and persons -> dropout -> linear -> softmax. NTU-25/M 2: 93,247 parameters.
+// State-dict names: data_bn.*, l1.*, l2.*, fc.* (same unit layout as CTR-GCN).
+struct GateImpl : torch::nn::Module {
+  GateImpl(const GateOptions& o, const SkeletonLayout& layout);
+  torch::Tensor forward(torch::Tensor x);  // (N, 9, T, V, M) -> weights (N, E), rows sum to 1
+  GateOptions opt;
+  torch::nn::BatchNorm1d data_bn{nullptr};
+  std::shared_ptr<torch::nn::Module> l1, l2;
+  torch::nn::Dropout drop_out{nullptr};
+  torch::nn::Linear fc{nullptr};
+};
+TORCH_MODULE(Gate);
+
+enum class MoeFuse { logits, probs };
+MoeFuse parse_moe_fuse(const std::string& s);  // "logits" | "probs", ConfigError otherwise
+
+struct MoeOutput {
+  torch::Tensor logits;   // (N, K); with fuse=probs: log of the mixture probabilities
+  torch::Tensor weights;  // (N, 3) gate weights
+};
+
+struct MoEImpl : torch::nn::Module {
+  // fuse=logits: sum_k w_k * logits_k (the reference code); fuse=probs: log(sum_k w_k softmax_k)
+  // (the paper's Eq. 2), so cross-entropy on `logits` is the mixture's NLL either way.
+  MoEImpl(Classifier joint, Classifier bone, Classifier motion, Gate gate, MoeFuse fuse = MoeFuse::logits);
+  // joint, bone, motion: (N, 3, T, V, M) each
+  MoeOutput forward(const torch::Tensor& joint, const torch::Tensor& bone, const torch::Tensor& motion);
+  // Frozen (the default): experts in eval mode with requires_grad false, kept in eval by train().
+  // Unfrozen: experts train with the gate (what the reference code does).
+  void set_experts_frozen(bool frozen);
+  bool experts_frozen() const { return frozen_; }
+  void train(bool on = true) override;
+  Classifier experts[3];
+  Gate gate{nullptr};
+  MoeFuse fuse;
+
+ private:
+  bool frozen_ = true;
+};
+TORCH_MODULE(MoE);
+
+}  // namespace ne::models
