@@ -7,6 +7,7 @@
 #include "common/error.h"
 #include "data/importers/import_common.h"
 #include "data/importers/ntu_import.h"
+#include "data/importers/ntu_npz.h"
 #include "data/importers/nw_ucla.h"
 
 namespace ne::cli {
@@ -66,10 +67,27 @@ int run_ntu(int argc, char** argv) {
   return finish(imp::import_ntu(o));
 }
 
+int run_ntu_npz(int argc, char** argv) {
+  cxxopts::Options opts("noiseerasar prepare ntu-npz", "CTR-GCN NTU npz (x_train, y_train, x_test, y_test) -> dataset");
+  opts.add_options()("npz", "the .npz file (stored or deflated members)", cxxopts::value<std::string>())(
+      "out", "dataset folder to write", cxxopts::value<std::string>())(
+      "benchmark", "benchmark name (default from the file name: _CS/_CSub xsub, _CV xview, _CSet xset)",
+      cxxopts::value<std::string>());
+  add_common(opts);
+  cxxopts::ParseResult r;
+  if (!parse(opts, argc, argv, r)) return 0;
+  imp::NpzOptions o;
+  o.npz = req(r, "npz");
+  o.out = req(r, "out");
+  if (r.count("benchmark")) o.benchmark = r["benchmark"].as<std::string>();
+  return finish(imp::import_ntu_npz(o));
+}
+
 const char* kUsage =
     "usage: noiseerasar prepare <kind> [options]   (noiseerasar prepare <kind> --help)\n"
     "kinds:\n"
     "  ntu       --raw SKELETON_DIR --stats STATISTICS_DIR --out DIR [--benchmarks xsub,xview] [--skip-bad]\n"
+    "  ntu-npz   --npz FILE --out DIR [--benchmark NAME]\n"
     "  nw-ucla   --raw ALL_SQE_DIR --out DIR\n";
 
 int run_prepare(int argc, char** argv) {
@@ -82,6 +100,7 @@ int run_prepare(int argc, char** argv) {
   std::string prog = std::string(argv[0]) + " " + kind;
   argv[1] = prog.data();
   if (kind == "ntu") return run_ntu(argc - 1, argv + 1);
+  if (kind == "ntu-npz") return run_ntu_npz(argc - 1, argv + 1);
   if (kind == "nw-ucla") return run_nw_ucla(argc - 1, argv + 1);
   throw ConfigError(fmt::format("unknown kind '{}' (valid: ntu, ntu-npz, nw-ucla, generic)", kind));
 }
