@@ -5,6 +5,7 @@
 
 #include "cli/command.h"
 #include "common/error.h"
+#include "data/importers/generic.h"
 #include "data/importers/import_common.h"
 #include "data/importers/ntu_import.h"
 #include "data/importers/ntu_npz.h"
@@ -83,12 +84,29 @@ int run_ntu_npz(int argc, char** argv) {
   return finish(imp::import_ntu_npz(o));
 }
 
+int run_generic(int argc, char** argv) {
+  cxxopts::Options opts("noiseerasar prepare generic",
+                        "JSON manifest + one CSV per sequence -> dataset (format: docs/importers.md)");
+  opts.add_options()("manifest", "manifest .json", cxxopts::value<std::string>())(
+      "out", "dataset folder to write", cxxopts::value<std::string>())(
+      "skip-bad", "log and skip unreadable sequence files instead of stopping");
+  add_common(opts);
+  cxxopts::ParseResult r;
+  if (!parse(opts, argc, argv, r)) return 0;
+  imp::GenericOptions o;
+  o.manifest = req(r, "manifest");
+  o.out = req(r, "out");
+  o.skip_bad = r.count("skip-bad") > 0;
+  return finish(imp::import_generic(o));
+}
+
 const char* kUsage =
     "usage: noiseerasar prepare <kind> [options]   (noiseerasar prepare <kind> --help)\n"
     "kinds:\n"
     "  ntu       --raw SKELETON_DIR --stats STATISTICS_DIR --out DIR [--benchmarks xsub,xview] [--skip-bad]\n"
     "  ntu-npz   --npz FILE --out DIR [--benchmark NAME]\n"
-    "  nw-ucla   --raw ALL_SQE_DIR --out DIR\n";
+    "  nw-ucla   --raw ALL_SQE_DIR --out DIR\n"
+    "  generic   --manifest FILE --out DIR\n";
 
 int run_prepare(int argc, char** argv) {
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
@@ -101,6 +119,7 @@ int run_prepare(int argc, char** argv) {
   argv[1] = prog.data();
   if (kind == "ntu") return run_ntu(argc - 1, argv + 1);
   if (kind == "ntu-npz") return run_ntu_npz(argc - 1, argv + 1);
+  if (kind == "generic") return run_generic(argc - 1, argv + 1);
   if (kind == "nw-ucla") return run_nw_ucla(argc - 1, argv + 1);
   throw ConfigError(fmt::format("unknown kind '{}' (valid: ntu, ntu-npz, nw-ucla, generic)", kind));
 }
