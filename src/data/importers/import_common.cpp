@@ -52,6 +52,26 @@ bool parse_int64(std::string_view tok, std::int64_t& out) {
   return r.ec == std::errc() && r.ptr == e;
 }
 
+bool is_number(std::string_view t) {
+  std::size_t i = 0, n = t.size();
+  if (i < n && (t[i] == '+' || t[i] == '-')) ++i;
+  std::size_t digits = 0;
+  while (i < n && t[i] >= '0' && t[i] <= '9') ++i, ++digits;
+  if (i < n && t[i] == '.') {
+    ++i;
+    while (i < n && t[i] >= '0' && t[i] <= '9') ++i, ++digits;
+  }
+  if (digits == 0) return false;
+  if (i < n && (t[i] == 'e' || t[i] == 'E')) {
+    ++i;
+    if (i < n && (t[i] == '+' || t[i] == '-')) ++i;
+    std::size_t ed = 0;
+    while (i < n && t[i] >= '0' && t[i] <= '9') ++i, ++ed;
+    if (ed == 0) return false;
+  }
+  return i == n;
+}
+
 void split_ws(std::string_view line, std::vector<std::string_view>& out) {
   out.clear();
   std::size_t i = 0, n = line.size();

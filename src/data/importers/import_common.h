@@ -29,6 +29,11 @@ void tmvc_to_ctvm(const float* tmvc, int frames, int T, int V, int M, int C, flo
 bool parse_double(std::string_view tok, double& out);
 bool parse_int64(std::string_view tok, std::int64_t& out);
 
+// True when tok is a decimal number ([+-]digits[.digits][(e|E)[+-]digits], at least one digit
+// before the exponent) — the same tokens parse_double accepts apart from inf/nan/hex forms, checked
+// without converting (for fields that are validated but not used).
+bool is_number(std::string_view tok);
+
 // Splits a line into whitespace-separated tokens (spaces, tabs; a trailing '\r' is ignored).
 void split_ws(std::string_view line, std::vector<std::string_view>& out);
 

@@ -119,8 +119,7 @@ NtuSequence parse_ntu_skeleton(std::string_view text, const std::string& name, c
       for (char ch : tok[0]) id_ok = id_ok && ch >= '0' && ch <= '9';
       if (!id_ok) in.fail(fmt::format("bad bodyID '{}'", std::string(tok[0])));
       for (std::size_t k = 1; k < tok.size(); ++k) {
-        double v;
-        if (!parse_double(tok[k], v)) in.fail(fmt::format("bad token '{}' (body info field {})", std::string(tok[k]), k + 1));
+        if (!is_number(tok[k])) in.fail(fmt::format("bad token '{}' (body info field {})", std::string(tok[k]), k + 1));
       }
       std::string id(tok[0]);
       std::int64_t J = read_count(in, tok, "the joint count");
@@ -137,11 +136,13 @@ NtuSequence parse_ntu_skeleton(std::string_view text, const std::string& name, c
         auto l = in.next("a joint line");
         split_ws(l, tok);
         if (tok.size() != 12) in.fail(fmt::format("joint line has {} tokens, expected 12", tok.size()));
-        double v[12];
-        for (int k = 0; k < 12; ++k)
-          if (!parse_double(tok[k], v[k]))
+        for (int k = 0; k < 12; ++k) {
+          double v = 0;
+          // x, y, z are converted; the other 9 fields are only checked to be numbers
+          if (k < 3 ? !parse_double(tok[k], v) : !is_number(tok[k]))
             in.fail(fmt::format("bad token '{}' (joint {}, field {})", std::string(tok[k]), j + 1, k + 1));
-        for (int c = 0; c < 3; ++c) body->joints.push_back(static_cast<float>(v[c]));
+          if (k < 3) body->joints.push_back(static_cast<float>(v));
+        }
       }
       if (body->end() >= F)
         in.fail(fmt::format("bodyID {} appears more often than there are frames", id));
