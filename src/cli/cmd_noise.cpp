@@ -7,8 +7,8 @@
 #include "common/json_util.h"
 #include "common/npy.h"
 #include "data/dataset.h"
-#include "data/descriptors.h"
 #include "noise/noise.h"
+#include "train/noise_labels.h"
 
 namespace ne::cli {
 namespace {
@@ -92,20 +92,14 @@ int run_noise(int argc, char** argv) {
   if (r.count("partners")) o.partners = read_partner_map(r["partners"].as<std::string>(), meta.num_classes);
   if (r.count("from-confusion"))
     o.partners = partners_from_scores(r["from-confusion"].as<std::string>(), ds, r["confusion-split"].as<std::string>());
-  std::vector<float> feats;
-  int D = 0;
-  if (o.type == noise::NoiseType::instance) feats = data::sequence_descriptors(sp, meta, &D);
-  auto res = noise::inject(sp.labels(), meta.num_classes, o, &feats, D);
-  auto path = data::noisy_label_path(ds.dir(), name);
-  auto report = res.to_json(o);
-  report["dataset"] = meta.name;
-  report["split"] = split;
-  report["name"] = name;
-  npy::save(path, res.labels);
-  json::write_file(path.parent_path() / (name + ".json"), report);
-  std::cout << fmt::format("wrote {} ({} noise, ratio {}, seed {}): realised rate {:.4f}\n", path.string(),
-                           noise::noise_type_name(o.type), o.ratio, o.seed, res.realised_rate);
-  if (r.count("report")) std::cout << "\n" << noise::format_report(res, meta.class_names);
+  auto report = train::write_noisy_labels(ds, o, name, split);
+  std::cout << fmt::format("wrote {} ({} noise, ratio {}, seed {}): realised rate {:.4f}\n",
+                           data::noisy_label_path(ds.dir(), name).string(), noise::noise_type_name(o.type), o.ratio,
+                           o.seed, report["realised_rate"].get<double>());
+  if (r.count("report"))
+    std::cout << "\n"
+              << noise::format_report(noise::summarise(sp.labels(), ds.noisy_labels(name, split), meta.num_classes),
+                                      meta.class_names);
   return 0;
 }
 

@@ -32,7 +32,8 @@ struct LoaderOptions {
   std::vector<Modality> modalities = {Modality::joint};  // one tensor per modality, same draws
   std::uint64_t seed = 1;
   int prefetch = 2;              // batches built ahead
-  std::vector<std::int64_t> subset;  // dataset indices to use (empty = all)
+  std::vector<std::int64_t> subset;  // dataset indices to use (empty = all; may repeat)
+  std::string feeder = "ntu";    // ntu: CTR-GCN NTU feeder; ucla: CTR-GCN NW-UCLA feeder
 };
 
 struct Batch {

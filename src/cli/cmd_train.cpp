@@ -1,0 +1,53 @@
+// noiseerasar train: one network (ce, sop) or a co-teaching pair (coteach) on one modality.
+#include <torch/torch.h>
+
+#include <iostream>
+
+#include "cli/command.h"
+#include "cli/train_flags.h"
+#include "common/error.h"
+#include "data/dataset.h"
+#include "train/loop.h"
+#include "train/noise_labels.h"
+
+namespace ne::cli {
+namespace {
+
+int run_train(int argc, char** argv) {
+  cxxopts::Options opts(argv[0], "Train a backbone on one modality with a noisy-label method (ce | coteach | sop)");
+  add_train_flags(opts);
+  add_common(opts);
+  cxxopts::ParseResult r;
+  if (!parse(opts, argc, argv, r)) return 0;
+  auto cfg = train_config_from_flags(r);
+  if (r.count("noise")) {
+    noise::NoiseOptions o;
+    o.type = noise::parse_noise_type(r["noise-type"].as<std::string>());
+    o.ratio = r["noise"].as<double>();
+    o.seed = r["noise-seed"].as<std::uint64_t>();
+    data::Dataset ds(cfg.dataset);
+    cfg.labels = train::ensure_noisy_labels(ds, o);
+  }
+  if (!r.count("name") && cfg.name == "train")
+    cfg.name = fmt::format("{}-{}-{}{}", cfg.method.name, cfg.model.backbone, cfg.modality,
+                           cfg.labels.empty() ? "-clean" : "-" + cfg.labels);
+  if (r.count("dump-config")) {
+    std::cout << cfg.to_json().dump(2) << std::endl;
+    return 0;
+  }
+  train::RunOptions ro;
+  ro.resume = r.count("resume") > 0;
+  ro.overwrite = r.count("overwrite") > 0;
+  auto out = train::run_training(cfg, ro);
+  if (out.interrupted) return 130;
+  std::cout << fmt::format("{}: test top-1 {:.2f}% top-5 {:.2f}% (best-val epoch), last epoch {:.2f}%; run dir {}\n",
+                           cfg.name, 100 * out.result["best_val"]["top1"].get<double>(),
+                           100 * out.result["best_val"]["top5"].get<double>(),
+                           100 * out.result["last"]["top1"].get<double>(), out.run_dir.string());
+  return 0;
+}
+
+NE_COMMAND("train", "train a network (ce, coteach, sop) on one modality", run_train);
+
+}  // namespace
+}  // namespace ne::cli

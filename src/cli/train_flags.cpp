@@ -1,0 +1,103 @@
+#include "cli/train_flags.h"
+
+#include <filesystem>
+
+#include "common/error.h"
+#include "common/json_util.h"
+#include "common/log.h"
+#include "data/synth.h"
+
+namespace ne::cli {
+
+void add_train_flags(cxxopts::Options& opts) {
+  opts.add_options("training")("config", "JSON config file (configs/*.json)", cxxopts::value<std::string>())(
+      "set", "override a config key, e.g. --set optim.lr=0.05 (repeatable)", cxxopts::value<std::vector<std::string>>())(
+      "dataset", "dataset folder (default: the built-in synthetic dataset in data/synth)", cxxopts::value<std::string>())(
+      "labels", "noisy label file name (labels/NAME.npy); empty = clean labels", cxxopts::value<std::string>())(
+      "noise", "make and use symmetric noisy labels with this ratio", cxxopts::value<double>())(
+      "noise-type", "type for --noise: symmetric | asymmetric | instance", cxxopts::value<std::string>()->default_value("symmetric"))(
+      "noise-seed", "seed for --noise", cxxopts::value<std::uint64_t>()->default_value("1"))(
+      "modality", "joint | bone | motion | bone_motion", cxxopts::value<std::string>())(
+      "method", "ce | coteach | sop", cxxopts::value<std::string>())(
+      "backbone", "ctrgcn | stgcn | hdgcn", cxxopts::value<std::string>())(
+      "base-channels", "network width (64 = the paper's)", cxxopts::value<int>())(
+      "epochs", "epochs", cxxopts::value<int>())("batch-size", "training batch size", cxxopts::value<int>())(
+      "lr", "base learning rate", cxxopts::value<double>())(
+      "optimizer", "sgd | adam", cxxopts::value<std::string>())(
+      "window", "frames per sample after crop + resize", cxxopts::value<int>())(
+      "forget-rate", "co-teaching tau (default: the label file's noise ratio)", cxxopts::value<double>())(
+      "val-fraction", "validation hold-out of the training data", cxxopts::value<double>())(
+      "seed", "random seed", cxxopts::value<std::uint64_t>())(
+      "device", "cpu | cuda | cuda:N", cxxopts::value<std::string>())(
+      "name", "run name (run directory OUT/NAME)", cxxopts::value<std::string>())(
+      "out", "runs directory", cxxopts::value<std::string>())(
+      "report-test-best", "also evaluate the test set every epoch and report its best epoch (peeking; paper comparison)")(
+      "checkpoint-every", "also checkpoint every N steps inside an epoch", cxxopts::value<int>())(
+      "resume", "continue the run from its last checkpoint")("overwrite", "start the run over")(
+      "dump-config", "print the resolved config and exit");
+}
+
+void apply_set(train::TrainConfig& cfg, const std::string& kv) {
+  auto eq = kv.find('=');
+  NE_CHECK(eq != std::string::npos && eq > 0, ConfigError, "--set expects key=value, got '{}'", kv);
+  const std::string key = kv.substr(0, eq), val = kv.substr(eq + 1);
+  auto v = nlohmann::json::parse(val, nullptr, false);
+  if (v.is_discarded()) v = val;
+  nlohmann::json patch = nlohmann::json::object();
+  nlohmann::json* cur = &patch;
+  std::size_t start = 0;
+  for (;;) {
+    auto dot = key.find('.', start);
+    std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (dot == std::string::npos) {
+      (*cur)[part] = v;
+      break;
+    }
+    cur = &(*cur)[part];
+    start = dot + 1;
+  }
+  cfg.merge_json(patch, "--set " + kv);
+}
+
+std::string default_dataset() {
+  const std::string dir = "data/synth";
+  if (!std::filesystem::exists(std::filesystem::path(dir) / "meta.json")) {
+    NE_LOG_INFO("[synth] no dataset given: generating the built-in synthetic dataset in {}", dir);
+    data::write_synth_dataset(data::SynthOptions{}, dir);
+  }
+  return dir;
+}
+
+train::TrainConfig train_config_from_flags(const cxxopts::ParseResult& r, train::TrainConfig cfg) {
+  if (r.count("config")) {
+    const auto path = r["config"].as<std::string>();
+    auto j = json::read_file(path);
+    cfg.merge_json(j, path);
+  }
+  if (r.count("set"))
+    for (const auto& kv : r["set"].as<std::vector<std::string>>()) apply_set(cfg, kv);
+  if (r.count("dataset")) cfg.dataset = r["dataset"].as<std::string>();
+  if (r.count("labels")) cfg.labels = r["labels"].as<std::string>();
+  if (r.count("modality")) cfg.modality = r["modality"].as<std::string>();
+  if (r.count("method")) cfg.method.name = r["method"].as<std::string>();
+  if (r.count("backbone")) cfg.model.backbone = r["backbone"].as<std::string>();
+  if (r.count("base-channels")) cfg.model.base_channels = r["base-channels"].as<int>();
+  if (r.count("epochs")) cfg.epochs = r["epochs"].as<int>();
+  if (r.count("batch-size")) cfg.batch_size = r["batch-size"].as<int>();
+  if (r.count("lr")) cfg.optim.lr = r["lr"].as<double>();
+  if (r.count("optimizer")) cfg.optim.name = r["optimizer"].as<std::string>();
+  if (r.count("window")) cfg.data.window = r["window"].as<int>();
+  if (r.count("forget-rate")) cfg.method.forget_rate = r["forget-rate"].as<double>();
+  if (r.count("val-fraction")) cfg.val_fraction = r["val-fraction"].as<double>();
+  if (r.count("seed")) cfg.seed = r["seed"].as<std::uint64_t>();
+  if (r.count("device")) cfg.device = r["device"].as<std::string>();
+  if (r.count("name")) cfg.name = r["name"].as<std::string>();
+  if (r.count("out")) cfg.out = r["out"].as<std::string>();
+  if (r.count("report-test-best")) cfg.report_test_best = true;
+  if (r.count("checkpoint-every")) cfg.checkpoint_every_steps = r["checkpoint-every"].as<int>();
+  if (r.count("threads")) cfg.threads = r["threads"].as<int>();
+  if (cfg.dataset.empty()) cfg.dataset = default_dataset();
+  return cfg;
+}
+
+}  // namespace ne::cli

@@ -1,0 +1,32 @@
+#include <torch/torch.h>
+
+#include "train/method.h"
+
+#include "train/config.h"
+
+namespace ne::train {
+
+torch::Tensor per_sample_ce(const torch::Tensor& logits, const torch::Tensor& y) {
+  return torch::nn::functional::cross_entropy(logits, y,
+                                              torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kNone));
+}
+
+std::unique_ptr<torch::optim::Optimizer> make_optimizer(const std::vector<torch::Tensor>& params, const OptimConfig& o) {
+  if (o.name == "adam")
+    return std::make_unique<torch::optim::Adam>(
+        params, torch::optim::AdamOptions(o.lr).betas({o.beta1, o.beta2}).weight_decay(o.weight_decay));
+  return std::make_unique<torch::optim::SGD>(
+      params, torch::optim::SGDOptions(o.lr).momentum(o.momentum).nesterov(o.nesterov).weight_decay(o.weight_decay));
+}
+
+void set_optimizer_lr(torch::optim::Optimizer& opt, double lr, double beta1) {
+  for (auto& g : opt.param_groups()) {
+    g.options().set_lr(lr);
+    if (auto* a = dynamic_cast<torch::optim::AdamOptions*>(&g.options())) {
+      auto b = a->betas();
+      a->betas({beta1, std::get<1>(b)});
+    }
+  }
+}
+
+}  // namespace ne::train

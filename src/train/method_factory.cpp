@@ -1,0 +1,37 @@
+#include <torch/torch.h>
+
+#include "train/method_factory.h"
+
+#include "common/error.h"
+#include "common/log.h"
+#include "train/loop.h"
+#include "train/methods/classifier_method.h"
+
+namespace ne::train {
+
+models::ModelSpec model_spec(const TrainConfig& cfg, const data::DatasetMeta& meta, int in_channels) {
+  models::ModelSpec s;
+  s.backbone = cfg.model.backbone;
+  s.in_channels = in_channels;
+  s.num_classes = meta.num_classes;
+  s.persons = meta.persons;
+  s.base_channels = cfg.model.base_channels;
+  s.dropout = cfg.model.dropout;
+  s.layout = meta.layout;
+  s.hdgcn_com = cfg.model.hdgcn_com;
+  s.validate();
+  return s;
+}
+
+std::unique_ptr<Method> make_method(const TrainConfig& cfg, const data::Dataset& ds, torch::Device device) {
+  auto spec = model_spec(cfg, ds.meta(), ds.meta().channels);
+  if (cfg.method.name == "ce") return std::make_unique<CeMethod>(spec, cfg, device);
+  if (cfg.method.name == "coteach") {
+    double tau = cfg.method.forget_rate >= 0 ? cfg.method.forget_rate : label_noise_ratio(ds, cfg.labels);
+    NE_LOG_INFO("[coteach] forget rate tau = {:.3f}{}", tau, cfg.method.forget_rate >= 0 ? "" : " (the label file's noise ratio)");
+    return std::make_unique<CoTeachMethod>(spec, cfg, tau, device);
+  }
+  throw ConfigError(fmt::format("method '{}' is not available (valid: ce, coteach)", cfg.method.name));
+}
+
+}  // namespace ne::train
