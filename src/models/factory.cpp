@@ -8,6 +8,7 @@
 #include "common/json_util.h"
 #include "models/ctrgcn.h"
 #include "models/hdgcn.h"
+#include "models/macs.h"
 #include "models/stgcn.h"
 
 namespace ne::models {
@@ -92,6 +93,18 @@ int64_t count_parameters(const torch::nn::Module& m) {
   for (const auto& p : m.parameters())
     if (seen.insert(p.unsafeGetTensorImpl()).second) n += p.numel();
   return n;
+}
+
+int64_t macs_per_sample(ClassifierImpl& m, const ModelSpec& spec, int64_t frames) {
+  const bool was_training = m.is_training();
+  m.eval();
+  MacCount count;
+  {
+    torch::InferenceMode guard;
+    m.forward(torch::zeros({1, spec.in_channels, frames, spec.layout.num_joints, spec.persons}));
+  }
+  m.train(was_training);
+  return count.total;
 }
 
 }  // namespace ne::models

@@ -30,5 +30,8 @@ const std::vector<std::string>& backbone_names();
 Classifier make_classifier(const ModelSpec& spec);
 // Number of trainable parameters (shared tensors counted once).
 int64_t count_parameters(const torch::nn::Module& m);
+// Multiply-accumulates of one sample's forward pass (N=1, T frames, spec.persons persons), counted
+// analytically from the layer shapes in the reference evaluation form (convs, linear, graph products).
+int64_t macs_per_sample(ClassifierImpl& m, const ModelSpec& spec, int64_t frames);
 
 }  // namespace ne::models

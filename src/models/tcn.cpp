@@ -4,6 +4,7 @@
 
 #include "common/error.h"
 #include "models/init.h"
+#include "models/macs.h"
 
 namespace ne::models {
 
@@ -96,6 +97,10 @@ torch::Tensor MsTcnImpl::forward(torch::Tensor x) {
     }
   }
   auto y = torch::conv2d(x, torch::cat(ws), torch::cat(bs));
+  {
+    const int64_t n = x.size(0), t = x.size(2), v = x.size(3), to = (t - 1) / stride + 1;
+    add_macs(n * v * (3 * bc * channels * t + bc * channels * to + 2 * bc * bc * 5 * to));
+  }
   std::vector<torch::Tensor> outs(4);
   for (size_t i = 0; i < 3; ++i) {
     auto* seq = branches[i]->as<torch::nn::SequentialImpl>();

@@ -1,0 +1,86 @@
+#include <catch2/catch.hpp>
+#include <torch/torch.h>
+
+#include "common/error.h"
+#include "common/npy.h"
+#include "models/checkpoint_io.h"
+#include "models/factory.h"
+#include "models/state_dict.h"
+#include "models/torch_zip.h"
+#include "test_util.h"
+
+using namespace ne;
+using namespace ne::models;
+
+TEST_CASE("reads a torch.save zip written by Python's pickler (views, offsets, int64 scalar)", "[unit][torchzip]") {
+  auto sd = read_torch_state_dict(std::string(NE_TEST_DATA) + "/models/pickle_fixture.pt");
+  REQUIRE(sd.size() == 4);
+  CHECK(sd[0].first == "module.a");
+  CHECK(torch::equal(sd[0].second, torch::arange(6, torch::kFloat32).view({2, 3})));
+  CHECK(torch::equal(sd[1].second, torch::arange(6, torch::kFloat32).view({2, 3}).t()));
+  CHECK(torch::equal(sd[2].second, torch::tensor({4.0f, 5.0f})));
+  CHECK(sd[3].second.dim() == 0);
+  CHECK(sd[3].second.scalar_type() == torch::kLong);
+  CHECK(sd[3].second.item<int64_t>() == 7);
+}
+
+TEST_CASE("export then import reproduces every tensor and the logits", "[unit][torchzip]") {
+  test::TempDir dir("ne-tz");
+  ModelSpec s;
+  s.backbone = GENERATE(as<std::string>{}, "ctrgcn", "hdgcn");
+  s.base_channels = 8;
+  torch::manual_seed(9);
+  auto m = make_classifier(s);
+  auto sd = classifier_state_dict(*m);
+  write_torch_state_dict(dir / "w.pt", sd);
+  auto back = read_torch_state_dict(dir / "w.pt");
+  REQUIRE(back.size() == sd.size());
+  for (size_t i = 0; i < sd.size(); ++i) {
+    REQUIRE(back[i].first == sd[i].first);
+    REQUIRE(torch::equal(back[i].second, sd[i].second));
+  }
+  torch::manual_seed(10);
+  auto m2 = make_classifier(s);
+  load_classifier_state(*m2, back, "w.pt");
+  m->eval();
+  m2->eval();
+  torch::NoGradGuard ng;
+  auto x = torch::randn({2, 3, 16, 25, 2});
+  REQUIRE(torch::equal(m->forward(x), m2->forward(x)));
+}
+
+TEST_CASE("CLI: import-weights rejects a mismatched file naming the keys; export/import/predict/info work",
+          "[smoke][cli][torchzip]") {
+  test::TempDir dir("ne-cli");
+  auto bad = test::run_cli("import-weights --backbone ctrgcn --from " + std::string(NE_TEST_DATA) +
+                           "/models/pickle_fixture.pt --out " + (dir / "x.ckpt").string());
+  CHECK(bad.code == 1);
+  CHECK(bad.output.find("unexpected keys: a, b, c, n") != std::string::npos);
+  CHECK(bad.output.find("missing keys: data_bn.weight") != std::string::npos);
+
+  ModelSpec s;
+  s.base_channels = 8;
+  s.num_classes = 4;
+  auto m = make_classifier(s);
+  save_classifier(dir / "m.ckpt", s, *m);
+  auto ex = test::run_cli("export-weights --ckpt " + (dir / "m.ckpt").string() + " --out " + (dir / "m.pt").string());
+  REQUIRE(ex.code == 0);
+  auto im = test::run_cli("import-weights --backbone ctrgcn --classes 4 --width 8 --from " + (dir / "m.pt").string() +
+                          " --out " + (dir / "m2.ckpt").string());
+  REQUIRE(im.code == 0);
+  auto x = torch::randn({3, 3, 16, 25, 2});
+  npy::save<float>(dir / "x.npy", {3, 3, 16, 25, 2}, x.data_ptr<float>());
+  auto pr = test::run_cli("predict --ckpt " + (dir / "m2.ckpt").string() + " --input " + (dir / "x.npy").string() +
+                          " --out " + (dir / "y.npy").string() + " --probs");
+  REQUIRE(pr.code == 0);
+  std::vector<int64_t> shape;
+  auto y = npy::load<float>(dir / "y.npy", &shape);
+  REQUIRE(shape == std::vector<int64_t>{3, 4});
+  m->eval();
+  torch::NoGradGuard ng;
+  auto expect = torch::softmax(m->forward(x), 1);
+  REQUIRE(torch::allclose(torch::from_blob(y.data(), {3, 4}), expect, 1e-5, 1e-6));
+  auto info = test::run_cli("info --backbone ctrgcn --classes 120");
+  REQUIRE(info.code == 0);
+  CHECK(info.output.find("parameters: 1462092") != std::string::npos);
+}
