@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "cli/command.h"
+#include "common/allocator.h"
 #include "common/error.h"
 
 namespace {
@@ -24,6 +25,7 @@ int main(int argc, char** argv) {
     return argc < 2 ? 2 : 0;
   }
   const std::string name = argv[1];
+  if (name != "bench") ne::tune_allocator();  // bench sets the allocator itself (--malloc)
   for (const auto& c : ne::cli::commands()) {
     if (c.name != name) continue;
     std::string prog = "noiseerasar " + name;

@@ -3,6 +3,7 @@
 #include "data/loader.h"
 
 #include "common/error.h"
+#include "data/ucla_feeder.h"
 
 namespace ne::data {
 
@@ -13,6 +14,8 @@ Loader::Loader(const Split& split, const SkeletonLayout& layout, LoaderOptions o
   NE_CHECK(opts_.p_min > 0 && opts_.p_min <= opts_.p_max && opts_.p_max <= 1.0, ConfigError,
            "crop interval must satisfy 0 < p_min <= p_max <= 1");
   NE_CHECK(!opts_.modalities.empty(), ConfigError, "loader needs at least one modality");
+  NE_CHECK(opts_.feeder == "ntu" || opts_.feeder == "ucla", ConfigError, "unknown feeder '{}' (valid: ntu, ucla)", opts_.feeder);
+  NE_CHECK(opts_.feeder != "ucla" || split.array().shape()[1] == 3, ConfigError, "the ucla feeder needs 3 channels");
   if (labels_.empty()) labels_ = split_.labels();
   NE_CHECK(static_cast<std::int64_t>(labels_.size()) == split_.size(), DataError, "{} labels for {} samples in split {}",
            labels_.size(), split_.size(), split_.name());
@@ -47,9 +50,17 @@ Batch Loader::make_batch(const std::vector<std::int64_t>& idx, Rng& rng, std::in
     y[b] = labels_[idx[b]];
     yt[b] = split_.labels()[idx[b]];
   }
-  auto plan = plan_crop(valid, opts_.augment, opts_.p_min, opts_.p_max, opts_.test_p, opts_.min_crop, rng);
-  auto joints = crop_resize(x, plan, opts_.window);
-  if (opts_.augment && opts_.random_rot && joints.size(1) == 3) joints = random_rotate(joints, opts_.rot_theta, rng);
+  torch::Tensor joints;
+  if (opts_.feeder == "ucla") {
+    joints = torch::empty({B, shape[1], opts_.window, shape[3], shape[4]}, torch::kFloat);
+    for (std::int64_t b = 0; b < B; ++b)
+      ucla_transform(x[b].data_ptr<float>(), static_cast<int>(shape[2]), static_cast<int>(shape[3]),
+                     static_cast<int>(shape[4]), valid[b], opts_.augment, opts_.window, rng, joints[b].data_ptr<float>());
+  } else {
+    auto plan = plan_crop(valid, opts_.augment, opts_.p_min, opts_.p_max, opts_.test_p, opts_.min_crop, rng);
+    joints = crop_resize(x, plan, opts_.window);
+    if (opts_.augment && opts_.random_rot && joints.size(1) == 3) joints = random_rotate(joints, opts_.rot_theta, rng);
+  }
   Batch batch;
   for (auto m : opts_.modalities) batch.x.push_back(make_modality(joints, m, layout_).contiguous());
   batch.y = torch::tensor(y, torch::kLong);

@@ -2,6 +2,7 @@
 
 #include "train/loop.h"
 
+#include <csignal>
 #include <fstream>
 
 #include "common/error.h"
@@ -254,6 +255,7 @@ TrainOutcome run_training_with(const TrainConfig& cfg, const RunOptions& ro, con
               test_split.size(), nb, cfg.epochs, cfg.device, torch::get_num_threads());
 
   const int K = meta.num_classes;
+  std::int64_t steps_this_process = 0;
   TrainOutcome outcome;
   outcome.run_dir = run_dir;
   install_interrupt_handler();
@@ -274,6 +276,7 @@ TrainOutcome run_training_with(const TrainConfig& cfg, const RunOptions& ro, con
                e + 1, b->batch_index, s.loss);
       st.acc.add(s);
       st.next_batch = b->batch_index + 1;
+      if (ro.abort_after_steps > 0 && ++steps_this_process >= ro.abort_after_steps) std::raise(SIGKILL);
       prog.update(st.acc.steps, st.acc.samples,
                   fmt::format("loss {:.3f} acc {:.3f}", st.acc.loss / st.acc.samples, double(st.acc.correct) / st.acc.samples));
       const bool periodic = cfg.checkpoint_every_steps > 0 && st.next_batch % cfg.checkpoint_every_steps == 0 && st.next_batch < nb;
@@ -294,7 +297,8 @@ TrainOutcome run_training_with(const TrainConfig& cfg, const RunOptions& ro, con
     nlohmann::json line = {{"epoch", e}, {"lr", lr.lr}, {"train_loss", st.acc.loss / std::max<std::int64_t>(1, st.acc.samples)},
                            {"train_acc", double(st.acc.correct) / std::max<std::int64_t>(1, st.acc.samples)},
                            {"samples_per_s", st.acc.samples / std::max(1e-9, st.acc.seconds)}, {"epoch_s", st.acc.seconds}};
-    for (auto& [k, v] : method->epoch_info(e).items()) line[k] = v;
+    const auto info = method->epoch_info(e);
+    for (auto it = info.begin(); it != info.end(); ++it) line[it.key()] = it.value();
     if (!st.acc.kept.empty()) {
       std::vector<double> frac, prec;
       for (std::size_t k = 0; k < st.acc.kept.size(); ++k) {

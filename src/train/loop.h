@@ -27,6 +27,7 @@ namespace ne::train {
 struct RunOptions {
   bool resume = false;     // continue from state.pt
   bool overwrite = false;  // start over in an existing run directory
+  std::int64_t abort_after_steps = 0;  // testing crash recovery: SIGKILL itself after this many steps
 };
 
 // Builds the method for a config (ce / coteach / sop) on a dataset; used by run_training.

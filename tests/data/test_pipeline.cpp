@@ -12,6 +12,7 @@
 #include "data/frames.h"
 #include "data/loader.h"
 #include "data/synth.h"
+#include "data/ucla_feeder.h"
 #include "test_util.h"
 
 using namespace ne;
@@ -212,4 +213,36 @@ TEST_CASE("dataset reader rejects wrong shapes, bad labels and NaN with the file
   // missing meta.json
   std::filesystem::remove(dir / "meta.json");
   REQUIRE_THROWS_WITH(Dataset(dir), Catch::Contains("no meta.json"));
+}
+
+TEST_CASE("NW-UCLA feeder: test frames = trunc(linspace), per-axis min-max to [-1, 1]", "[unit][ucla]") {
+  const int T = 10, V = 20, M = 1, L = 7, W = 52;
+  std::vector<float> src(3 * T * V * M, 0.f);
+  for (int c = 0; c < 3; ++c)
+    for (int t = 0; t < L; ++t)
+      for (int v = 0; v < V; ++v) src[(c * T + t) * V + v] = static_cast<float>(t * 100 + v + c * 7);
+  std::vector<float> dst(3 * W * V * M);
+  Rng rng(1);
+  ucla_transform(src.data(), T, V, M, L, false, W, rng, dst.data());
+  // x of joint 0 is affine in t: normalised value = 2 * (100 t) / (100 * 6 + 19) - 1 at frame t
+  auto frame_of = [&](int k) {
+    double x = dst[(0 * W + k) * V + 0];
+    return (x + 1) / 2 * (600 + 19) / 100.0;
+  };
+  for (int k = 0; k < W; ++k) {
+    const int want = k == W - 1 ? L - 1 : static_cast<int>(k * (L - 1) / 51.0);
+    REQUIRE(frame_of(k) == Approx(want).margin(1e-4));
+  }
+  float lo = 1e9f, hi = -1e9f;
+  for (int k = 0; k < W; ++k)
+    for (int v = 0; v < V; ++v) lo = std::min(lo, dst[(1 * W + k) * V + v]), hi = std::max(hi, dst[(1 * W + k) * V + v]);
+  REQUIRE(lo == Approx(-1.f));
+  REQUIRE(hi == Approx(1.f));
+  // training: frames in temporal order, every value inside [-1, 1]; deterministic for a seed
+  std::vector<float> a(dst.size()), b(dst.size());
+  Rng r1(5), r2(5);
+  ucla_transform(src.data(), T, V, M, L, true, W, r1, a.data());
+  ucla_transform(src.data(), T, V, M, L, true, W, r2, b.data());
+  REQUIRE(a == b);
+  for (float x : a) REQUIRE(std::abs(x) <= 1.0f + 1e-5f);
 }

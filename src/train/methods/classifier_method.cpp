@@ -85,6 +85,15 @@ torch::Tensor small_loss_indices(const torch::Tensor& losses, double forget_rate
   return order.narrow(0, 0, std::max<std::int64_t>(keep, 1));
 }
 
+CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2, double forget_rate) {
+  CoTeachLosses r;
+  r.keep1 = small_loss_indices(ce1, forget_rate);
+  r.keep2 = small_loss_indices(ce2, forget_rate);
+  r.loss1 = ce1.index_select(0, r.keep2).mean();
+  r.loss2 = ce2.index_select(0, r.keep1).mean();
+  return r;
+}
+
 CoTeachMethod::CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, double tau, torch::Device d)
     : ClassifierMethod(spec, cfg, 2, d), tau_(tau), num_gradual_(cfg.method.num_gradual), exponent_(cfg.method.exponent) {}
 
@@ -95,10 +104,7 @@ StepStats CoTeachMethod::train_step(const data::Batch& b, int epoch) {
   auto l1 = nets_[0]->forward(x), l2 = nets_[1]->forward(x);
   auto ce1 = per_sample_ce(l1, y), ce2 = per_sample_ce(l2, y);
   const double forget = forget_rate_at(tau_, num_gradual_, exponent_, epoch);
-  auto keep1 = small_loss_indices(ce1, forget), keep2 = small_loss_indices(ce2, forget);
-  // each network learns from the samples its peer considers clean (plain mean CE)
-  auto loss1 = ce1.index_select(0, keep2).mean();
-  auto loss2 = ce2.index_select(0, keep1).mean();
+  auto [loss1, loss2, keep1, keep2] = coteach_losses(ce1, ce2, forget);
   opts_[0]->zero_grad();
   opts_[1]->zero_grad();
   (loss1 + loss2).backward();

@@ -43,6 +43,13 @@ class CeMethod : public ClassifierMethod {
 // (int() as in the reference), ascending by loss.
 torch::Tensor small_loss_indices(const torch::Tensor& losses, double forget_rate);
 
+// One co-teaching exchange: each network keeps its small-loss samples, and each network's loss is
+// the plain mean CE over the samples its PEER kept.
+struct CoTeachLosses {
+  torch::Tensor loss1, loss2, keep1, keep2;
+};
+CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2, double forget_rate);
+
 class CoTeachMethod : public ClassifierMethod {
  public:
   CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, double tau, torch::Device d);

@@ -1,0 +1,71 @@
+// noiseerasar eval --ckpt CKPT --dataset DIR [--modality M] [--split test] [--out DIR]
+#include <torch/torch.h>
+
+#include <iostream>
+
+#include "cli/command.h"
+#include "cli/train_flags.h"
+#include "common/error.h"
+#include "common/fs.h"
+#include "common/json_util.h"
+#include "data/dataset.h"
+#include "models/checkpoint_io.h"
+#include "train/evaluator.h"
+#include "train/loop.h"
+#include "train/methods/moe_method.h"
+
+namespace ne::cli {
+namespace {
+
+int run_eval(int argc, char** argv) {
+  cxxopts::Options opts(argv[0], "Evaluate a classifier or CM-MoE checkpoint: top-1/top-5, per-class accuracy, "
+                                 "confusion matrix, scores");
+  opts.add_options("eval")("ckpt", "checkpoint (classifier .pt, or a run's moe expert.pt with --moe)", cxxopts::value<std::string>())(
+      "moe", "the checkpoint is a CM-MoE")("split", "split", cxxopts::value<std::string>()->default_value("test"))(
+      "eval-out", "write scores.npy, confusion.csv and metrics.json here", cxxopts::value<std::string>());
+  add_train_flags(opts);
+  add_common(opts);
+  cxxopts::ParseResult r;
+  if (!parse(opts, argc, argv, r)) return 0;
+  NE_CHECK(r.count("ckpt"), ConfigError, "--ckpt is required");
+  auto cfg = train_config_from_flags(r);
+  data::Dataset ds(cfg.dataset);
+  const auto device = train::parse_device(cfg.device);
+  const auto& sp = ds.split(r["split"].as<std::string>());
+  const int K = ds.meta().num_classes;
+  train::EvalResult res;
+  if (r.count("moe")) {
+    auto moe = train::load_moe(r["ckpt"].as<std::string>(), device);
+    data::Loader l(sp, ds.meta().layout,
+                   train::loader_options(cfg, false, {data::Modality::joint, data::Modality::bone, data::Modality::motion}));
+    res = train::evaluate(l, [&](const data::Batch& b) {
+      return moe->forward(b.x[0].to(device), b.x[1].to(device), b.x[2].to(device)).logits;
+    }, K, true);
+  } else {
+    auto [spec, net] = models::load_classifier(r["ckpt"].as<std::string>(), device);
+    NE_CHECK(spec.num_classes == K, ConfigError, "{} has {} classes, the dataset {}", r["ckpt"].as<std::string>(),
+             spec.num_classes, K);
+    net->train(false);
+    data::Loader l(sp, ds.meta().layout, train::loader_options(cfg, false, {data::parse_modality(cfg.modality)}));
+    res = train::evaluate(l, [&](const data::Batch& b) { return net->forward(b.x[0].to(device)); }, K, true);
+  }
+  std::cout << fmt::format("{} on {} ({} samples): top-1 {:.2f}%  top-5 {:.2f}%\n", r["ckpt"].as<std::string>(),
+                           sp.name(), sp.size(), 100 * res.top1, 100 * res.top5);
+  for (int c = 0; c < K; ++c)
+    std::cout << fmt::format("  class {:>3} {:<28} {:6.2f}%\n", c,
+                             c < static_cast<int>(ds.meta().class_names.size()) ? ds.meta().class_names[c] : "",
+                             100 * res.per_class[c]);
+  if (r.count("eval-out")) {
+    std::filesystem::path out = r["eval-out"].as<std::string>();
+    fs::ensure_dir(out);
+    train::write_scores(out / "scores.npy", res.scores);
+    train::write_confusion_csv(out / "confusion.csv", res, ds.meta().class_names);
+    json::write_file(out / "metrics.json", res.to_json());
+  }
+  return 0;
+}
+
+NE_COMMAND("eval", "evaluate a checkpoint on a split (scores, per-class accuracy, confusion)", run_eval);
+
+}  // namespace
+}  // namespace ne::cli

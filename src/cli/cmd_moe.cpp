@@ -1,0 +1,56 @@
+// noiseerasar moe: CM-MoE fine-tuning of a gate over three experts on the clean set.
+#include <torch/torch.h>
+
+#include <iostream>
+
+#include "cli/command.h"
+#include "cli/train_flags.h"
+#include "common/error.h"
+#include "common/npy.h"
+#include "train/moe_stage.h"
+
+namespace ne::cli {
+namespace {
+
+int run_moe(int argc, char** argv) {
+  cxxopts::Options opts(argv[0], "Train the CM-MoE gate over the joint/bone/motion experts on the clean set "
+                                 "(defaults: SGD Nesterov lr 0.01, wd 5e-4, 10 epochs, batch 32)");
+  opts.add_options("moe")("joint", "joint expert", cxxopts::value<std::string>())(
+      "bone", "bone expert", cxxopts::value<std::string>())("motion", "motion expert", cxxopts::value<std::string>())(
+      "clean", "clean_indices.npy from `select` (default: all training samples)", cxxopts::value<std::string>())(
+      "finetune-experts", "train the experts with the gate (the reference code)")(
+      "cache-experts", "frozen experts: compute their logits once on the un-augmented clean set")(
+      "fuse", "logits (reference code) | probs (paper Eq. 2)", cxxopts::value<std::string>()->default_value("logits"))(
+      "gate-width", "gate base channels", cxxopts::value<int>()->default_value("64"));
+  add_train_flags(opts);
+  add_common(opts);
+  cxxopts::ParseResult r;
+  if (!parse(opts, argc, argv, r)) return 0;
+  auto cfg = train_config_from_flags(r, train::moe_defaults(train::TrainConfig{}));
+  if (!r.count("name") && cfg.name == "train") cfg.name = "moe";
+  train::MoeConfig mc;
+  NE_CHECK(r.count("joint") && r.count("bone") && r.count("motion"), ConfigError, "--joint, --bone and --motion are required");
+  mc.joint = r["joint"].as<std::string>();
+  mc.bone = r["bone"].as<std::string>();
+  mc.motion = r["motion"].as<std::string>();
+  mc.finetune_experts = r.count("finetune-experts") > 0;
+  mc.cache_experts = r.count("cache-experts") > 0;
+  mc.fuse = r["fuse"].as<std::string>();
+  mc.gate_base_channels = r["gate-width"].as<int>();
+  std::vector<std::int64_t> clean;
+  if (r.count("clean")) clean = npy::load<std::int64_t>(r["clean"].as<std::string>());
+  train::RunOptions ro;
+  ro.resume = r.count("resume") > 0;
+  ro.overwrite = r.count("overwrite") > 0;
+  auto out = train::run_moe(cfg, mc, clean, ro);
+  if (out.interrupted) return 130;
+  std::cout << fmt::format("CM-MoE: test top-1 {:.2f}% (best-val), last {:.2f}%; run dir {}\n",
+                           100 * out.result["best_val"]["top1"].get<double>(),
+                           100 * out.result["last"]["top1"].get<double>(), out.run_dir.string());
+  return 0;
+}
+
+NE_COMMAND("moe", "train the Cross-Modal Mixture-of-Experts gate on the clean set", run_moe);
+
+}  // namespace
+}  // namespace ne::cli

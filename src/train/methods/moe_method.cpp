@@ -1,0 +1,183 @@
+#include <torch/torch.h>
+
+#include "train/methods/moe_method.h"
+
+#include "common/error.h"
+#include "common/log.h"
+#include "models/checkpoint_io.h"
+
+namespace ne::train {
+namespace {
+constexpr int kMoeFormat = 1;
+}
+
+MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const SkeletonLayout& layout, int persons,
+                     torch::Device d)
+    : mc_(mc), device_(d) {
+  models::Classifier ex[3];
+  const std::filesystem::path paths[3] = {mc.joint, mc.bone, mc.motion};
+  for (int k = 0; k < 3; ++k) ex[k] = models::load_classifier(paths[k], d).second;
+  models::GateOptions go;
+  go.num_joints = layout.num_joints;
+  go.persons = persons;
+  go.base_channels = mc.gate_base_channels;
+  go.dropout = mc.gate_dropout;
+  torch::manual_seed(cfg.seed + 7);
+  moe_ = models::MoE(ex[0], ex[1], ex[2], models::Gate(go, layout), models::parse_moe_fuse(mc.fuse));
+  moe_->set_experts_frozen(!mc.finetune_experts);
+  moe_->to(d);
+  std::vector<torch::Tensor> params;
+  for (auto& p : moe_->parameters())
+    if (p.requires_grad()) params.push_back(p);
+  opt_ = make_optimizer(params, cfg.optim);
+  NE_CHECK(!(mc.cache_experts && mc.finetune_experts), ConfigError, "--cache-experts needs frozen experts");
+}
+
+void MoeMethod::build_cache(data::Loader& loader) {
+  torch::NoGradGuard ng;
+  moe_->train(false);
+  loader.start_epoch(0);
+  while (auto b = loader.next()) {
+    auto lj = moe_->experts[0]->forward(b->x[0].to(device_));
+    auto lb = moe_->experts[1]->forward(b->x[1].to(device_));
+    auto lm = moe_->experts[2]->forward(b->x[2].to(device_));
+    auto all = torch::stack({lj, lb, lm}, 1).to(torch::kCPU);
+    for (std::int64_t i = 0; i < b->index.size(0); ++i) cache_[b->index[i].item<std::int64_t>()] = all[i];
+  }
+  NE_LOG_INFO("[moe] cached expert logits for {} samples (experts frozen, un-augmented)", cache_.size());
+}
+
+models::MoeOutput MoeMethod::fused(const data::Batch& b, bool use_cache) {
+  if (!use_cache || cache_.empty()) return moe_->forward(b.x.at(0).to(device_), b.x.at(1).to(device_), b.x.at(2).to(device_));
+  std::vector<torch::Tensor> rows;
+  for (std::int64_t i = 0; i < b.index.size(0); ++i) rows.push_back(cache_.at(b.index[i].item<std::int64_t>()));
+  auto logits = torch::stack(rows).to(device_);  // (B, 3, K)
+  auto w = moe_->gate->forward(torch::cat({b.x[0], b.x[1], b.x[2]}, 1).to(device_));  // (B, 3)
+  models::MoeOutput out;
+  out.weights = w;
+  if (moe_->fuse == models::MoeFuse::logits)
+    out.logits = (w.unsqueeze(2) * logits).sum(1);
+  else
+    out.logits = (w.unsqueeze(2) * logits.softmax(2)).sum(1).clamp_min(1e-12).log();
+  return out;
+}
+
+torch::Tensor MoeMethod::predict(const data::Batch& b, int) { return fused(b, false).logits; }
+
+void MoeMethod::begin_epoch(int, double lr, double) {
+  set_lr(lr);
+  weight_sum_ = torch::zeros({3});
+  weight_count_ = 0;
+}
+
+void MoeMethod::set_lr(double lr) { set_optimizer_lr(*opt_, lr, 0.9); }
+
+StepStats MoeMethod::train_step(const data::Batch& b, int) {
+  auto y = b.y.to(device_);
+  auto out = fused(b, mc_.cache_experts);
+  auto loss = torch::nn::functional::cross_entropy(out.logits, y);
+  opt_->zero_grad();
+  loss.backward();
+  opt_->step();
+  weight_sum_ += out.weights.detach().sum(0).to(torch::kCPU);
+  weight_count_ += y.size(0);
+  StepStats s;
+  s.samples = y.size(0);
+  s.loss = loss.item<double>() * s.samples;
+  s.correct = out.logits.argmax(1).eq(y).sum().item<std::int64_t>();
+  return s;
+}
+
+nlohmann::json MoeMethod::epoch_info(int) const {
+  std::vector<double> w(3, 0.0);
+  if (weight_count_ > 0)
+    for (int k = 0; k < 3; ++k) w[k] = weight_sum_[k].item<double>() / weight_count_;
+  return {{"mean_gate_weight", {{"joint", w[0]}, {"bone", w[1]}, {"motion", w[2]}}}};
+}
+
+void MoeMethod::save(torch::serialize::OutputArchive& ar) {
+  torch::serialize::OutputArchive o;
+  opt_->save(o);
+  ar.write("optim0", o);
+}
+
+void MoeMethod::load(torch::serialize::InputArchive& ar) {
+  torch::serialize::InputArchive o;
+  ar.read("optim0", o);
+  opt_->load(o);
+}
+
+void MoeMethod::export_net(int, const std::filesystem::path& path) {
+  torch::serialize::OutputArchive ar;
+  nlohmann::json meta = {{"format_version", kMoeFormat},
+                         {"kind", "noiseerasar-moe"},
+                         {"fuse", mc_.fuse},
+                         {"experts_frozen", !mc_.finetune_experts},
+                         {"gate", {{"base_channels", mc_.gate_base_channels}, {"dropout", mc_.gate_dropout},
+                                   {"num_joints", moe_->gate->opt.num_joints}, {"persons", moe_->gate->opt.persons}}},
+                         {"experts", {mc_.joint.string(), mc_.bone.string(), mc_.motion.string()}}};
+  ar.write("__noiseerasar_meta__", c10::IValue(meta.dump()));
+  torch::serialize::OutputArchive m;
+  moe_->save(m);
+  ar.write("moe", m);
+  auto tmp = path;
+  tmp += ".tmp";
+  ar.save_to(tmp.string());
+  std::filesystem::rename(tmp, path);
+  // the expert specs are needed to rebuild the module: keep copies of the expert checkpoints
+  const std::filesystem::path src[3] = {mc_.joint, mc_.bone, mc_.motion};
+  const char* names[3] = {"joint", "bone", "motion"};
+  for (int k = 0; k < 3; ++k) {
+    auto dst = path.parent_path() / fmt::format("expert_{}.pt", names[k]);
+    if (!std::filesystem::exists(dst)) std::filesystem::copy_file(src[k], dst);
+  }
+}
+
+void MoeMethod::restore_net(int, const std::filesystem::path& path) {
+  torch::serialize::InputArchive ar;
+  ar.load_from(path.string());
+  torch::serialize::InputArchive m;
+  ar.read("moe", m);
+  moe_->load(m);
+  moe_->set_experts_frozen(!mc_.finetune_experts);
+}
+
+models::MoE load_moe(const std::filesystem::path& path, torch::Device device) {
+  NE_CHECK(std::filesystem::exists(path), CheckpointError, "{}: no such MoE checkpoint", path.string());
+  torch::serialize::InputArchive ar;
+  try {
+    ar.load_from(path.string());
+  } catch (const c10::Error& e) {
+    throw CheckpointError(fmt::format("{}: unreadable: {}", path.string(), e.what_without_backtrace()));
+  }
+  c10::IValue mv;
+  NE_CHECK(ar.try_read("__noiseerasar_meta__", mv) && mv.isString(), CheckpointError, "{}: not a noiseerasar MoE checkpoint",
+           path.string());
+  auto meta = nlohmann::json::parse(mv.toStringRef());
+  NE_CHECK(meta.value("kind", "") == "noiseerasar-moe" && meta.value("format_version", 0) == kMoeFormat, CheckpointError,
+           "{}: not a noiseerasar MoE checkpoint of format {}", path.string(), kMoeFormat);
+  const char* names[3] = {"joint", "bone", "motion"};
+  models::Classifier ex[3];
+  models::ModelSpec spec;
+  for (int k = 0; k < 3; ++k) {
+    auto p = path.parent_path() / fmt::format("expert_{}.pt", names[k]);
+    auto loaded = models::load_classifier(p, device);
+    spec = loaded.first;
+    ex[k] = loaded.second;
+  }
+  models::GateOptions go;
+  go.base_channels = meta["gate"]["base_channels"];
+  go.dropout = meta["gate"]["dropout"];
+  go.num_joints = meta["gate"]["num_joints"];
+  go.persons = meta["gate"]["persons"];
+  auto moe = models::MoE(ex[0], ex[1], ex[2], models::Gate(go, spec.layout), models::parse_moe_fuse(meta["fuse"]));
+  torch::serialize::InputArchive m;
+  ar.read("moe", m);
+  moe->load(m);
+  moe->set_experts_frozen(meta.value("experts_frozen", true));
+  moe->to(device);
+  moe->train(false);
+  return moe;
+}
+
+}  // namespace ne::train

@@ -1,0 +1,59 @@
+#pragma once
+// CM-MoE fine-tuning as a method of the training loop: the gate (and optionally the experts)
+// trained with cross-entropy on the fused logits, over batches that carry joint, bone and motion
+// from one augmentation draw.
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <map>
+
+#include "models/moe.h"
+#include "train/config.h"
+#include "train/method.h"
+
+namespace ne::train {
+
+struct MoeConfig {
+  std::filesystem::path joint, bone, motion;  // expert checkpoints (noiseerasar classifier .pt)
+  bool finetune_experts = false;               // the reference code trains the experts too
+  bool cache_experts = false;                  // frozen experts: logits computed once, un-augmented
+  std::string fuse = "logits";                 // logits (reference code) | probs (paper Eq. 2)
+  int gate_base_channels = 64;
+  double gate_dropout = 0.1;
+};
+
+class MoeMethod : public Method {
+ public:
+  MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const SkeletonLayout& layout, int persons, torch::Device d);
+  std::string name() const override { return "moe"; }
+  int num_nets() const override { return 1; }
+  torch::nn::Module& net_module(int) override { return *moe_; }
+  torch::Tensor predict(const data::Batch& b, int k) override;
+  void begin_epoch(int epoch, double lr, double beta1) override;
+  void set_lr(double lr) override;
+  StepStats train_step(const data::Batch& b, int epoch) override;
+  void set_train(bool train) override { moe_->train(train); }
+  void save(torch::serialize::OutputArchive& ar) override;
+  void load(torch::serialize::InputArchive& ar) override;
+  nlohmann::json epoch_info(int epoch) const override;
+  void export_net(int k, const std::filesystem::path& path) override;
+  void restore_net(int k, const std::filesystem::path& path) override;
+  // Precomputes expert logits (N x 3 x K) for the given un-augmented loader (cache_experts).
+  void build_cache(data::Loader& loader);
+  models::MoE moe() const { return moe_; }
+
+ private:
+  models::MoeOutput fused(const data::Batch& b, bool use_cache);
+  MoeConfig mc_;
+  torch::Device device_;
+  models::MoE moe_{nullptr};
+  std::unique_ptr<torch::optim::Optimizer> opt_;
+  std::map<std::int64_t, torch::Tensor> cache_;  // dataset index -> (3, K) expert logits
+  torch::Tensor weight_sum_;
+  std::int64_t weight_count_ = 0;
+};
+
+// A saved MoE (gate + experts): load for evaluation.
+models::MoE load_moe(const std::filesystem::path& path, torch::Device device);
+
+}  // namespace ne::train

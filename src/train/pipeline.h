@@ -1,0 +1,24 @@
+#pragma once
+// `noiseerasar run`: the whole NoiseEraSAR benchmark pipeline from one JSON config:
+//   dataset (synthetic if missing) -> noise -> ce baseline (joint) -> co-teaching per modality
+//   -> global selection -> CM-MoE -> ensemble -> summary.md / summary.json.
+// Stage-level resume: a finished stage (its outputs present, same config) is skipped on rerun;
+// an interrupted training stage continues from its checkpoint.
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+namespace ne::train {
+
+struct PipelineOptions {
+  std::filesystem::path config;    // configs/*.json
+  std::string out_override;        // --out
+  bool fresh = false;              // --fresh: rerun every stage
+};
+
+// Returns summary.json's content.
+nlohmann::json run_pipeline(const PipelineOptions& po);
+// Formats summary.json as the Markdown table written to summary.md.
+std::string format_summary_md(const nlohmann::json& summary);
+
+}  // namespace ne::train

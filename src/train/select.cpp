@@ -1,0 +1,123 @@
+#include <torch/torch.h>
+
+#include "train/select.h"
+
+#include <algorithm>
+#include <numeric>
+
+#include "common/error.h"
+#include "common/json_util.h"
+#include "common/log.h"
+#include "common/npy.h"
+#include "data/dataset.h"
+#include "models/checkpoint_io.h"
+#include "train/loop.h"
+#include "train/method.h"
+#include "train/progress.h"
+
+namespace ne::train {
+
+std::vector<std::int64_t> union_of_smallest(const std::vector<std::vector<float>>& losses, double keep,
+                                            std::vector<std::vector<std::int64_t>>* per_modality) {
+  NE_CHECK(!losses.empty(), Error, "selection needs at least one modality");
+  const std::size_t N = losses[0].size();
+  const auto n_keep = static_cast<std::size_t>(keep * static_cast<double>(N));
+  std::vector<char> in(N, 0);
+  for (const auto& l : losses) {
+    NE_CHECK(l.size() == N, Error, "selection: modalities scored different sample counts");
+    std::vector<std::int64_t> order(N);
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) { return l[a] < l[b]; });
+    order.resize(n_keep);
+    for (auto i : order) in[i] = 1;
+    if (per_modality) {
+      std::sort(order.begin(), order.end());
+      per_modality->push_back(order);
+    }
+  }
+  std::vector<std::int64_t> out;
+  for (std::size_t i = 0; i < N; ++i)
+    if (in[i]) out.push_back(static_cast<std::int64_t>(i));
+  return out;
+}
+
+nlohmann::json global_select(const TrainConfig& cfg, const SelectConfig& sc) {
+  NE_CHECK(sc.experts.size() == sc.modalities.size(), ConfigError, "{} experts for {} modalities", sc.experts.size(),
+           sc.modalities.size());
+  const auto device = parse_device(cfg.device);
+  data::Dataset ds(cfg.dataset);
+  const auto& split = ds.split("train");
+  const auto noisy = cfg.labels.empty() ? split.labels() : ds.noisy_labels(cfg.labels, "train");
+  const double keep = sc.keep >= 0 ? sc.keep : 1.0 - label_noise_ratio(ds, cfg.labels);
+  NE_CHECK(keep > 0 && keep <= 1, ConfigError, "keep fraction must be in (0, 1], got {}", keep);
+  std::vector<data::Modality> mods;
+  for (auto& m : sc.modalities) mods.push_back(data::parse_modality(m));
+  std::vector<models::Classifier> nets;
+  for (auto& p : sc.experts) {
+    auto net = models::load_classifier(p, device).second;
+    net->train(false);
+    nets.push_back(net);
+  }
+  auto lo = loader_options(cfg, false, mods);  // eval: no augmentation, centre crop, every sample
+  data::Loader loader(split, ds.meta().layout, lo, noisy);
+  const auto N = split.size();
+  std::vector<std::vector<float>> losses(mods.size(), std::vector<float>(N, 0.f));
+  Progress prog("[select] scoring", loader.batches_per_epoch());
+  {
+    torch::NoGradGuard ng;
+    loader.start_epoch(0);
+    std::int64_t done = 0, seen = 0;
+    while (auto b = loader.next()) {
+      auto y = b->y.to(device);
+      for (std::size_t m = 0; m < mods.size(); ++m) {
+        auto l = per_sample_ce(nets[m]->forward(b->x[m].to(device)), y).to(torch::kCPU);
+        for (std::int64_t i = 0; i < b->index.size(0); ++i) losses[m][b->index[i].item<std::int64_t>()] = l[i].item<float>();
+      }
+      seen += b->index.size(0);
+      prog.update(++done, seen, "");
+    }
+    prog.finish(fmt::format("{} samples x {} experts", seen, mods.size()));
+  }
+  std::vector<std::vector<std::int64_t>> per;
+  auto clean = union_of_smallest(losses, keep, &per);
+  const auto& truth = split.labels();
+  auto stats = [&](const std::vector<std::int64_t>& idx) {
+    std::int64_t ok = 0, total_clean = 0;
+    for (auto i : idx) ok += noisy[i] == truth[i];
+    for (std::int64_t i = 0; i < N; ++i) total_clean += noisy[i] == truth[i];
+    return nlohmann::json{{"size", idx.size()}, {"fraction", double(idx.size()) / N},
+                          {"precision", idx.empty() ? 0.0 : double(ok) / idx.size()},
+                          {"recall", total_clean ? double(ok) / total_clean : 0.0}};
+  };
+  nlohmann::json report = {{"dataset", ds.meta().name}, {"labels", cfg.labels}, {"keep", keep}, {"scored", N},
+                           {"scoring", "eval mode, no augmentation, test-time centre crop, every training sample"},
+                           {"per_modality", nlohmann::json::object()}, {"union", stats(clean)},
+                           {"noisy_label_fraction", 1.0 - [&] {
+                              std::int64_t ok = 0;
+                              for (std::int64_t i = 0; i < N; ++i) ok += noisy[i] == truth[i];
+                              return double(ok) / std::max<std::int64_t>(1, N);
+                            }()}};
+  for (std::size_t m = 0; m < mods.size(); ++m) {
+    auto s = stats(per[m]);
+    s["expert"] = sc.experts[m].string();
+    report["per_modality"][sc.modalities[m]] = s;
+  }
+  // pairwise overlaps
+  nlohmann::json overlap = nlohmann::json::object();
+  for (std::size_t a = 0; a < mods.size(); ++a)
+    for (std::size_t b = a + 1; b < mods.size(); ++b) {
+      std::vector<std::int64_t> inter;
+      std::set_intersection(per[a].begin(), per[a].end(), per[b].begin(), per[b].end(), std::back_inserter(inter));
+      overlap[sc.modalities[a] + "&" + sc.modalities[b]] = inter.size();
+    }
+  report["overlap"] = overlap;
+  fs::ensure_dir(sc.out_dir);
+  npy::save(sc.out_dir / "clean_indices.npy", clean);
+  json::write_file(sc.out_dir / "select_report.json", report);
+  NE_LOG_INFO("[select] kept {} of {} samples ({:.1f}%), precision {:.3f}, recall {:.3f} -> {}", clean.size(), N,
+              100.0 * clean.size() / N, report["union"]["precision"].get<double>(),
+              report["union"]["recall"].get<double>(), (sc.out_dir / "clean_indices.npy").string());
+  return report;
+}
+
+}  // namespace ne::train

@@ -1,0 +1,31 @@
+#pragma once
+// Global sample selection (NoiseEraSAR's GSS): each modality's expert scores EVERY training
+// sample once (eval mode, no augmentation, the deterministic test-time crop), per-sample CE
+// against the noisy label; per modality the lowest `keep` fraction is kept; the clean set is the
+// union. Writes clean_indices.npy (int64, ascending split positions) and select_report.json.
+#include <filesystem>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "train/config.h"
+
+namespace ne::train {
+
+struct SelectConfig {
+  std::vector<std::string> modalities = {"joint", "bone", "motion"};
+  std::vector<std::filesystem::path> experts;  // one checkpoint per modality
+  double keep = -1;                            // fraction per modality; < 0 = 1 - noise ratio
+  std::filesystem::path out_dir;
+};
+
+// Pure selection from losses: per row (modality) the int(keep * N) smallest (stable), union sorted.
+std::vector<std::int64_t> union_of_smallest(const std::vector<std::vector<float>>& losses, double keep,
+                                            std::vector<std::vector<std::int64_t>>* per_modality = nullptr);
+
+// Runs the experts and writes the outputs; returns the report. `cfg` supplies dataset, labels,
+// device, batch size and the data options (window, test crop).
+nlohmann::json global_select(const TrainConfig& cfg, const SelectConfig& sc);
+
+}  // namespace ne::train

@@ -1,0 +1,160 @@
+// End-to-end checks through the binary on tiny synthetic data: resume after SIGKILL gives the same
+// weights as an uninterrupted run; the whole `run` pipeline writes parseable outputs; co-teaching's
+// kept set is much cleaner than the 50%-noisy labels.
+#include <catch2/catch.hpp>
+
+#include <torch/torch.h>
+
+#include <fstream>
+
+#include "common/json_util.h"
+#include "common/npy.h"
+#include "data/dataset.h"
+#include "models/checkpoint_io.h"
+#include "train/methods/moe_method.h"
+#include "test_util.h"
+
+using namespace ne;
+
+namespace {
+const test::TempDir& workdir() {
+  static test::TempDir d("ne-e2e");
+  return d;
+}
+std::string tiny_dataset() {
+  static bool made = false;
+  auto dir = workdir() / "tiny";
+  if (!made) {
+    auto r = test::run_cli("synth --out " + dir.string() +
+                           " --classes 4 --subjects 4 --views 2 --reps 8 --frames 48 --min-length 32 --max-length 48 "
+                           "--distractor-prob 0 --quiet");
+    REQUIRE(r.code == 0);
+    made = true;
+  }
+  return dir.string();
+}
+void require_same_weights(const std::filesystem::path& a, const std::filesystem::path& b) {
+  auto ma = models::load_classifier(a, torch::kCPU).second;
+  auto mb = models::load_classifier(b, torch::kCPU).second;
+  auto pb = mb->named_parameters(true);
+  std::int64_t n = 0;
+  for (auto& p : ma->named_parameters(true)) {
+    INFO(p.key());
+    REQUIRE(torch::equal(p.value(), pb[p.key()]));
+    ++n;
+  }
+  auto bb = mb->named_buffers(true);
+  for (auto& p : ma->named_buffers(true)) REQUIRE(torch::equal(p.value(), bb[p.key()]));
+  REQUIRE(n > 10);
+}
+}  // namespace
+
+TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights", "[smoke][resume]") {
+  const auto ds = tiny_dataset();
+  const auto out = (workdir() / "runs").string();
+  const std::string common = " --dataset " + ds + " --noise 0.5 --method coteach --base-channels 4 --window 16 "
+                             "--batch-size 16 --epochs 3 --set schedule.warmup_epochs=1 --threads 2 --out " + out;
+  auto a = test::run_cli("train" + common + " --name straight");
+  INFO(a.output);
+  REQUIRE(a.code == 0);
+  // killed in epoch 2 (6 steps per epoch): resumes from the end of epoch 1
+  auto k = test::run_cli("train" + common + " --name killed --abort-after-steps 9");
+  REQUIRE(k.code == 128 + 9);
+  REQUIRE(std::filesystem::exists(workdir().path / "runs/killed/state.pt"));
+  REQUIRE_FALSE(std::filesystem::exists(workdir().path / "runs/killed/result.json"));
+  auto again = test::run_cli("train" + common + " --name killed");
+  REQUIRE(again.code == 2);  // refuses to clobber a run without --resume/--overwrite
+  REQUIRE(again.output.find("--resume") != std::string::npos);
+  auto res = test::run_cli("train" + common + " --name killed --resume");
+  INFO(res.output);
+  REQUIRE(res.code == 0);
+  for (const char* f : {"net0_last.pt", "net1_last.pt", "expert.pt"})
+    require_same_weights(workdir().path / "runs/straight" / f, workdir().path / "runs/killed" / f);
+  // mid-epoch checkpoints: killed after step 8 with a checkpoint every 4 steps -> resumes inside epoch 2
+  auto k2 = test::run_cli("train" + common + " --name mid --checkpoint-every 4 --abort-after-steps 9");
+  REQUIRE(k2.code == 128 + 9);
+  auto r2 = test::run_cli("train" + common + " --name mid --checkpoint-every 4 --resume");
+  REQUIRE(r2.code == 0);
+  REQUIRE(r2.output.find("resuming") != std::string::npos);
+  require_same_weights(workdir().path / "runs/straight/net0_last.pt", workdir().path / "runs/mid/net0_last.pt");
+  // a changed configuration is refused
+  auto bad = test::run_cli("train" + common + " --name mid --resume --lr 0.5");
+  REQUIRE(bad.code == 1);
+  REQUIRE(bad.output.find("another configuration") != std::string::npos);
+  // metrics: one line per epoch with the co-teaching fields
+  std::ifstream m(workdir().path / "runs/killed/metrics.jsonl");
+  std::string line;
+  int lines = 0;
+  while (std::getline(m, line)) {
+    auto j = nlohmann::json::parse(line);
+    REQUIRE(j["epoch"] == lines);
+    REQUIRE(j["kept_precision"].size() == 2);
+    ++lines;
+  }
+  REQUIRE(lines == 3);
+}
+
+TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeline]") {
+  const auto ds = tiny_dataset();
+  const auto cfg = workdir() / "tiny.json";
+  {
+    std::ofstream f(cfg);
+    f << R"({"name": "tiny", "dataset": ")" << ds << R"(",
+      "noise": {"type": "symmetric", "ratio": 0.5, "seed": 3},
+      "train": {"epochs": 8, "batch_size": 16, "threads": 2, "model": {"base_channels": 8},
+                "data": {"window": 16, "min_crop": 16},
+                "schedule": {"kind": "step", "warmup_epochs": 1, "steps": [6]}},
+      "coteach": {"method": {"num_gradual": 3}},
+      "moe": {"train": {"epochs": 2, "batch_size": 16}, "cache_experts": true, "gate_base_channels": 8}})";
+  }
+  auto r = test::run_cli("run --config " + cfg.string() + " --out " + (workdir() / "pipe").string());
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  const auto root = workdir().path / "pipe/tiny";
+  auto s = json::read_file(root / "summary.json");
+  REQUIRE(s["noise"]["ratio"] == 0.5);
+  std::set<std::string> methods;
+  for (auto& row : s["rows"]) {
+    methods.insert(row["method"].get<std::string>());
+    REQUIRE(row["top1"].get<double>() >= 0.0);
+    REQUIRE(row["top1"].get<double>() <= 1.0);
+    REQUIRE(row["top5"].get<double>() >= row["top1"].get<double>());
+  }
+  REQUIRE(methods == std::set<std::string>{"ce", "coteach", "ensemble", "noiseerasar"});
+  REQUIRE(std::filesystem::exists(root / "summary.md"));
+  // score files: (N_test, K) with rows in test order
+  data::Dataset d(ds);
+  std::vector<std::int64_t> shape;
+  npy::load<float>(root / "coteach-bone/test_scores.npy", &shape);
+  REQUIRE(shape == std::vector<std::int64_t>{d.split("test").size(), 4});
+  // selection report: union within [keep, 3*keep] of the data; precision above the label cleanliness
+  auto sel = json::read_file(root / "select/select_report.json");
+  const double frac = sel["union"]["fraction"];
+  REQUIRE(frac >= 0.5 - 1e-9);
+  REQUIRE(frac <= 1.0);
+  REQUIRE(sel["union"]["precision"].get<double>() > 0.5);
+  // co-teaching's kept set at 50% noise is much cleaner than the labels, in the last epochs
+  std::ifstream m(root / "coteach-joint/metrics.jsonl");
+  std::string line, last;
+  while (std::getline(m, line)) last = line;
+  auto j = nlohmann::json::parse(last);
+  INFO(last);
+  REQUIRE(j["kept_precision"][0].get<double>() > 0.65);
+  REQUIRE(j["kept_fraction"][0].get<double>() == Approx(0.5).margin(0.02));
+  // experts are unchanged by the frozen-expert MoE stage
+  // (the MoE checkpoint stores the experts' weights after training: compare with the inputs)
+  auto moe = train::load_moe(root / "moe/expert.pt", torch::kCPU);
+  const char* mods[3] = {"joint", "bone", "motion"};
+  for (int k = 0; k < 3; ++k) {
+    auto before = models::load_classifier(root / (std::string("coteach-") + mods[k] + "/expert.pt"), torch::kCPU).second;
+    auto after = moe->experts[k]->named_parameters(true);
+    for (auto& p : before->named_parameters(true)) REQUIRE(torch::equal(p.value(), after[p.key()]));
+    auto bufs = moe->experts[k]->named_buffers(true);
+    for (auto& p : before->named_buffers(true)) REQUIRE(torch::equal(p.value(), bufs[p.key()]));
+  }
+  // stage-level resume: a second run skips every finished stage
+  auto again = test::run_cli("run --config " + cfg.string() + " --out " + (workdir() / "pipe").string());
+  REQUIRE(again.code == 0);
+  REQUIRE(again.output.find("stage moe: done already") != std::string::npos);
+  REQUIRE(again.output.find("stage coteach-motion: done already") != std::string::npos);
+}

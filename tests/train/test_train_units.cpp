@@ -1,0 +1,140 @@
+#include <catch2/catch.hpp>
+
+#include <torch/torch.h>
+
+#include <set>
+
+#include "common/error.h"
+#include "train/config.h"
+#include "train/ensemble.h"
+#include "train/evaluator.h"
+#include "train/lr_schedule.h"
+#include "train/methods/classifier_method.h"
+#include "train/select.h"
+#include "train/val_split.h"
+
+using namespace ne;
+using namespace ne::train;
+
+TEST_CASE("CTR-GCN step schedule: 5-epoch linear warm-up, x0.1 at 35 and 55", "[unit][schedule]") {
+  OptimConfig o;
+  o.lr = 0.1;
+  ScheduleConfig s;
+  std::vector<double> want = {0.02, 0.04, 0.06, 0.08, 0.1};
+  for (int e = 0; e < 5; ++e) REQUIRE(lr_at(o, s, 65, e).lr == Approx(want[e]));
+  REQUIRE(lr_at(o, s, 65, 5).lr == Approx(0.1));
+  REQUIRE(lr_at(o, s, 65, 34).lr == Approx(0.1));
+  REQUIRE(lr_at(o, s, 65, 35).lr == Approx(0.01));
+  REQUIRE(lr_at(o, s, 65, 54).lr == Approx(0.01));
+  REQUIRE(lr_at(o, s, 65, 55).lr == Approx(0.001));
+  REQUIRE(lr_at(o, s, 65, 64).lr == Approx(0.001));
+}
+
+TEST_CASE("co-teaching plan: constant, then linear decay to 0 and beta1 0.1 from 60%", "[unit][schedule]") {
+  OptimConfig o;
+  o.name = "adam";
+  o.lr = 1e-3;
+  ScheduleConfig s;
+  s.kind = "coteach";
+  s.decay_start = 0.6;
+  // NoiseEraSAR: 55 epochs, decay start int(0.6 * 55) = 33
+  REQUIRE(lr_at(o, s, 55, 32).lr == Approx(1e-3));
+  REQUIRE(lr_at(o, s, 55, 32).beta1 == Approx(0.9));
+  REQUIRE(lr_at(o, s, 55, 33).lr == Approx(1e-3 * 22 / 22.0));
+  REQUIRE(lr_at(o, s, 55, 33).beta1 == Approx(0.1));
+  REQUIRE(lr_at(o, s, 55, 44).lr == Approx(1e-3 * 11 / 22.0));
+  REQUIRE(lr_at(o, s, 55, 54).lr == Approx(1e-3 / 22.0));
+  s.kind = "cosine";
+  s.warmup_epochs = 5;
+  o.lr = 0.1;
+  REQUIRE(lr_at(o, s, 90, 5, 0.0).lr == Approx(0.1));
+  REQUIRE(lr_at(o, s, 90, 89, 1.0).lr == Approx(1e-4));
+}
+
+TEST_CASE("forget-rate ramp R(T): linspace(0, tau^c, T_k) then tau", "[unit][coteach]") {
+  REQUIRE(forget_rate_at(0.5, 10, 1.0, 0) == Approx(0.0));
+  REQUIRE(forget_rate_at(0.5, 10, 1.0, 1) == Approx(0.5 / 9));
+  REQUIRE(forget_rate_at(0.5, 10, 1.0, 9) == Approx(0.5));
+  REQUIRE(forget_rate_at(0.5, 10, 1.0, 30) == Approx(0.5));
+  // the reference applies the exponent to the ramp's end value only
+  REQUIRE(forget_rate_at(0.5, 10, 2.0, 9) == Approx(0.25));
+  REQUIRE(forget_rate_at(0.5, 10, 2.0, 10) == Approx(0.5));
+}
+
+TEST_CASE("small-loss selection keeps int((1-forget)*B) samples, each net learns from its peer's", "[unit][coteach]") {
+  auto ce1 = torch::tensor({0.9f, 0.1f, 0.5f, 0.3f, 2.0f, 0.05f, 1.0f, 0.7f});
+  auto ce2 = torch::tensor({0.2f, 1.5f, 0.4f, 0.1f, 0.3f, 2.5f, 0.6f, 0.9f});
+  auto keep = small_loss_indices(ce1, 0.5);
+  REQUIRE(keep.size(0) == 4);
+  std::set<std::int64_t> k1;
+  for (int i = 0; i < 4; ++i) k1.insert(keep[i].item<std::int64_t>());
+  REQUIRE(k1 == std::set<std::int64_t>{5, 1, 3, 2});
+  REQUIRE(small_loss_indices(ce1, 0.3).size(0) == 5);  // int(0.7 * 8) = 5
+  REQUIRE(small_loss_indices(ce1, 0.0).size(0) == 8);
+  auto r = coteach_losses(ce1, ce2, 0.5);
+  // net 2 keeps {3, 0, 4, 2}: net 1's loss is the mean of ce1 over those
+  REQUIRE(r.loss1.item<float>() == Approx((0.3f + 0.9f + 2.0f + 0.5f) / 4));
+  // net 1 keeps {5, 1, 3, 2}: net 2's loss is the mean of ce2 over those
+  REQUIRE(r.loss2.item<float>() == Approx((2.5f + 1.5f + 0.1f + 0.4f) / 4));
+  // gradients flow only into the peer-selected samples
+  auto a = ce1.clone().requires_grad_(true), b = ce2.clone().requires_grad_(true);
+  auto rr = coteach_losses(a, b, 0.5);
+  (rr.loss1 + rr.loss2).backward();
+  REQUIRE(a.grad()[3].item<float>() == Approx(0.25f));
+  REQUIRE(a.grad()[5].item<float>() == 0.f);  // kept by net 1 itself, not by its peer
+  REQUIRE(b.grad()[5].item<float>() == Approx(0.25f));
+}
+
+TEST_CASE("validation split: stratified by label, disjoint, covering, seeded", "[unit][val]") {
+  std::vector<std::int64_t> y;
+  for (int i = 0; i < 1000; ++i) y.push_back(i % 4 == 0 ? 0 : (i % 4 == 1 ? 1 : 2));
+  auto s = make_val_split(y, 3, 0.1, 7);
+  std::set<std::int64_t> tr(s.train.begin(), s.train.end()), va(s.val.begin(), s.val.end());
+  REQUIRE(tr.size() + va.size() == 1000);
+  for (auto v : va) REQUIRE(tr.count(v) == 0);
+  std::vector<int> per(3, 0);
+  for (auto v : s.val) per[y[v]]++;
+  REQUIRE(per[0] == 25);
+  REQUIRE(per[1] == 25);
+  REQUIRE(per[2] == 50);
+  REQUIRE(make_val_split(y, 3, 0.1, 7).val == s.val);
+  REQUIRE(make_val_split(y, 3, 0.1, 8).val != s.val);
+}
+
+TEST_CASE("global selection: union of each modality's lowest-loss fraction", "[unit][select]") {
+  std::vector<std::vector<float>> losses = {{0.1f, 0.9f, 0.8f, 0.2f, 0.7f, 0.6f, 0.5f, 0.4f, 0.3f, 1.0f},
+                                            {0.9f, 0.1f, 0.8f, 0.2f, 0.7f, 0.6f, 0.5f, 0.4f, 0.3f, 1.0f},
+                                            {0.9f, 0.8f, 0.1f, 0.2f, 0.7f, 0.6f, 0.5f, 0.4f, 0.3f, 1.0f}};
+  std::vector<std::vector<std::int64_t>> per;
+  auto u = union_of_smallest(losses, 0.2, &per);  // int(0.2 * 10) = 2 per modality
+  REQUIRE(per[0] == std::vector<std::int64_t>{0, 3});
+  REQUIRE(per[1] == std::vector<std::int64_t>{1, 3});
+  REQUIRE(per[2] == std::vector<std::int64_t>{2, 3});
+  REQUIRE(u == std::vector<std::int64_t>{0, 1, 2, 3});
+  REQUIRE(union_of_smallest(losses, 1.0).size() == 10);
+}
+
+TEST_CASE("metrics and ensemble: top-1/top-5, confusion, weighted softmax", "[unit][eval]") {
+  auto scores = torch::tensor({{5.f, 1.f, 0.f}, {0.f, 2.f, 3.f}, {1.f, 0.f, 4.f}, {0.f, 1.f, 0.5f}});
+  auto labels = torch::tensor({0, 1, 2, 1}, torch::kLong);
+  auto r = score_tensor_metrics(scores, labels, 3);
+  REQUIRE(r.top1 == Approx(0.75));
+  REQUIRE(r.top5 == Approx(1.0));
+  REQUIRE(r.confusion[1][2] == 1);
+  REQUIRE(r.per_class[1] == Approx(0.5));
+  auto e = ensemble_scores({scores, scores * 0}, {0.6, 0.4});
+  REQUIRE(e.sum(1)[0].item<float>() == Approx(1.0f));
+  REQUIRE_THROWS_AS(ensemble_scores({scores}, {0.6, 0.4}), ConfigError);
+}
+
+TEST_CASE("config JSON is strict and round-trips", "[unit][config]") {
+  TrainConfig c;
+  c.dataset = "x";
+  TrainConfig d;
+  d.merge_json(c.to_json(), "t");
+  REQUIRE(d.to_json() == c.to_json());
+  REQUIRE_THROWS_WITH(d.merge_json({{"epoch", 3}}, "cfg.json"), Catch::Contains("unknown key 'epoch'"));
+  REQUIRE_THROWS_WITH(d.merge_json({{"optim", {{"lr", "fast"}}}}, "cfg.json"), Catch::Contains("wrong type"));
+  d.method.name = "mixup";
+  REQUIRE_THROWS_AS(d.validate(), ConfigError);
+}
