@@ -26,6 +26,10 @@ void add_train_flags(cxxopts::Options& opts) {
       "optimizer", "sgd | adam", cxxopts::value<std::string>())(
       "window", "frames per sample after crop + resize", cxxopts::value<int>())(
       "forget-rate", "co-teaching tau (default: the label file's noise ratio)", cxxopts::value<double>())(
+      "lr-u", "sop: learning rate of the per-sample u (plain SGD, constant)", cxxopts::value<double>())(
+      "lr-v", "sop: learning rate of the per-sample v (plain SGD, constant)", cxxopts::value<double>())(
+      "sop-balance", "sop: class-balance weight lambda_B (0 = plain SOP)", cxxopts::value<double>())(
+      "sop-consistency", "sop: consistency weight lambda_C (needs a second view; only 0 is supported)", cxxopts::value<double>())(
       "val-fraction", "validation hold-out of the training data", cxxopts::value<double>())(
       "seed", "random seed", cxxopts::value<std::uint64_t>())(
       "device", "cpu | cuda | cuda:N", cxxopts::value<std::string>())(
@@ -88,6 +92,10 @@ train::TrainConfig train_config_from_flags(const cxxopts::ParseResult& r, train:
   if (r.count("optimizer")) cfg.optim.name = r["optimizer"].as<std::string>();
   if (r.count("window")) cfg.data.window = r["window"].as<int>();
   if (r.count("forget-rate")) cfg.method.forget_rate = r["forget-rate"].as<double>();
+  if (r.count("lr-u")) cfg.method.lr_u = r["lr-u"].as<double>();
+  if (r.count("lr-v")) cfg.method.lr_v = r["lr-v"].as<double>();
+  if (r.count("sop-balance")) cfg.method.sop_balance = r["sop-balance"].as<double>();
+  if (r.count("sop-consistency")) cfg.method.sop_consistency = r["sop-consistency"].as<double>();
   if (r.count("val-fraction")) cfg.val_fraction = r["val-fraction"].as<double>();
   if (r.count("seed")) cfg.seed = r["seed"].as<std::uint64_t>();
   if (r.count("device")) cfg.device = r["device"].as<std::string>();

@@ -6,6 +6,7 @@
 #include "common/log.h"
 #include "train/loop.h"
 #include "train/methods/classifier_method.h"
+#include "train/methods/sop.h"
 
 namespace ne::train {
 
@@ -31,7 +32,16 @@ std::unique_ptr<Method> make_method(const TrainConfig& cfg, const data::Dataset&
     NE_LOG_INFO("[coteach] forget rate tau = {:.3f}{}", tau, cfg.method.forget_rate >= 0 ? "" : " (the label file's noise ratio)");
     return std::make_unique<CoTeachMethod>(spec, cfg, tau, device);
   }
-  throw ConfigError(fmt::format("method '{}' is not available (valid: ce, coteach)", cfg.method.name));
+  if (cfg.method.name == "sop") {
+    SopOptions o;
+    o.num_samples = ds.split("train").size();
+    o.lr_u = cfg.method.lr_u;
+    o.lr_v = cfg.method.lr_v;
+    o.balance = cfg.method.sop_balance;
+    o.consistency = cfg.method.sop_consistency;
+    return std::make_unique<SopMethod>(spec, cfg, o, device);
+  }
+  throw ConfigError(fmt::format("method '{}' is not available (valid: ce, coteach, sop)", cfg.method.name));
 }
 
 }  // namespace ne::train

@@ -8,6 +8,7 @@
 #include "common/log.h"
 #include "common/npy.h"
 #include "data/synth.h"
+#include "train/baselines_stage.h"
 #include "train/ensemble.h"
 #include "train/loop.h"
 #include "train/moe_stage.h"
@@ -67,7 +68,7 @@ nlohmann::json row(const std::string& method, const std::string& modality, const
 nlohmann::json run_pipeline(const PipelineOptions& po) {
   auto j = json::read_file(po.config);
   const std::string what = po.config.string();
-  json::check_keys(j, {"name", "out", "dataset", "synth", "noise", "train", "baseline", "coteach", "modalities", "select",
+  json::check_keys(j, {"name", "out", "dataset", "synth", "noise", "train", "baseline", "baselines", "coteach", "modalities", "select",
                        "moe", "ensemble", "description"},
                    what);
   const std::string name = j.value("name", "run");
@@ -119,6 +120,9 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   auto ce_res = train_stage(ce, po.fresh, [&](const RunOptions& ro) { return run_training(ce, ro); });
   summary["rows"].push_back(row("ce", "joint", ce_res["best_val"], "best-val"));
   summary["rows"].push_back(row("ce", "joint", ce_res["last"], "last"));
+  if (j.contains("baselines"))  // SOP / NPC (issue 6), see baselines_stage.h
+    for (auto& r : run_baselines_stage(j["baselines"], base, root / ce.name / "expert.pt", po.fresh, what))
+      summary["rows"].push_back(r);
 
   std::vector<std::filesystem::path> experts;
   std::vector<torch::Tensor> stream_scores;

@@ -1,0 +1,186 @@
+#include <torch/torch.h>
+
+#include "train/npc_run.h"
+
+#include <fstream>
+
+#include "common/error.h"
+#include "common/fs.h"
+#include "common/json_util.h"
+#include "common/log.h"
+#include "common/rng.h"
+#include "data/dataset.h"
+#include "models/checkpoint_io.h"
+#include "train/evaluator.h"
+#include "train/loop.h"
+#include "train/npc_model.h"
+
+namespace ne::train {
+
+namespace F = torch::nn::functional;
+
+void NpcConfig::validate() const {
+  NE_CHECK(!ckpt.empty(), ConfigError, "npc: --ckpt is required");
+  NE_CHECK(!out.empty(), ConfigError, "npc: --out is required");
+  NE_CHECK(epochs >= 1, ConfigError, "npc: --epochs must be >= 1, got {}", epochs);
+  NE_CHECK(lr > 0, ConfigError, "npc: --lr must be > 0, got {}", lr);
+  NE_CHECK(prior_norm >= 0, ConfigError, "npc: --prior-norm must be >= 0, got {}", prior_norm);
+  NE_CHECK(beta >= 0, ConfigError, "npc: --beta must be >= 0, got {}", beta);
+  NE_CHECK(knn >= 1, ConfigError, "npc: --knn must be >= 1, got {}", knn);
+}
+
+nlohmann::json NpcConfig::to_json() const {
+  return {{"ckpt", ckpt}, {"out", out.string()}, {"epochs", epochs}, {"lr", lr}, {"prior_norm", prior_norm},
+          {"beta", beta}, {"knn", knn}, {"base", base.to_json()}};
+}
+
+TrainConfig npc_base_config(const std::string& ckpt) {
+  TrainConfig c;
+  auto run_cfg = std::filesystem::path(ckpt).parent_path() / "config.json";
+  if (std::filesystem::exists(run_cfg)) {
+    auto j = json::read_file(run_cfg);
+    c.merge_json(j, run_cfg.string());
+  }
+  return c;
+}
+
+namespace {
+
+struct TrainPass {
+  torch::Tensor yhat, knn_class;
+  double yhat_acc = 0, prior_acc = 0;
+  std::int64_t representatives = 0;
+};
+
+// yhat and embeddings of every training sample, representatives per shuffled batch, KNN prior.
+TrainPass classifier_pass(models::ClassifierImpl& net, const data::Split& sp, const data::Dataset& ds,
+                          const NpcConfig& cfg, torch::Device dev) {
+  const int K = ds.meta().num_classes;
+  auto lo = loader_options(cfg.base, false, {data::parse_modality(cfg.base.modality)});
+  lo.shuffle = true;  // the representatives depend on the batch composition, as in the reference
+  data::Loader loader(sp, ds.meta().layout, lo);
+  const auto N = sp.size();
+  torch::Tensor feats = torch::zeros({N, net.feature_dim()});
+  auto yhat = torch::full({N}, -1, torch::kLong);
+  std::vector<torch::Tensor> ref, ref_lab;
+  torch::NoGradGuard ng;
+  net.train(false);
+  loader.start_epoch(0);
+  while (auto b = loader.next()) {
+    auto f = net.forward_features(b->x.at(0).to(dev));
+    auto p = torch::softmax(net.classify(f), 1).cpu();
+    auto yh = p.argmax(1);
+    f = f.cpu().to(torch::kFloat);
+    feats.index_put_({b->index}, f);
+    yhat.index_put_({b->index}, yh);
+    auto [rows, cls] = knn_representatives(p, yh);
+    ref.push_back(f.index_select(0, rows));
+    ref_lab.push_back(cls);
+  }
+  NE_CHECK(yhat.min().item<std::int64_t>() >= 0, Error, "npc: the training pass missed samples");
+  TrainPass r;
+  r.yhat = yhat;
+  auto R = torch::cat(ref), RL = torch::cat(ref_lab);
+  r.representatives = R.size(0);
+  std::vector<torch::Tensor> cls;
+  for (std::int64_t s = 0; s < N; s += 1024)
+    cls.push_back(knn_predict_proba(R, RL, feats.narrow(0, s, std::min<std::int64_t>(1024, N - s)), K, cfg.knn).argmax(1));
+  r.knn_class = torch::cat(cls);
+  auto truth = torch::tensor(sp.labels(), torch::kLong);
+  r.yhat_acc = yhat.eq(truth).to(torch::kDouble).mean().item<double>();
+  r.prior_acc = r.knn_class.eq(truth).to(torch::kDouble).mean().item<double>();
+  return r;
+}
+
+}  // namespace
+
+nlohmann::json run_npc(const NpcConfig& cfg) {
+  cfg.validate();
+  const auto dev = parse_device(cfg.base.device);
+  data::Dataset ds(cfg.base.dataset);
+  const int K = ds.meta().num_classes;
+  auto [spec, net] = models::load_classifier(cfg.ckpt, dev);
+  NE_CHECK(spec.num_classes == K, ConfigError, "npc: {} has {} classes, the dataset {} has {}", cfg.ckpt,
+           spec.num_classes, cfg.base.dataset, K);
+  const auto mod = data::parse_modality(cfg.base.modality);
+  const auto& train_split = ds.split("train");
+  const auto& test_split = ds.split("test");
+  fs::ensure_dir(cfg.out);
+  json::write_file(cfg.out / "npc_config.json", cfg.to_json());
+
+  auto tp = classifier_pass(*net, train_split, ds, cfg, dev);
+  NE_LOG_INFO("[npc] {} train samples: classifier accuracy {:.2f}% (vs true labels), KNN prior {:.2f}% from {} "
+              "representatives", train_split.size(), 100 * tp.yhat_acc, 100 * tp.prior_acc, tp.representatives);
+
+  // the generative model: FE = the classifier's weights with a fresh last layer
+  torch::manual_seed(derive_seed(cfg.base.seed, 0x4E50));
+  auto fe = models::make_classifier(spec);
+  {
+    torch::NoGradGuard ng;
+    auto dst = fe->named_parameters(true);
+    for (auto& p : net->named_parameters(true)) dst[p.key()].copy_(p.value());
+    auto db = fe->named_buffers(true);
+    for (auto& b : net->named_buffers(true)) db[b.key()].copy_(b.value());
+  }
+  reset_last_layer(*fe);
+  NpcModel model(fe, K);
+  model->to(dev);
+  torch::optim::Adam opt(model->parameters(), torch::optim::AdamOptions(cfg.lr));
+  auto lo = loader_options(cfg.base, true, {mod});
+  lo.drop_last = false;
+  std::vector<std::int64_t> yh(tp.yhat.data_ptr<std::int64_t>(), tp.yhat.data_ptr<std::int64_t>() + tp.yhat.numel());
+  data::Loader train_loader(train_split, ds.meta().layout, lo, yh);  // Batch::y = yhat
+  auto alpha_prior_all = npc_alpha_prior(tp.knn_class, K, cfg.prior_norm);
+  std::ofstream metrics(cfg.out / "metrics.jsonl", std::ios::trunc);
+  for (int e = 0; e < cfg.epochs; ++e) {
+    model->train(true);
+    double tot = 0, rec = 0, kl = 0;
+    std::int64_t n = 0;
+    train_loader.start_epoch(e);
+    while (auto b = train_loader.next()) {
+      auto oh = F::one_hot(b->y, K).to(torch::kFloat).to(dev);
+      auto a0 = alpha_prior_all.index_select(0, b->index).to(dev);
+      auto [recon, alpha] = model->forward(b->x.at(0).to(dev), oh);
+      auto l = npc_loss(recon, oh, a0, alpha, cfg.beta);
+      opt.zero_grad();
+      l.total.backward();
+      opt.step();
+      tot += l.total.item<double>(), rec += l.recon.item<double>(), kl += l.kl.item<double>();
+      n += b->y.size(0);
+    }
+    NE_CHECK(std::isfinite(tot), Error, "npc: the loss became non-finite in epoch {}", e + 1);
+    nlohmann::json m = {{"epoch", e}, {"loss", tot / n}, {"recon", rec / n}, {"kl", kl / n}};
+    metrics << m.dump() << "\n" << std::flush;
+    NE_LOG_INFO("[npc] epoch {}/{}: loss {:.4f} (recon {:.4f}, kl {:.4f}) per sample", e + 1, cfg.epochs, tot / n,
+                rec / n, kl / n);
+  }
+  torch::save(model, (cfg.out / "npc_model.pt").string());
+
+  // calibrated prediction on the test split
+  model->train(false);
+  net->train(false);
+  data::Loader test_loader(test_split, ds.meta().layout, loader_options(cfg.base, false, {mod}));
+  std::vector<torch::Tensor> cls_parts;
+  auto npc_eval = evaluate(test_loader, [&](const data::Batch& b) {
+    auto x = b.x.at(0).to(dev);
+    auto logits = net->forward(x);
+    cls_parts.push_back(logits.cpu());
+    auto post = npc_calibrated_posterior(npc_all_alphas(*model, model->fe->forward(x)), torch::softmax(logits, 1));
+    return torch::log(post.clamp_min(1e-12));
+  }, K, true);
+  auto cls_eval = score_tensor_metrics(torch::cat(cls_parts).to(torch::kFloat), npc_eval.labels, K);
+  write_scores(cfg.out / "test_scores.npy", npc_eval.scores);
+  write_confusion_csv(cfg.out / "confusion.csv", npc_eval, ds.meta().class_names);
+  nlohmann::json result = {{"method", "npc"}, {"ckpt", cfg.ckpt}, {"top1", npc_eval.top1}, {"top5", npc_eval.top5},
+                           {"npc", npc_eval.to_json()}, {"best_val", npc_eval.to_json()},
+                           {"classifier", cls_eval.to_json()},
+                           {"train_yhat_acc", tp.yhat_acc}, {"train_prior_acc", tp.prior_acc},
+                           {"representatives", tp.representatives},
+                           {"test_scores", "test_scores.npy (rows = test split order, log of the calibrated p(y|x))"}};
+  json::write_file(cfg.out / "result.json", result);
+  NE_LOG_INFO("[npc] test: calibrated top-1 {:.2f}% top-5 {:.2f}% (classifier {:.2f}% / {:.2f}%) -> {}",
+              100 * npc_eval.top1, 100 * npc_eval.top5, 100 * cls_eval.top1, 100 * cls_eval.top5, cfg.out.string());
+  return result;
+}
+
+}  // namespace ne::train

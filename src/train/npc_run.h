@@ -1,0 +1,43 @@
+#pragma once
+// NPC end to end on a trained classifier (post-hoc; the classifier is never updated):
+// predictions yhat and penultimate features on the training split, the KNN prior, the
+// generative model trained for `epochs`, the calibrated prediction on the test split.
+//
+// Output folder:
+//   npc_config.json   the resolved options
+//   metrics.jsonl     one line per epoch (loss, recon, kl per sample)
+//   npc_model.pt      the generative model (feature extractor + encoder + decoder)
+//   test_scores.npy   log p(y|x) of the calibrated posterior (N x K, test-split order;
+//                     softmax of a row gives back the posterior)
+//   confusion.csv     of the calibrated prediction
+//   result.json       top1/top5/per_class of the calibrated prediction ("best_val", "npc"),
+//                     the classifier's own ("classifier"), and the prior's training accuracy
+#include <filesystem>
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+#include "train/config.h"
+
+namespace ne::train {
+
+struct NpcConfig {
+  TrainConfig base;          // dataset, modality, data/augmentation options, seed, device, batch sizes
+  std::string ckpt;          // the trained classifier
+  std::filesystem::path out; // output folder
+  int epochs = 10;           // total_iter
+  double lr = 1e-3;          // Adam
+  double prior_norm = 5.0;   // rho
+  double beta = 1.0;         // KL weight
+  int knn = 10;              // neighbours
+  void validate() const;     // throws ConfigError
+  nlohmann::json to_json() const;
+};
+
+// A config whose data options follow the classifier's training run when <ckpt dir>/config.json
+// exists (window, feeder, crop), else the defaults.
+TrainConfig npc_base_config(const std::string& ckpt);
+
+nlohmann::json run_npc(const NpcConfig& cfg);
+
+}  // namespace ne::train

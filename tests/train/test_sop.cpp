@@ -1,0 +1,186 @@
+// SOP: the loss on a hand-computed example (values and gradient routing), per-sample parameters
+// indexed by dataset position under shuffling, exact save/load, and --resume through the binary.
+#include <catch2/catch.hpp>
+
+#include <torch/torch.h>
+
+#include <numeric>
+#include <set>
+
+#include "common/error.h"
+#include "data/dataset.h"
+#include "models/checkpoint_io.h"
+#include "train/loop.h"
+#include "train/method_factory.h"
+#include "train/methods/sop.h"
+#include "test_util.h"
+
+using namespace ne;
+using namespace ne::train;
+
+namespace {
+const test::TempDir& sop_dir() {
+  static test::TempDir d("ne-sop");
+  return d;
+}
+std::string sop_dataset() {
+  static bool made = false;
+  auto dir = sop_dir() / "synth";
+  if (!made) {
+    auto r = test::run_cli("synth --out " + dir.string() +
+                           " --classes 4 --subjects 4 --views 2 --reps 4 --frames 48 --min-length 32 --max-length 48 --quiet");
+    REQUIRE(r.code == 0);
+    made = true;
+  }
+  return dir.string();
+}
+TrainConfig tiny_cfg(std::uint64_t seed = 1) {
+  TrainConfig c;
+  c.method.name = "sop";
+  c.model.base_channels = 4;
+  c.data.window = 16;
+  c.batch_size = 8;
+  c.seed = seed;
+  return c;
+}
+}  // namespace
+
+TEST_CASE("SOP loss: hand-computed values and which parameters get gradient", "[unit][sop]") {
+  // K = 2, one sample labelled 0, logits (0, 0): p = (.5, .5); u = .5 -> U = (.25, 0); v = (., .5) -> V = (0, .25).
+  // corrected p~ = (.75, .25) (already L1-normalised): CE = -log .75; hard prediction argmax = 0:
+  // MSE = (1 + .25 - 0 - 1)^2 + (0 + 0 - .25 - 0)^2 = .125.
+  auto y = torch::tensor({0}, torch::kLong);
+  auto make = [] {
+    return std::tuple{torch::zeros({1, 2}).requires_grad_(true), torch::full({1, 1}, 0.5f).requires_grad_(true),
+                      torch::tensor({{0.3f, 0.5f}}).requires_grad_(true)};
+  };
+  {
+    auto [f, u, v] = make();
+    auto l = sop_loss(f, y, u, v, 0.0);
+    REQUIRE(l.ce.item<double>() == Approx(-std::log(0.75)));
+    REQUIRE(l.mse.item<double>() == Approx(0.125));
+    REQUIRE(l.total.item<double>() == Approx(-std::log(0.75) + 0.125));
+    l.ce.backward();
+    // CE = -log(s0 + u^2) since the row sums to 1 for every f: dCE/df0 = -s0(1-s0)/.75, dCE/du = -2u/.75 * (1 - .75)
+    REQUIRE(f.grad()[0][0].item<double>() == Approx(-0.25 / 0.75));
+    REQUIRE(f.grad()[0][1].item<double>() == Approx(0.25 / 0.75));
+    REQUIRE(u.grad().item<double>() == Approx(-(1 / 0.75 - 1.0) * 2 * 0.5));
+    REQUIRE((!v.grad().defined() || v.grad().abs().sum().item<double>() == 0.0));  // V is stop-gradient in CE
+  }
+  {
+    auto [f, u, v] = make();
+    auto l = sop_loss(f, y, u, v, 0.0);
+    l.mse.backward();
+    REQUIRE((!f.grad().defined() || f.grad().abs().sum().item<double>() == 0.0));  // network: CE only
+    REQUIRE(u.grad().item<double>() == Approx(2 * 0.25 * 2 * 0.5));                  // 2 U * 2u
+    REQUIRE(v.grad()[0][0].item<double>() == 0.0);                                  // labelled entry masked
+    REQUIRE(v.grad()[0][1].item<double>() == Approx(2 * -0.25 * -2 * 0.5));         // 2(-V) * (-2v)
+  }
+  {
+    // class balance: avg p~ = (.75, .25) -> -(log .75 + log .25) / 2
+    auto [f, u, v] = make();
+    auto l = sop_loss(f, y, u, v, 0.1);
+    REQUIRE(l.balance.item<double>() == Approx(-(std::log(0.75) + std::log(0.25)) / 2));
+    REQUIRE(l.total.item<double>() == Approx(-std::log(0.75) + 0.125 + 0.1 * l.balance.item<double>()));
+  }
+  {
+    // clamps: a huge u saturates U at 1 and the corrected prediction stays a distribution in [1e-4, 1]
+    auto f = torch::tensor({{5.0f, -5.0f, 0.0f}}), yy = torch::tensor({1}, torch::kLong);
+    auto l = sop_loss(f, yy, torch::full({1, 1}, 30.0f), torch::full({1, 3}, 30.0f), 0.0);
+    REQUIRE(std::isfinite(l.ce.item<double>()));
+    // U = (0,1,0), V = (1,0,1): p~ = clamp(p + U - V, 1e-4) -> the labelled class dominates
+    REQUIRE(l.ce.item<double>() < 1e-3);
+  }
+}
+
+TEST_CASE("SOP: u/v rows follow the dataset index under shuffling; save/load is exact", "[unit][sop]") {
+  data::Dataset ds(sop_dataset());
+  const auto& split = ds.split("train");
+  auto cfg = tiny_cfg();
+  auto m = make_method(cfg, ds, torch::kCPU);
+  auto* sop = dynamic_cast<SopMethod*>(m.get());
+  REQUIRE(sop != nullptr);
+  REQUIRE(sop->u().sizes() == torch::IntArrayRef{split.size(), 1});
+  REQUIRE(sop->v().sizes() == torch::IntArrayRef{split.size(), 4});
+  REQUIRE(sop->u().abs().max().item<double>() < 1e-6);  // N(0, 1e-8)
+
+  auto lo = loader_options(cfg, /*train=*/true, {data::Modality::joint});
+  data::Loader loader(split, ds.meta().layout, lo);
+  loader.start_epoch(3);
+  auto u0 = sop->u().detach().clone(), v0 = sop->v().detach().clone();
+  std::set<std::int64_t> seen;
+  std::vector<std::int64_t> first;
+  m->set_train(true);
+  for (int s = 0; s < 2; ++s) {
+    auto b = loader.next();
+    REQUIRE(b.has_value());
+    for (int i = 0; i < b->index.size(0); ++i) seen.insert(b->index[i].item<std::int64_t>());
+    if (s == 0)
+      for (int i = 0; i < b->index.size(0); ++i) first.push_back(b->index[i].item<std::int64_t>());
+    m->train_step(*b, 0);
+  }
+  // shuffled: the first batch is not simply 0..B-1
+  std::vector<std::int64_t> iota(first.size());
+  std::iota(iota.begin(), iota.end(), 0);
+  REQUIRE(first != iota);
+  auto du = (sop->u().detach() - u0).abs().squeeze(1);
+  auto dv = (sop->v().detach() - v0).abs();
+  const auto& labels = split.labels();  // clean run: training labels = true labels
+  for (std::int64_t i = 0; i < split.size(); ++i) {
+    INFO("sample " << i);
+    REQUIRE((du[i].item<float>() > 0) == (seen.count(i) > 0));  // exactly the visited rows move
+    REQUIRE(dv[i][labels[i]].item<float>() == 0.0f);             // never the labelled entry of v
+  }
+  // save -> load into a method with another seed restores u, v exactly
+  auto path = sop_dir() / "sop_state.pt";
+  {
+    torch::serialize::OutputArchive ar;
+    m->save(ar);
+    ar.save_to(path.string());
+  }
+  auto m2 = make_method(tiny_cfg(7), ds, torch::kCPU);
+  auto* sop2 = dynamic_cast<SopMethod*>(m2.get());
+  REQUIRE_FALSE(torch::equal(sop2->u(), sop->u()));
+  torch::serialize::InputArchive in;
+  in.load_from(path.string());
+  m2->load(in);
+  REQUIRE(torch::equal(sop2->u(), sop->u()));
+  REQUIRE(torch::equal(sop2->v(), sop->v()));
+}
+
+TEST_CASE("SOP: the consistency term is refused without a second view", "[unit][sop]") {
+  data::Dataset ds(sop_dataset());
+  auto cfg = tiny_cfg();
+  cfg.method.sop_consistency = 0.9;
+  REQUIRE_THROWS_AS(make_method(cfg, ds, torch::kCPU), ConfigError);
+}
+
+TEST_CASE("SOP: SIGKILL then --resume reproduces the uninterrupted run", "[smoke][sop][resume]") {
+  const auto ds = sop_dataset();
+  const auto out = (sop_dir() / "runs").string();
+  const std::string common = " --dataset " + ds + " --noise 0.5 --method sop --base-channels 4 --window 16 "
+                             "--batch-size 8 --epochs 3 --lr-u 1 --lr-v 10 --sop-balance 0.1 "
+                             "--set schedule.warmup_epochs=1 --threads 2 --out " + out;
+  auto a = test::run_cli("train" + common + " --name straight");
+  INFO(a.output);
+  REQUIRE(a.code == 0);
+  auto k = test::run_cli("train" + common + " --name killed --abort-after-steps 5");
+  REQUIRE(k.code == 128 + 9);
+  auto r = test::run_cli("train" + common + " --name killed --resume");
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  auto ma = models::load_classifier(sop_dir() / "runs/straight/net0_last.pt", torch::kCPU).second;
+  auto mb = models::load_classifier(sop_dir() / "runs/killed/net0_last.pt", torch::kCPU).second;
+  auto pb = mb->named_parameters(true);
+  for (auto& p : ma->named_parameters(true)) REQUIRE(torch::equal(p.value(), pb[p.key()]));
+  // and the per-sample parameters in the final state are identical
+  torch::serialize::InputArchive sa, sb;
+  sa.load_from((sop_dir() / "runs/straight/state.pt").string());
+  sb.load_from((sop_dir() / "runs/killed/state.pt").string());
+  for (const char* key : {"sop_u", "sop_v"}) {
+    torch::Tensor ta, tb;
+    sa.read(key, ta, true);
+    sb.read(key, tb, true);
+    REQUIRE(torch::equal(ta, tb));
+  }
+}
