@@ -46,8 +46,8 @@ TEST_CASE("NPC calibrated prediction on a constructed encoder", "[unit][npc]") {
   REQUIRE(post.sum(1).sub(1).abs().max().item<float>() < 1e-5);
   REQUIRE(post.argmax(1)[0].item<std::int64_t>() == 1);
   REQUIRE(post.argmax(1)[1].item<std::int64_t>() == 2);  // the classifier alone would say 0
-  // exact value: mode of Dir(alpha) on the target = 30 / (30 + 2/3 * 2)
-  const double mode_hit = 30.0 / (30.0 + 2.0 / 3.0), mode_off = (1.0 / 3.0) / (30.0 + 2.0 / 3.0);
+  // exact value: alpha - 1 = (30 + 1/3) on the target, 1/3 elsewhere, summing to 31
+  const double mode_hit = (30.0 + 1.0 / 3.0) / 31.0, mode_off = (1.0 / 3.0) / 31.0;
   REQUIRE(post[1][2].item<float>() == Approx(0.6 * mode_hit + 0.4 * mode_off).epsilon(1e-3));
   // batched encoder passes == one pass per candidate
   for (int j = 0; j < K; ++j) {

@@ -164,11 +164,13 @@ TEST_CASE("SOP: SIGKILL then --resume reproduces the uninterrupted run", "[smoke
   auto a = test::run_cli("train" + common + " --name straight");
   INFO(a.output);
   REQUIRE(a.code == 0);
-  auto k = test::run_cli("train" + common + " --name killed --abort-after-steps 5");
+  // a checkpoint every 2 steps, killed after step 5: resumes mid-epoch with the saved u, v
+  auto k = test::run_cli("train" + common + " --name killed --checkpoint-every 2 --abort-after-steps 5");
   REQUIRE(k.code == 128 + 9);
-  auto r = test::run_cli("train" + common + " --name killed --resume");
+  auto r = test::run_cli("train" + common + " --name killed --checkpoint-every 2 --resume");
   INFO(r.output);
   REQUIRE(r.code == 0);
+  REQUIRE(r.output.find("resuming") != std::string::npos);
   auto ma = models::load_classifier(sop_dir() / "runs/straight/net0_last.pt", torch::kCPU).second;
   auto mb = models::load_classifier(sop_dir() / "runs/killed/net0_last.pt", torch::kCPU).second;
   auto pb = mb->named_parameters(true);
