@@ -24,7 +24,8 @@ int run_synth(int argc, char** argv) {
       "jitter", "sensor noise sd (m)", cxxopts::value<double>()->default_value(std::to_string(d.jitter)))(
       "drop-prob", "per-frame drop probability", cxxopts::value<double>()->default_value(std::to_string(d.drop_prob)))(
       "distractor-prob", "probability of a weak second motion", cxxopts::value<double>()->default_value(std::to_string(d.distractor_prob)))(
-      "fidget", "amplitude (rad) of random joint motion", cxxopts::value<double>()->default_value(std::to_string(d.fidget)));
+      "fidget", "amplitude (rad) of random joint motion", cxxopts::value<double>()->default_value(std::to_string(d.fidget)))(
+      "persons", "persons stored: 2 (NTU layout) or 1 (actor 1 only)", cxxopts::value<int>()->default_value("2"));
   add_common(opts);
   cxxopts::ParseResult r;
   if (!parse(opts, argc, argv, r)) return 0;
@@ -42,6 +43,7 @@ int run_synth(int argc, char** argv) {
   d.drop_prob = r["drop-prob"].as<double>();
   d.distractor_prob = r["distractor-prob"].as<double>();
   d.fidget = r["fidget"].as<double>();
+  d.persons = r["persons"].as<int>();
   auto [ntrain, ntest] = data::write_synth_dataset(d, r["out"].as<std::string>());
   std::cout << fmt::format("wrote {} ({} train / {} test samples, {} classes)\n", r["out"].as<std::string>(), ntrain,
                            ntest, d.classes);

@@ -63,6 +63,7 @@ void SynthOptions::validate() const {
            benchmark);
   NE_CHECK(benchmark != "xview" || views >= 2, ConfigError, "synth: xview needs --views >= 2");
   NE_CHECK(reps >= 1, ConfigError, "synth: --reps must be >= 1");
+  NE_CHECK(persons == 1 || persons == 2, ConfigError, "synth: --persons must be 1 or 2, got {}", persons);
   NE_CHECK(min_length >= 8 && min_length <= max_length, ConfigError, "synth: need 8 <= --min-length <= --max-length");
   NE_CHECK(max_length <= max_frames, ConfigError, "synth: --max-length {} exceeds --frames {}", max_length, max_frames);
   NE_CHECK(jitter >= 0 && drop_prob >= 0 && drop_prob < 0.5 && distractor_prob >= 0 && distractor_prob <= 1 && fidget >= 0,
@@ -169,14 +170,14 @@ std::pair<std::int64_t, std::int64_t> write_synth_dataset(const SynthOptions& o,
   meta.class_names.assign(names.begin(), names.begin() + o.classes);
   meta.channels = 3;
   meta.max_frames = o.max_frames;
-  meta.persons = 2;
+  meta.persons = o.persons;
   meta.units = "m";
   meta.benchmark = o.benchmark;
   meta.layout = ntu25_layout();
   meta.provenance = {{"generator", "noiseerasar synth"}, {"seed", o.seed},     {"classes", o.classes},
                      {"subjects", o.subjects},           {"views", o.views},   {"reps", o.reps},
                      {"min_length", o.min_length},       {"max_length", o.max_length}, {"jitter", o.jitter},
-                     {"drop_prob", o.drop_prob},         {"distractor_prob", o.distractor_prob}, {"fidget", o.fidget},
+                     {"drop_prob", o.drop_prob},         {"distractor_prob", o.distractor_prob}, {"fidget", o.fidget}, {"persons", o.persons},
                      {"split_rule", o.benchmark == "xsub" ? "train: odd subject ids (1-based), test: even"
                                                           : "train: views 2..V, test: view 1 (1-based)"}};
   DatasetWriter w(out, meta);
@@ -191,6 +192,10 @@ std::pair<std::int64_t, std::int64_t> write_synth_dataset(const SynthOptions& o,
         for (int cls = 0; cls < o.classes; ++cls)
           for (int rep = 0; rep < o.reps; ++rep) {
             auto seq = synth_sequence(o, cls, subj, view, rep);
+            if (o.persons == 1) {  // keep actor 1: (C, T, V, 2) -> (C, T, V, 1)
+              for (std::size_t k = 0; k < seq.size() / 2; ++k) seq[k] = seq[2 * k];
+              seq.resize(seq.size() / 2);
+            }
             w.add(seq.data(), cls, fmt::format("S{:03d}C{:03d}R{:03d}A{:03d}", subj + 1, view + 1, rep + 1, cls + 1));
             ++counts[s];
           }

@@ -27,6 +27,7 @@ struct SynthOptions {
   double drop_prob = 0.04;   // per-frame probability that the sensor dropped the frame
   double distractor_prob = 0.35;  // probability of mixing in a weak motion of another class
   double fidget = 0.12;      // amplitude (rad) of random low-frequency motion of all joints
+  int persons = 2;           // M stored: 2 (NTU layout) or 1 (actor 1 only: half the compute)
   std::string benchmark = "xsub";  // xsub | xview
   std::uint64_t seed = 1;
 

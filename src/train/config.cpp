@@ -21,6 +21,8 @@ void take(const nlohmann::json& j, const char* key, T& dst, const std::string& w
 void TrainConfig::validate() const {
   NE_CHECK(!dataset.empty(), ConfigError, "no dataset given (--dataset or \"dataset\" in the config)");
   NE_CHECK(epochs >= 1, ConfigError, "epochs must be >= 1");
+  NE_CHECK(expert_checkpoint == "best-val" || expert_checkpoint == "last", ConfigError,
+           "expert_checkpoint must be best-val or last, got '{}'", expert_checkpoint);
   NE_CHECK(batch_size >= 1 && test_batch_size >= 1, ConfigError, "batch sizes must be >= 1");
   NE_CHECK(val_fraction >= 0 && val_fraction < 0.5, ConfigError, "val_fraction must be in [0, 0.5)");
   NE_CHECK(optim.name == "sgd" || optim.name == "adam", ConfigError, "optim.name must be sgd or adam, got '{}'", optim.name);
@@ -53,6 +55,7 @@ nlohmann::json TrainConfig::to_json() const {
           {"report_test_best", report_test_best},
           {"checkpoint_every_steps", checkpoint_every_steps},
           {"log_every_steps", log_every_steps},
+          {"expert_checkpoint", expert_checkpoint},
           {"optim",
            {{"name", optim.name}, {"lr", optim.lr}, {"momentum", optim.momentum}, {"nesterov", optim.nesterov},
             {"weight_decay", optim.weight_decay}, {"beta1", optim.beta1}, {"beta2", optim.beta2}}},
@@ -75,7 +78,7 @@ nlohmann::json TrainConfig::to_json() const {
 void TrainConfig::merge_json(const nlohmann::json& j, const std::string& what) {
   json::check_keys(j, {"name", "dataset", "labels", "modality", "out", "epochs", "batch_size", "test_batch_size",
                        "val_fraction", "seed", "device", "threads", "report_test_best", "checkpoint_every_steps",
-                       "log_every_steps", "optim", "schedule", "data", "method", "model"},
+                       "log_every_steps", "expert_checkpoint", "optim", "schedule", "data", "method", "model"},
                    what);
   take(j, "name", name, what);
   take(j, "dataset", dataset, what);
@@ -92,6 +95,7 @@ void TrainConfig::merge_json(const nlohmann::json& j, const std::string& what) {
   take(j, "report_test_best", report_test_best, what);
   take(j, "checkpoint_every_steps", checkpoint_every_steps, what);
   take(j, "log_every_steps", log_every_steps, what);
+  take(j, "expert_checkpoint", expert_checkpoint, what);
   if (j.contains("optim")) {
     const auto& o = j.at("optim");
     const std::string w = what + ": optim";

@@ -75,6 +75,10 @@ struct TrainConfig {
   bool report_test_best = false;  // evaluate test every epoch and report the test-best epoch
   int checkpoint_every_steps = 0; // mid-epoch checkpoints (0 = once per epoch)
   int log_every_steps = 0;        // plain progress lines when not on a TTY (0 = ~10 per epoch)
+  // Which weights become expert.pt / test_scores.npy: the best-validation epoch of the network with
+  // the best validation accuracy, or the last epoch of the network with the best final validation
+  // accuracy (more robust when the noisy validation split is tiny).
+  std::string expert_checkpoint = "best-val";  // best-val | last
   OptimConfig optim;
   ScheduleConfig schedule;
   DataConfig data;

@@ -369,9 +369,14 @@ TrainOutcome run_training_with(const TrainConfig& cfg, const RunOptions& ro, con
   method->set_train(false);
   nlohmann::json result = {{"name", cfg.name}, {"method", method->name()}, {"modality", cfg.modality},
                            {"backbone", cfg.model.backbone}, {"epochs", cfg.epochs}, {"nets", nlohmann::json::array()}};
+  const bool use_last = cfg.expert_checkpoint == "last" || !val_loader;
+  const auto& final_val = metrics.back()["val_acc"];
   int expert = 0;
-  for (int k = 0; k < nets; ++k)
-    if (st.best_val[k] > st.best_val[expert]) expert = k;
+  for (int k = 0; k < nets; ++k) {
+    const double score = use_last ? final_val[k].get<double>() : st.best_val[k];
+    const double best = use_last ? final_val[expert].get<double>() : st.best_val[expert];
+    if (score > best) expert = k;
+  }
   EvalResult expert_eval;
   for (int k = 0; k < nets; ++k) {
     method->export_net(k, run_dir / fmt::format("net{}_last.pt", k));
@@ -380,27 +385,29 @@ TrainOutcome run_training_with(const TrainConfig& cfg, const RunOptions& ro, con
     method->restore_net(k, run_dir / fmt::format("net{}_best.pt", k));
     auto best = evaluate(test_loader, predict, K, true);
     result["nets"].push_back({{"net", k}, {"best_val", st.best_val[k]}, {"best_epoch", st.best_epoch[k]},
-                              {"test_last", last.to_json()}, {"test_best_val", best.to_json()}});
+                              {"final_val", final_val[k]}, {"test_last", last.to_json()}, {"test_best_val", best.to_json()}});
     if (k == expert) {
-      expert_eval = best;
+      expert_eval = use_last ? last : best;
       result["last"] = last.to_json();
+      result["best_val"] = best.to_json();
     }
   }
-  std::filesystem::copy_file(run_dir / fmt::format("net{}_best.pt", expert), run_dir / "expert.pt.tmp",
-                             std::filesystem::copy_options::overwrite_existing);
+  const auto chosen = run_dir / fmt::format(use_last ? "net{}_last.pt" : "net{}_best.pt", expert);
+  std::filesystem::copy_file(chosen, run_dir / "expert.pt.tmp", std::filesystem::copy_options::overwrite_existing);
   std::filesystem::rename(run_dir / "expert.pt.tmp", run_dir / "expert.pt");
   write_scores(run_dir / "test_scores.npy", expert_eval.scores);
   write_confusion_csv(run_dir / "confusion.csv", expert_eval, meta.class_names);
   result["expert_net"] = expert;
-  result["best_val"] = expert_eval.to_json();
-  result["selected"] = val_loader ? "best-val" : "last";
+  result["expert"] = expert_eval.to_json();
+  result["selected"] = use_last ? "last" : "best-val";
   result["test_scores"] = "test_scores.npy (rows = test split order, logits)";
   if (cfg.report_test_best) result["test_best"] = {{"top1", st.best_test}, {"epoch", st.best_test_epoch},
                                                     {"note", "model selection on the test set, for comparison with the paper only"}};
   json::write_file(run_dir / "result.json", result);
-  NE_LOG_INFO("[train] {} done: test top-1 {:.4f} (best-val epoch {} of net {}), last epoch {:.4f}; outputs in {}",
-              cfg.name, expert_eval.top1, st.best_epoch[expert] + 1, expert, result["last"]["top1"].get<double>(),
-              run_dir.string());
+  NE_LOG_INFO("[train] {} done: test top-1 {:.4f} at the best-val epoch {} of net {}, {:.4f} at the last epoch; "
+              "expert.pt = {}; outputs in {}",
+              cfg.name, result["best_val"]["top1"].get<double>(), st.best_epoch[expert] + 1, expert,
+              result["last"]["top1"].get<double>(), chosen.filename().string(), run_dir.string());
   outcome.result = result;
   return outcome;
 }

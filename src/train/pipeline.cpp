@@ -21,7 +21,7 @@ namespace {
 data::SynthOptions synth_options(const nlohmann::json& j) {
   data::SynthOptions o;
   json::check_keys(j, {"seed", "classes", "subjects", "views", "reps", "frames", "min_length", "max_length", "jitter",
-                       "drop_prob", "distractor_prob", "fidget", "benchmark"},
+                       "drop_prob", "distractor_prob", "fidget", "benchmark", "persons"},
                    "run config: synth");
   o.seed = j.value("seed", o.seed);
   o.classes = j.value("classes", o.classes);
@@ -36,6 +36,7 @@ data::SynthOptions synth_options(const nlohmann::json& j) {
   o.distractor_prob = j.value("distractor_prob", o.distractor_prob);
   o.fidget = j.value("fidget", o.fidget);
   o.benchmark = j.value("benchmark", o.benchmark);
+  o.persons = j.value("persons", o.persons);
   return o;
 }
 
@@ -133,13 +134,14 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
     ct.modality = m;
     if (j.contains("coteach")) ct.merge_json(j["coteach"], what + ": coteach");
     auto res = train_stage(ct, po.fresh, [&](const RunOptions& ro) { return run_training(ct, ro); });
-    summary["rows"].push_back(row("coteach", m, res["best_val"], "best-val"));
+    summary["rows"].push_back(row("coteach", m, res["expert"], res["selected"]));
     experts.push_back(root / ct.name / "expert.pt");
     const auto& test = ds.split("test");
     stream_scores.push_back(load_scores(root / ct.name / "test_scores.npy", test.size(), ds.meta().num_classes));
   }
 
-  // 4. ensemble of the co-teaching experts
+  // 4. ensemble of the co-teaching experts (the weights chosen by expert_checkpoint)
+  const std::string sel_cfg_expert = base.expert_checkpoint;
   std::vector<double> weights = {0.6, 0.6, 0.4};
   if (j.contains("ensemble")) weights = j["ensemble"].value("weights", weights);
   weights.resize(modalities.size(), 0.4);
@@ -150,7 +152,7 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
     write_scores(root / "ensemble_scores.npy", fused);
     std::string mods;
     for (auto& m : modalities) mods += (mods.empty() ? "" : "+") + m;
-    auto rr = row("ensemble", mods, r.to_json(), "best-val");
+    auto rr = row("ensemble", mods, r.to_json(), sel_cfg_expert);
     rr["weights"] = weights;
     summary["rows"].push_back(rr);
   }
@@ -198,6 +200,7 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   auto moe_res = train_stage(moe, po.fresh, [&](const RunOptions& ro) { return run_moe(moe, mc, clean, ro); });
   summary["rows"].push_back(row("noiseerasar", "joint+bone+motion", moe_res["best_val"], "best-val"));
   summary["rows"].push_back(row("noiseerasar", "joint+bone+motion", moe_res["last"], "last"));
+  summary["noiseerasar_selected"] = moe_res["selected"];
   summary["gate_weights_test"] = {{"joint", moe_res["gate_weights_test"]["joint"]},
                                   {"bone", moe_res["gate_weights_test"]["bone"]},
                                   {"motion", moe_res["gate_weights_test"]["motion"]}};

@@ -52,12 +52,12 @@ void require_same_weights(const std::filesystem::path& a, const std::filesystem:
 TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights", "[smoke][resume]") {
   const auto ds = tiny_dataset();
   const auto out = (workdir() / "runs").string();
-  const std::string common = " --dataset " + ds + " --noise 0.5 --method coteach --base-channels 4 --window 16 "
+  const std::string common = " --dataset " + ds + " --noise 0.5 --method coteach --base-channels 8 --window 16 "
                              "--batch-size 16 --epochs 3 --set schedule.warmup_epochs=1 --threads 2 --out " + out;
   auto a = test::run_cli("train" + common + " --name straight");
   INFO(a.output);
   REQUIRE(a.code == 0);
-  // killed in epoch 2 (6 steps per epoch): resumes from the end of epoch 1
+  // 122 training samples / batch 16 = 7 steps per epoch: killed in epoch 2, resumes from the end of epoch 1
   auto k = test::run_cli("train" + common + " --name killed --abort-after-steps 9");
   REQUIRE(k.code == 128 + 9);
   REQUIRE(std::filesystem::exists(workdir().path / "runs/killed/state.pt"));
@@ -70,12 +70,13 @@ TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights"
   REQUIRE(res.code == 0);
   for (const char* f : {"net0_last.pt", "net1_last.pt", "expert.pt"})
     require_same_weights(workdir().path / "runs/straight" / f, workdir().path / "runs/killed" / f);
-  // mid-epoch checkpoints: killed after step 8 with a checkpoint every 4 steps -> resumes inside epoch 2
-  auto k2 = test::run_cli("train" + common + " --name mid --checkpoint-every 4 --abort-after-steps 9");
+  // mid-epoch checkpoints every 4 steps: killed at epoch 2 step 5 -> resumes at epoch 2 batch 4
+  auto k2 = test::run_cli("train" + common + " --name mid --checkpoint-every 4 --abort-after-steps 12");
   REQUIRE(k2.code == 128 + 9);
   auto r2 = test::run_cli("train" + common + " --name mid --checkpoint-every 4 --resume");
   REQUIRE(r2.code == 0);
   REQUIRE(r2.output.find("resuming") != std::string::npos);
+  REQUIRE(r2.output.find("at epoch 2 batch 4") != std::string::npos);
   require_same_weights(workdir().path / "runs/straight/net0_last.pt", workdir().path / "runs/mid/net0_last.pt");
   // a changed configuration is refused
   auto bad = test::run_cli("train" + common + " --name mid --resume --lr 0.5");

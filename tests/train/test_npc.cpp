@@ -17,7 +17,7 @@ namespace {
 models::ModelSpec tiny_spec(int K) {
   models::ModelSpec s;
   s.num_classes = K;
-  s.base_channels = 4;
+  s.base_channels = 8;
   return s;
 }
 }  // namespace
@@ -107,7 +107,7 @@ TEST_CASE("npc CLI on a tiny classifier writes scores, confusion and result", "[
   auto s = test::run_cli("synth --out " + ds +
                          " --classes 4 --subjects 4 --views 2 --reps 4 --frames 48 --min-length 32 --max-length 48 --quiet");
   REQUIRE(s.code == 0);
-  auto t = test::run_cli("train --dataset " + ds + " --noise 0.5 --base-channels 4 --window 16 --batch-size 8 "
+  auto t = test::run_cli("train --dataset " + ds + " --noise 0.5 --base-channels 8 --window 16 --batch-size 8 "
                          "--epochs 2 --set schedule.warmup_epochs=1 --threads 2 --out " + (dir / "runs").string() +
                          " --name ce");
   INFO(t.output);

@@ -37,7 +37,7 @@ std::string sop_dataset() {
 TrainConfig tiny_cfg(std::uint64_t seed = 1) {
   TrainConfig c;
   c.method.name = "sop";
-  c.model.base_channels = 4;
+  c.model.base_channels = 8;
   c.data.window = 16;
   c.batch_size = 8;
   c.seed = seed;
@@ -158,7 +158,7 @@ TEST_CASE("SOP: the consistency term is refused without a second view", "[unit][
 TEST_CASE("SOP: SIGKILL then --resume reproduces the uninterrupted run", "[smoke][sop][resume]") {
   const auto ds = sop_dataset();
   const auto out = (sop_dir() / "runs").string();
-  const std::string common = " --dataset " + ds + " --noise 0.5 --method sop --base-channels 4 --window 16 "
+  const std::string common = " --dataset " + ds + " --noise 0.5 --method sop --base-channels 8 --window 16 "
                              "--batch-size 8 --epochs 3 --lr-u 1 --lr-v 10 --sop-balance 0.1 "
                              "--set schedule.warmup_epochs=1 --threads 2 --out " + out;
   auto a = test::run_cli("train" + common + " --name straight");
