@@ -102,9 +102,9 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeli
     std::ofstream f(cfg);
     f << R"({"name": "tiny", "dataset": ")" << ds << R"(",
       "noise": {"type": "symmetric", "ratio": 0.5, "seed": 3},
-      "train": {"epochs": 8, "batch_size": 16, "threads": 2, "model": {"base_channels": 8},
+      "train": {"epochs": 5, "batch_size": 16, "threads": 2, "model": {"base_channels": 8},
                 "data": {"window": 16, "min_crop": 16},
-                "schedule": {"kind": "step", "warmup_epochs": 1, "steps": [6]}},
+                "schedule": {"kind": "step", "warmup_epochs": 1, "steps": [4]}},
       "coteach": {"method": {"num_gradual": 3}},
       "moe": {"train": {"epochs": 2, "batch_size": 16}, "cache_experts": true, "gate_base_channels": 8}})";
   }
