@@ -19,7 +19,10 @@ function(ne_add_test_folder folder)
     NE_BINARY="$<TARGET_FILE:noiseerasar>"
     NE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
     NE_SHARED_DATA="${NE_SHARED_DATA}")
-  catch_discover_tests(${tgt} TEST_PREFIX "${folder}: " PROPERTIES TIMEOUT 900)
+  catch_discover_tests(${tgt} TEST_PREFIX "${folder}: " PROPERTIES TIMEOUT 900
+    # one intra-op thread per test: ctest runs tests in parallel, and two multi-threaded LibTorch
+    # processes on two cores slow each other down ~4x (OpenMP threads spin while they wait)
+    ENVIRONMENT NE_THREADS=1)
 endfunction()
 
 ne_add_test_folder(common ne_common)

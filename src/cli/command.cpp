@@ -3,10 +3,10 @@
 #include <torch/torch.h>
 
 #include <iostream>
-#include <thread>
 
 #include "common/error.h"
 #include "common/log.h"
+#include "common/threads.h"
 
 namespace ne::cli {
 
@@ -21,7 +21,7 @@ Registrar::Registrar(std::string name, std::string summary, CommandFn fn) {
 
 void add_common(cxxopts::Options& opts) {
   opts.add_options("common")("h,help", "show this help")(
-      "threads", "intra-op threads (0 = all cores)", cxxopts::value<int>()->default_value("0"))(
+      "threads", "intra-op threads (0 = $NE_THREADS, else $OMP_NUM_THREADS, else all cores)", cxxopts::value<int>()->default_value("0"))(
       "q,quiet", "only errors and warnings")("v,verbose", "debug output");
 }
 
@@ -30,8 +30,7 @@ void apply_common(const cxxopts::ParseResult& r) {
   if (r.count("verbose")) log::set_level(log::Level::debug);
   int t = r["threads"].as<int>();
   NE_CHECK(t >= 0, ConfigError, "--threads must be >= 0, got {}", t);
-  if (t == 0) t = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  torch::set_num_threads(t);
+  torch::set_num_threads(resolve_threads(t));
 }
 
 bool parse(cxxopts::Options& opts, int argc, char** argv, cxxopts::ParseResult& out) {

@@ -200,6 +200,7 @@ TrainOutcome run_training(const TrainConfig& cfg, const RunOptions& ro) {
 TrainOutcome run_training_with(const TrainConfig& cfg, const RunOptions& ro, const MethodFactory& factory,
                                const std::vector<data::Modality>& modalities, const std::vector<std::int64_t>& subset) {
   cfg.validate();
+  if (cfg.threads > 0) torch::set_num_threads(cfg.threads);  // the config's "threads" (0: the CLI's choice)
   const auto device = parse_device(cfg.device);
   data::Dataset ds(cfg.dataset);
   const auto& meta = ds.meta();

@@ -53,7 +53,7 @@ TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights"
   const auto ds = tiny_dataset();
   const auto out = (workdir() / "runs").string();
   const std::string common = " --dataset " + ds + " --noise 0.5 --method coteach --base-channels 8 --window 16 "
-                             "--batch-size 16 --epochs 3 --set schedule.warmup_epochs=1 --threads 2 --out " + out;
+                             "--batch-size 16 --epochs 3 --set schedule.warmup_epochs=1 --out " + out;
   auto a = test::run_cli("train" + common + " --name straight");
   INFO(a.output);
   REQUIRE(a.code == 0);
@@ -102,7 +102,7 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeli
     std::ofstream f(cfg);
     f << R"({"name": "tiny", "dataset": ")" << ds << R"(",
       "noise": {"type": "symmetric", "ratio": 0.5, "seed": 3},
-      "train": {"epochs": 5, "batch_size": 16, "threads": 2, "model": {"base_channels": 8},
+      "train": {"epochs": 5, "batch_size": 16, "model": {"base_channels": 8},
                 "data": {"window": 16, "min_crop": 16},
                 "schedule": {"kind": "step", "warmup_epochs": 1, "steps": [4]}},
       "coteach": {"method": {"num_gradual": 3}},

@@ -108,12 +108,12 @@ TEST_CASE("npc CLI on a tiny classifier writes scores, confusion and result", "[
                          " --classes 4 --subjects 4 --views 2 --reps 4 --frames 48 --min-length 32 --max-length 48 --quiet");
   REQUIRE(s.code == 0);
   auto t = test::run_cli("train --dataset " + ds + " --noise 0.5 --base-channels 8 --window 16 --batch-size 8 "
-                         "--epochs 2 --set schedule.warmup_epochs=1 --threads 2 --out " + (dir / "runs").string() +
+                         "--epochs 2 --set schedule.warmup_epochs=1 --out " + (dir / "runs").string() +
                          " --name ce");
   INFO(t.output);
   REQUIRE(t.code == 0);
   auto n = test::run_cli("npc --ckpt " + (dir / "runs/ce/expert.pt").string() + " --dataset " + ds +
-                         " --epochs 2 --batch-size 8 --threads 2 --out " + (dir / "npc").string());
+                         " --epochs 2 --batch-size 8 --out " + (dir / "npc").string());
   INFO(n.output);
   REQUIRE(n.code == 0);
   auto res = json::read_file(dir / "npc/result.json");

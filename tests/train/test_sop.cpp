@@ -160,7 +160,7 @@ TEST_CASE("SOP: SIGKILL then --resume reproduces the uninterrupted run", "[smoke
   const auto out = (sop_dir() / "runs").string();
   const std::string common = " --dataset " + ds + " --noise 0.5 --method sop --base-channels 8 --window 16 "
                              "--batch-size 8 --epochs 3 --lr-u 1 --lr-v 10 --sop-balance 0.1 "
-                             "--set schedule.warmup_epochs=1 --threads 2 --out " + out;
+                             "--set schedule.warmup_epochs=1 --out " + out;
   auto a = test::run_cli("train" + common + " --name straight");
   INFO(a.output);
   REQUIRE(a.code == 0);
