@@ -23,6 +23,8 @@ int run_npc_cmd(int argc, char** argv) {
       "modality", "joint | bone | motion | bone_motion (default: the classifier run's)", cxxopts::value<std::string>())(
       "window", "frames per sample (default: the classifier run's config.json, else 64)", cxxopts::value<int>())(
       "epochs", "training epochs of the generative model", cxxopts::value<int>()->default_value("10"))(
+      "min-steps", "train at least this many steps (more epochs on small datasets; 0 = exactly --epochs)",
+      cxxopts::value<std::int64_t>()->default_value("1000"))(
       "lr", "Adam learning rate", cxxopts::value<double>()->default_value("1e-3"))(
       "batch-size", "batch size", cxxopts::value<int>())(
       "prior-norm", "rho: Dirichlet prior mass on the KNN class", cxxopts::value<double>()->default_value("5"))(
@@ -52,6 +54,7 @@ int run_npc_cmd(int argc, char** argv) {
   if (r.count("threads")) c.base.threads = r["threads"].as<int>();
   c.epochs = r["epochs"].as<int>();
   c.lr = r["lr"].as<double>();
+  c.min_steps = r["min-steps"].as<std::int64_t>();
   c.prior_norm = r["prior-norm"].as<double>();
   c.beta = r["beta"].as<double>();
   c.knn = r["knn"].as<int>();

@@ -46,9 +46,10 @@ nlohmann::json npc_stage(const nlohmann::json& sec, const TrainConfig& base, con
   c.out = std::filesystem::path(base.out) / "npc-joint";
   if (sec.contains("npc")) {
     const auto& n = sec["npc"];
-    json::check_keys(n, {"epochs", "lr", "prior_norm", "beta", "knn", "batch_size"}, what + ": baselines.npc");
+    json::check_keys(n, {"epochs", "min_steps", "lr", "prior_norm", "beta", "knn", "batch_size"}, what + ": baselines.npc");
     c.epochs = n.value("epochs", c.epochs);
     c.lr = n.value("lr", c.lr);
+    c.min_steps = n.value("min_steps", c.min_steps);
     c.prior_norm = n.value("prior_norm", c.prior_norm);
     c.beta = n.value("beta", c.beta);
     c.knn = n.value("knn", c.knn);

@@ -338,9 +338,12 @@ TrainOutcome run_training_with(const TrainConfig& cfg, const RunOptions& ro, con
     }
     metrics.push_back(line);
     write_metrics(run_dir / "metrics.jsonl", metrics);
-    std::string msg = fmt::format("loss {:.4f} train-acc {:.3f} val-acc", line["train_loss"].get<double>(),
+    std::string msg = fmt::format("loss {:.4f} train-acc {:.3f}", line["train_loss"].get<double>(),
                                   line["train_acc"].get<double>());
-    for (double v : val_acc) msg += fmt::format(" {:.3f}", v);
+    if (val_loader) {
+      msg += " val-acc";
+      for (double v : val_acc) msg += fmt::format(" {:.3f}", v);
+    }
     if (line.contains("kept_precision")) {
       msg += " kept-precision";
       for (double v : line["kept_precision"]) msg += fmt::format(" {:.3f}", v);

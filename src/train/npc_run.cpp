@@ -27,11 +27,12 @@ void NpcConfig::validate() const {
   NE_CHECK(prior_norm >= 0, ConfigError, "npc: --prior-norm must be >= 0, got {}", prior_norm);
   NE_CHECK(beta >= 0, ConfigError, "npc: --beta must be >= 0, got {}", beta);
   NE_CHECK(knn >= 1, ConfigError, "npc: --knn must be >= 1, got {}", knn);
+  NE_CHECK(min_steps >= 0, ConfigError, "npc: --min-steps must be >= 0, got {}", min_steps);
 }
 
 nlohmann::json NpcConfig::to_json() const {
   return {{"ckpt", ckpt}, {"out", out.string()}, {"epochs", epochs}, {"lr", lr}, {"prior_norm", prior_norm},
-          {"beta", beta}, {"knn", knn}, {"base", base.to_json()}};
+          {"beta", beta}, {"knn", knn}, {"min_steps", min_steps}, {"base", base.to_json()}};
 }
 
 TrainConfig npc_base_config(const std::string& ckpt) {
@@ -132,7 +133,12 @@ nlohmann::json run_npc(const NpcConfig& cfg) {
   data::Loader train_loader(train_split, ds.meta().layout, lo, yh);  // Batch::y = yhat
   auto alpha_prior_all = npc_alpha_prior(tp.knn_class, K, cfg.prior_norm);
   std::ofstream metrics(cfg.out / "metrics.jsonl", std::ios::trunc);
-  for (int e = 0; e < cfg.epochs; ++e) {
+  const std::int64_t nb = std::max<std::int64_t>(1, train_loader.batches_per_epoch());
+  const int epochs = static_cast<int>(std::max<std::int64_t>(cfg.epochs, (cfg.min_steps + nb - 1) / nb));
+  if (epochs > cfg.epochs)
+    NE_LOG_INFO("[npc] {} batches per epoch: training {} epochs instead of {} to reach --min-steps {}", nb, epochs,
+                cfg.epochs, cfg.min_steps);
+  for (int e = 0; e < epochs; ++e) {
     model->train(true);
     double tot = 0, rec = 0, kl = 0;
     std::int64_t n = 0;
@@ -151,7 +157,7 @@ nlohmann::json run_npc(const NpcConfig& cfg) {
     NE_CHECK(std::isfinite(tot), Error, "npc: the loss became non-finite in epoch {}", e + 1);
     nlohmann::json m = {{"epoch", e}, {"loss", tot / n}, {"recon", rec / n}, {"kl", kl / n}};
     metrics << m.dump() << "\n" << std::flush;
-    NE_LOG_INFO("[npc] epoch {}/{}: loss {:.4f} (recon {:.4f}, kl {:.4f}) per sample", e + 1, cfg.epochs, tot / n,
+    NE_LOG_INFO("[npc] epoch {}/{}: loss {:.4f} (recon {:.4f}, kl {:.4f}) per sample", e + 1, epochs, tot / n,
                 rec / n, kl / n);
   }
   torch::save(model, (cfg.out / "npc_model.pt").string());
@@ -175,7 +181,7 @@ nlohmann::json run_npc(const NpcConfig& cfg) {
                            {"npc", npc_eval.to_json()}, {"best_val", npc_eval.to_json()},
                            {"classifier", cls_eval.to_json()},
                            {"train_yhat_acc", tp.yhat_acc}, {"train_prior_acc", tp.prior_acc},
-                           {"representatives", tp.representatives},
+                           {"representatives", tp.representatives}, {"epochs", epochs},
                            {"test_scores", "test_scores.npy (rows = test split order, log of the calibrated p(y|x))"}};
   json::write_file(cfg.out / "result.json", result);
   NE_LOG_INFO("[npc] test: calibrated top-1 {:.2f}% top-5 {:.2f}% (classifier {:.2f}% / {:.2f}%) -> {}",

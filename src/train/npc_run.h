@@ -26,6 +26,10 @@ struct NpcConfig {
   std::string ckpt;          // the trained classifier
   std::filesystem::path out; // output folder
   int epochs = 10;           // total_iter
+  // at least this many optimizer steps (more epochs on small datasets): the reference's 10 epochs
+  // are ~3,900 steps on CIFAR; 10 epochs of a few hundred samples leave the encoder near its
+  // random init, and the calibrated posterior then follows the encoder's init, not the data
+  std::int64_t min_steps = 1000;
   double lr = 1e-3;          // Adam
   double prior_norm = 5.0;   // rho
   double beta = 1.0;         // KL weight

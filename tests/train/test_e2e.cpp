@@ -1,6 +1,6 @@
 // End-to-end checks through the binary on tiny synthetic data: resume after SIGKILL gives the same
-// weights as an uninterrupted run; the whole `run` pipeline writes parseable outputs; co-teaching's
-// kept set is much cleaner than the 50%-noisy labels.
+// weights as an uninterrupted run; the whole `run` pipeline writes parseable outputs, and
+// co-teaching's kept set is much cleaner than the 50%-noisy labels.
 #include <catch2/catch.hpp>
 
 #include <torch/torch.h>
@@ -28,6 +28,20 @@ std::string tiny_dataset() {
     auto r = test::run_cli("synth --out " + dir.string() +
                            " --classes 4 --subjects 4 --views 2 --reps 8 --frames 48 --min-length 32 --max-length 48 "
                            "--distractor-prob 0 --quiet");
+    REQUIRE(r.code == 0);
+    made = true;
+  }
+  return dir.string();
+}
+// Single-person, low-jitter variant for the pipeline test: big enough (365 training samples) that
+// co-teaching at 50% noise learns within a few epochs, cheap enough for a ~2 minute run.
+std::string easy_dataset() {
+  static bool made = false;
+  auto dir = workdir() / "easy";
+  if (!made) {
+    auto r = test::run_cli("synth --out " + dir.string() +
+                           " --classes 4 --subjects 4 --views 2 --reps 24 --frames 32 --min-length 24 --max-length 32 "
+                           "--persons 1 --jitter 0.004 --fidget 0.04 --drop-prob 0 --distractor-prob 0 --quiet");
     REQUIRE(r.code == 0);
     made = true;
   }
@@ -96,15 +110,15 @@ TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights"
 }
 
 TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeline]") {
-  const auto ds = tiny_dataset();
+  const auto ds = easy_dataset();
   const auto cfg = workdir() / "tiny.json";
   {
     std::ofstream f(cfg);
     f << R"({"name": "tiny", "dataset": ")" << ds << R"(",
       "noise": {"type": "symmetric", "ratio": 0.5, "seed": 3},
-      "train": {"epochs": 5, "batch_size": 16, "model": {"base_channels": 8},
+      "train": {"epochs": 6, "batch_size": 16, "model": {"base_channels": 8},
                 "data": {"window": 16, "min_crop": 16},
-                "schedule": {"kind": "step", "warmup_epochs": 1, "steps": [4]}},
+                "schedule": {"kind": "step", "warmup_epochs": 1, "steps": [5]}},
       "coteach": {"method": {"num_gradual": 3}},
       "moe": {"train": {"epochs": 2, "batch_size": 16}, "cache_experts": true, "gate_base_channels": 8}})";
   }
@@ -134,18 +148,21 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeli
   REQUIRE(frac >= 0.5 - 1e-9);
   REQUIRE(frac <= 1.0);
   REQUIRE(sel["union"]["precision"].get<double>() > 0.5);
-  // co-teaching keeps exactly int((1 - tau) * B) per batch once the ramp is over (tau = 0.5); the
-  // kept-set precision is logged per network (how far above 0.5 it gets needs more training than
-  // this smoke run affords: see the demo, where it reaches ~0.76)
+  // co-teaching keeps exactly int((1 - tau) * B) per batch once the ramp is over (tau = 0.5), and
+  // the samples it keeps are much cleaner than the labels (half of which are wrong): both joint
+  // networks' kept sets are >= 60% clean in the last epoch (measured: 0.68 / 0.68; the bone and
+  // motion streams learn slower on this tiny set, ~0.55-0.6, and are not asserted)
   std::ifstream m(root / "coteach-joint/metrics.jsonl");
   std::string line, last;
-  while (std::getline(m, line)) last = line;
+  int epochs = 0;
+  while (std::getline(m, line)) last = line, ++epochs;
+  REQUIRE(epochs == 6);
   auto j = nlohmann::json::parse(last);
   INFO(last);
   REQUIRE(j["forget_rate"].get<double>() == Approx(0.5));
   REQUIRE(j["kept_fraction"][0].get<double>() == Approx(0.5).margin(0.02));
   REQUIRE(j["kept_precision"].size() == 2);
-  REQUIRE(j["kept_precision"][0].get<double>() >= 0.0);
+  for (int k = 0; k < 2; ++k) REQUIRE(j["kept_precision"][k].get<double>() >= 0.6);
   // experts are unchanged by the frozen-expert MoE stage
   // (the MoE checkpoint stores the experts' weights after training: compare with the inputs)
   auto moe = train::load_moe(root / "moe/expert.pt", torch::kCPU);

@@ -2,6 +2,8 @@
 // on a toy feature set, representative selection, the loss, output shapes, and the CLI end to end.
 #include <catch2/catch.hpp>
 
+#include <fstream>
+
 #include <torch/torch.h>
 
 #include "common/json_util.h"
@@ -113,12 +115,21 @@ TEST_CASE("npc CLI on a tiny classifier writes scores, confusion and result", "[
   INFO(t.output);
   REQUIRE(t.code == 0);
   auto n = test::run_cli("npc --ckpt " + (dir / "runs/ce/expert.pt").string() + " --dataset " + ds +
-                         " --epochs 2 --batch-size 8 --out " + (dir / "npc").string());
+                         " --epochs 1 --min-steps 20 --batch-size 8 --out " + (dir / "npc").string());
   INFO(n.output);
   REQUIRE(n.code == 0);
   auto res = json::read_file(dir / "npc/result.json");
   REQUIRE(res["method"] == "npc");
   REQUIRE(res["top1"].get<double>() >= 0);
+  // 64 training samples / batch 8 = 8 steps per epoch: --min-steps 20 turns 1 epoch into 3
+  REQUIRE(res["epochs"] == 3);
+  {
+    std::ifstream m(dir / "npc/metrics.jsonl");
+    std::string line;
+    int lines = 0;
+    while (std::getline(m, line)) ++lines;
+    REQUIRE(lines == 3);
+  }
   std::vector<std::int64_t> shape;
   auto sc = npy::load<float>(dir / "npc/test_scores.npy", &shape);
   REQUIRE(shape.size() == 2);
