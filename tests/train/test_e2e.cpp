@@ -6,6 +6,7 @@
 #include <torch/torch.h>
 
 #include <fstream>
+#include <set>
 
 #include "common/json_util.h"
 #include "common/npy.h"
@@ -21,31 +22,27 @@ const test::TempDir& workdir() {
   static test::TempDir d("ne-e2e");
   return d;
 }
-std::string tiny_dataset() {
-  static bool made = false;
-  auto dir = workdir() / "tiny";
-  if (!made) {
-    auto r = test::run_cli("synth --out " + dir.string() +
-                           " --classes 4 --subjects 4 --views 2 --reps 8 --frames 48 --min-length 32 --max-length 48 "
-                           "--distractor-prob 0 --quiet");
+// A synthetic dataset made once per test process under workdir()/name.
+std::string synth_dataset(const std::string& name, const std::string& flags) {
+  static std::set<std::string> made;
+  auto dir = workdir() / name;
+  if (!made.count(name)) {
+    auto r = test::run_cli("synth --out " + dir.string() + " " + flags + " --quiet");
     REQUIRE(r.code == 0);
-    made = true;
+    made.insert(name);
   }
   return dir.string();
 }
+std::string tiny_dataset() {
+  return synth_dataset("tiny", "--classes 4 --subjects 4 --views 2 --reps 8 --frames 48 --min-length 32 "
+                               "--max-length 48 --distractor-prob 0");
+}
 // Single-person, low-jitter variant for the pipeline test: big enough (365 training samples) that
-// co-teaching at 50% noise learns within a few epochs, cheap enough for a ~2 minute run.
+// co-teaching at 50% noise learns within a few epochs, cheap enough for a ~3 minute run.
 std::string easy_dataset() {
-  static bool made = false;
-  auto dir = workdir() / "easy";
-  if (!made) {
-    auto r = test::run_cli("synth --out " + dir.string() +
-                           " --classes 4 --subjects 4 --views 2 --reps 24 --frames 32 --min-length 24 --max-length 32 "
-                           "--persons 1 --jitter 0.004 --fidget 0.04 --drop-prob 0 --distractor-prob 0 --quiet");
-    REQUIRE(r.code == 0);
-    made = true;
-  }
-  return dir.string();
+  return synth_dataset("easy", "--classes 4 --subjects 4 --views 2 --reps 24 --frames 32 --min-length 24 "
+                               "--max-length 32 --persons 1 --jitter 0.004 --fidget 0.04 --drop-prob 0 "
+                               "--distractor-prob 0");
 }
 void require_same_weights(const std::filesystem::path& a, const std::filesystem::path& b) {
   auto ma = models::load_classifier(a, torch::kCPU).second;
