@@ -2,6 +2,7 @@
 // --steps S]: times eval forward (inference mode) and full training steps (forward, backward,
 // SGD-nesterov) after warm-up; prints a table, or one JSON object per measurement with --json.
 #include <torch/torch.h>
+#include <torch/csrc/autograd/profiler_legacy.h>
 
 #include <malloc.h>
 #include <sys/resource.h>
@@ -38,7 +39,9 @@ int run_bench(int argc, char** argv) {
       "mode", "infer | train | both", cxxopts::value<std::string>()->default_value("both"))(
       "malloc", "glibc allocator: default | tuned (no mmap/trim for large blocks)",
       cxxopts::value<std::string>()->default_value("tuned"))(
-      "json", "one JSON object per line per measurement");
+      "json", "one JSON object per line per measurement")(
+      "profile", "write a per-operator trace of the timed steps (chrome://tracing JSON) to this file",
+      cxxopts::value<std::string>());
   add_model_options(opts);
   add_common(opts);
   cxxopts::ParseResult r;
@@ -72,10 +75,14 @@ int run_bench(int argc, char** argv) {
   auto timed = [&](const std::string& m, const std::function<void()>& step, double flop_factor) {
     for (int i = 0; i < warmup; ++i) step();
     sync();
+    std::unique_ptr<torch::autograd::profiler::RecordProfile> prof;
+    if (r.count("profile")) prof = std::make_unique<torch::autograd::profiler::RecordProfile>(
+                                r["profile"].as<std::string>() + "." + m + ".json");
     auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < steps; ++i) step();
     sync();
     double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / steps;
+    prof.reset();
     Result res{m, 1000 * s, batch / s, 2 * macs * flop_factor * batch / s / 1e9, peak_rss_mb()};
     results.push_back(res);
   };

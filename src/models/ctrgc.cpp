@@ -6,6 +6,7 @@
 
 #include "models/init.h"
 #include "models/macs.h"
+#include "models/topo_product.h"
 
 namespace ne::models {
 
@@ -83,21 +84,20 @@ torch::Tensor UnitGcnImpl::forward(torch::Tensor x) {
   }
   auto xm = x.mean(2);  // (N', C_in, V)
   auto ab = torch::conv1d(xm, torch::cat(w12).squeeze(-1), torch::cat(b12));  // (N', 2KR, V)
-  // conv3 of all subsets at once, output channels interleaved (c, k) so that subset k is a
-  // uniformly strided (N' * C, T, V) batch.
+  // conv3 of all subsets at once, output channels interleaved (c, k) so that each (n, c) owns
+  // a contiguous (K, T, V) block for the topology product.
   auto w3i = torch::stack(w3, 1).reshape({c * num_subset, in_channels, 1, 1});
   auto b3i = torch::stack(b3, 1).reshape({c * num_subset});
   auto f = torch::conv2d(x, w3i, b3i).view({n, c, num_subset, t, v});
-  torch::Tensor y;
+  std::vector<torch::Tensor> topos;
   for (int64_t k = 0; k < num_subset; ++k) {
     auto* g = convs[k]->as<CtrgcImpl>();
     auto a = ab.narrow(1, 2 * k * r, r), b = ab.narrow(1, (2 * k + 1) * r, r);
-    auto rel = torch::tanh(a.unsqueeze(-1) - b.unsqueeze(-2));                     // (N', R, V, V)
-    auto topo = torch::conv2d(rel, g->conv4->weight, g->conv4->bias) * alpha + PA[k];  // (N', C, V, V)
-    auto fk = f.select(2, k).view({n * c, t, v});
-    auto tt = topo.view({n * c, v, v}).transpose(1, 2);
-    y = y.defined() ? torch::baddbmm(y, fk, tt) : torch::bmm(fk, tt);
+    auto rel = torch::tanh(a.unsqueeze(-1) - b.unsqueeze(-2));                            // (N', R, V, V)
+    topos.push_back(torch::conv2d(rel, g->conv4->weight, g->conv4->bias) * alpha + PA[k]);  // (N', C, V, V)
   }
+  // y[n, c, t, u] = sum_k sum_v f[n, c, k, t, v] * topo_k[n, c, u, v]
+  auto y = topo_product(f.view({n * c, num_subset, t, v}), torch::stack(topos, 2).view({n * c, num_subset, v, v}));
   // MACs as the reference evaluates them (conv1/conv2 at every frame).
   add_macs(num_subset * n * (2 * r * in_channels * t * v + c * in_channels * t * v + c * r * v * v + c * t * v * v));
   y = bn(y.view({n, c, t, v}));

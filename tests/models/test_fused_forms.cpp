@@ -5,6 +5,9 @@
 #include "models/ctrgc.h"
 #include "models/graph.h"
 #include "models/tcn.h"
+#include "models/topo_product.h"
+
+#include <map>
 
 using namespace ne;
 using namespace ne::models;
@@ -51,4 +54,47 @@ TEST_CASE("MSTCN fused forward equals the per-branch reference (stride 1 and 2, 
   auto fast = m->forward(x);
   REQUIRE(fast.sizes() == torch::IntArrayRef({3, 16, 12 / stride, 25}));
   REQUIRE(torch::allclose(fast, ref, 1e-4, 1e-5));
+}
+
+TEST_CASE("topo_product kernels equal bmm: values and both gradients", "[unit][models]") {
+  // (K, T, V, U): NTU-25, NW-UCLA-20, odd T, a tiny graph, and one beyond the kernels (fallback)
+  auto dims = GENERATE(std::vector<int64_t>{3, 10, 25, 25}, std::vector<int64_t>{3, 7, 20, 20},
+                       std::vector<int64_t>{1, 5, 4, 4}, std::vector<int64_t>{3, 6, 40, 40});
+  torch::manual_seed(11);
+  const int64_t B = 13, K = dims[0], T = dims[1], V = dims[2], U = dims[3];
+  auto x = torch::randn({B, K, T, V}).requires_grad_(), a = torch::randn({B, K, U, V}).requires_grad_();
+  auto x2 = x.detach().clone().requires_grad_(), a2 = a.detach().clone().requires_grad_();
+  auto y = topo_product(x, a);
+  auto ref = topo_product_bmm(x2, a2);
+  REQUIRE(y.sizes() == torch::IntArrayRef({B, T, U}));
+  REQUIRE(torch::allclose(y, ref, 1e-5, 1e-5));
+  auto w = torch::randn_like(ref);
+  (y * w).sum().backward();
+  (ref * w).sum().backward();
+  REQUIRE(torch::allclose(x.grad(), x2.grad(), 1e-5, 1e-5));
+  REQUIRE(torch::allclose(a.grad(), a2.grad(), 1e-5, 1e-5));
+  // explicit value: y[0, t, u] = sum_k sum_v x[0, k, t, v] a[0, k, u, v]
+  auto e = torch::einsum("ktv,kuv->tu", {x[0], a[0]});
+  REQUIRE(torch::allclose(y[0], e, 1e-5, 1e-5));
+}
+
+TEST_CASE("unit_gcn fused form gives the reference form's parameter gradients", "[unit][models]") {
+  torch::manual_seed(5);
+  UnitGcn g(16, 16, ctrgcn_graph(ntu25_layout()));
+  {
+    torch::NoGradGuard ng;
+    g->alpha.fill_(0.7);
+    g->bn->weight.fill_(0.9);
+  }
+  g->train(true);
+  auto x = torch::randn({3, 16, 8, 25});
+  auto w = torch::randn({3, 16, 8, 25});
+  (g->forward_reference(x) * w).sum().backward();
+  std::map<std::string, torch::Tensor> ref;
+  for (auto& p : g->named_parameters()) ref[p.key()] = p.value().grad().clone(), p.value().mutable_grad().zero_();
+  (g->forward(x) * w).sum().backward();
+  for (auto& p : g->named_parameters()) {
+    INFO(p.key());
+    REQUIRE(torch::allclose(p.value().grad(), ref[p.key()], 1e-4, 1e-5));
+  }
 }

@@ -1,0 +1,28 @@
+#pragma once
+// Hand-written kernels for CTR-GCN's channel-wise topology product, one (n, c) slice at a time:
+//   y[t, u]    = sum_k sum_v x[k, t, v] * a[k, u, v]      (forward)
+//   dx[k, t, v] = sum_u dy[t, u] * a[k, u, v]             (backward, input)
+//   da[k, u, v] = sum_t dy[t, u] * x[k, t, v]             (backward, topology)
+// x: (K, T, V), a: (K, U, V), y/dy: (T, U), all contiguous float32. LibTorch's CPU bmm without
+// MKL loops over the N·C batch calling one tiny GEMM each (~3-4 GFLOP/s here); these keep the
+// small operand in L1 and the accumulators in registers (AVX2/FMA clone chosen at run time).
+// No torch here: plain loops, so the file compiles in a second.
+#include <cstdint>
+
+namespace ne::models::topo {
+
+// Largest sizes the kernels handle: U <= kMaxU, K * V <= kMaxKV; callers fall back to bmm beyond.
+constexpr std::int64_t kMaxU = 32;
+constexpr std::int64_t kMaxKV = 96;
+
+// Scratch floats a thread needs for one call of any kernel below.
+std::int64_t scratch_floats(std::int64_t K, std::int64_t T, std::int64_t V, std::int64_t U);
+
+void forward(const float* x, const float* a, float* y, std::int64_t K, std::int64_t T, std::int64_t V, std::int64_t U,
+             float* scratch);
+void backward_x(const float* dy, const float* a, float* dx, std::int64_t K, std::int64_t T, std::int64_t V,
+                std::int64_t U, float* scratch);
+void backward_a(const float* dy, const float* x, float* da, std::int64_t K, std::int64_t T, std::int64_t V,
+                std::int64_t U, float* scratch);
+
+}  // namespace ne::models::topo
