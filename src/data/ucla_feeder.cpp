@@ -51,9 +51,11 @@ void ucla_transform(const float* src, int T, int V, int M, int valid, bool train
       std::int64_t r = rng.randint(j + 1);
       if (!chosen.insert(r).second) chosen.insert(j);
     }
-    std::vector<std::int64_t> pos(chosen.begin(), chosen.end());
-    std::sort(pos.begin(), pos.end());
-    for (int k = 0; k < window; ++k) frames[k] = static_cast<int>(pos[k] % L);
+    // random.sample returns the drawn *values* (frame indices q mod L), and the reference sorts
+    // those: the window is in temporal order (sorting the positions instead shuffles the frames)
+    int k = 0;
+    for (std::int64_t q : chosen) frames[k++] = static_cast<int>(q % L);
+    std::sort(frames.begin(), frames.end());
   } else {
     const double step = window > 1 ? (L - 1) / static_cast<double>(window - 1) : 0.0;
     for (int k = 0; k < window; ++k) frames[k] = k == window - 1 ? L - 1 : static_cast<int>(k * step);

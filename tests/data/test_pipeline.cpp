@@ -246,3 +246,33 @@ TEST_CASE("NW-UCLA feeder: test frames = trunc(linspace), per-axis min-max to [-
   REQUIRE(a == b);
   for (float x : a) REQUIRE(std::abs(x) <= 1.0f + 1e-5f);
 }
+
+TEST_CASE("NW-UCLA feeder: the random training window is in temporal order", "[unit][ucla]") {
+  // p(t, v) = (t + 1) * base_v with base_1 = 0: the centre (joint 1, frame 0) is the origin, so
+  // after any rotation and scale every coordinate is (t + 1) times a constant and the per-axis
+  // min-max map is affine: each (joint, axis) series must be monotone in the output frame k.
+  const int T = 40, V = 20, M = 1, L = 37, W = 52;
+  std::vector<float> src(3 * T * V * M, 0.f);
+  Rng init(3);
+  for (int v = 0; v < V; ++v)
+    for (int c = 0; c < 3; ++c) {
+      const double b = v == 1 ? 0.0 : init.uniform(0.2, 1.0) * (init.randint(2) ? 1 : -1);
+      for (int t = 0; t < L; ++t) src[(c * T + t) * V + v] = static_cast<float>((t + 1) * b);
+    }
+  std::vector<float> out(3 * W * V * M);
+  for (std::uint64_t seed = 1; seed <= 5; ++seed) {
+    Rng rng(seed);
+    ucla_transform(src.data(), T, V, M, L, true, W, rng, out.data());
+    for (int v : {0, 7, 19})
+      for (int c = 0; c < 3; ++c) {
+        int up = 0, down = 0;
+        for (int k = 1; k < W; ++k) {
+          const float d = out[(c * W + k) * V + v] - out[(c * W + k - 1) * V + v];
+          up += d > 1e-6f, down += d < -1e-6f;
+        }
+        INFO("seed " << seed << " joint " << v << " axis " << c);
+        REQUIRE((up == 0 || down == 0));
+        REQUIRE(up + down > 10);  // the window does move through time
+      }
+  }
+}
