@@ -29,7 +29,7 @@ void add_train_flags(cxxopts::Options& opts) {
       "lr-u", "sop: learning rate of the per-sample u (plain SGD, constant)", cxxopts::value<double>())(
       "lr-v", "sop: learning rate of the per-sample v (plain SGD, constant)", cxxopts::value<double>())(
       "sop-balance", "sop: class-balance weight lambda_B (0 = plain SOP)", cxxopts::value<double>())(
-      "sop-consistency", "sop: consistency weight lambda_C (needs a second view; only 0 is supported)", cxxopts::value<double>())(
+      "sop-consistency", "sop: consistency weight lambda_C (SOP+: KL to a second, strongly augmented view)", cxxopts::value<double>())(
       "val-fraction", "validation hold-out of the training data", cxxopts::value<double>())(
       "seed", "random seed", cxxopts::value<std::uint64_t>())(
       "device", "cpu | cuda | cuda:N", cxxopts::value<std::string>())(

@@ -86,4 +86,14 @@ torch::Tensor random_rotate(const torch::Tensor& x, double theta, Rng& rng) {
   return torch::bmm(R, flat).view(x.sizes());
 }
 
+torch::Tensor drop_joints(const torch::Tensor& x, double p, Rng& rng) {
+  TORCH_CHECK(x.dim() == 5, "drop_joints: expected (N, C, T, V, M), got ", x.sizes());
+  const auto N = x.size(0), V = x.size(3);
+  auto keep = torch::empty({N, 1, 1, V, 1}, torch::kFloat);
+  auto k = keep.accessor<float, 5>();
+  for (std::int64_t n = 0; n < N; ++n)
+    for (std::int64_t v = 0; v < V; ++v) k[n][0][0][v][0] = rng.uniform() < p ? 0.f : 1.f;
+  return x * keep.to(x.device());
+}
+
 }  // namespace ne::data

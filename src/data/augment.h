@@ -29,4 +29,8 @@ torch::Tensor crop_resize(const torch::Tensor& x, const CropPlan& plan, int wind
 torch::Tensor random_rotate(const torch::Tensor& x, double theta, Rng& rng);
 torch::Tensor rotation_matrix(double ax, double ay, double az);  // (3, 3) float
 
+// Zeroes each joint of each sample (all channels, frames and persons) with probability p: the
+// strong view's "Cutout" (not in any reference). Draws V numbers per sample.
+torch::Tensor drop_joints(const torch::Tensor& x, double p, Rng& rng);
+
 }  // namespace ne::data

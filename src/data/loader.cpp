@@ -50,19 +50,30 @@ Batch Loader::make_batch(const std::vector<std::int64_t>& idx, Rng& rng, std::in
     y[b] = labels_[idx[b]];
     yt[b] = split_.labels()[idx[b]];
   }
-  torch::Tensor joints;
-  if (opts_.feeder == "ucla") {
-    joints = torch::empty({B, shape[1], opts_.window, shape[3], shape[4]}, torch::kFloat);
-    for (std::int64_t b = 0; b < B; ++b)
-      ucla_transform(x[b].data_ptr<float>(), static_cast<int>(shape[2]), static_cast<int>(shape[3]),
-                     static_cast<int>(shape[4]), valid[b], opts_.augment, opts_.window, rng, joints[b].data_ptr<float>());
-  } else {
-    auto plan = plan_crop(valid, opts_.augment, opts_.p_min, opts_.p_max, opts_.test_p, opts_.min_crop, rng);
-    joints = crop_resize(x, plan, opts_.window);
-    if (opts_.augment && opts_.random_rot && joints.size(1) == 3) joints = random_rotate(joints, opts_.rot_theta, rng);
-  }
+  auto view = [&](bool strong) {
+    torch::Tensor joints;
+    if (opts_.feeder == "ucla") {
+      joints = torch::empty({B, shape[1], opts_.window, shape[3], shape[4]}, torch::kFloat);
+      for (std::int64_t b = 0; b < B; ++b)
+        ucla_transform(x[b].data_ptr<float>(), static_cast<int>(shape[2]), static_cast<int>(shape[3]),
+                       static_cast<int>(shape[4]), valid[b], opts_.augment || strong, opts_.window, rng,
+                       joints[b].data_ptr<float>());
+    } else {
+      auto plan = plan_crop(valid, opts_.augment || strong, opts_.p_min, opts_.p_max, opts_.test_p, opts_.min_crop, rng);
+      joints = crop_resize(x, plan, opts_.window);
+      if ((opts_.augment || strong) && opts_.random_rot && joints.size(1) == 3)
+        joints = random_rotate(joints, (strong ? 2.0 : 1.0) * opts_.rot_theta, rng);
+    }
+    if (strong && opts_.strong_joint_drop > 0) joints = drop_joints(joints, opts_.strong_joint_drop, rng);
+    return joints;
+  };
+  const auto joints = view(false);
+  // drawn after the first view, so the first view is the same with or without a second one
+  const auto joints2 = opts_.second_view ? view(true) : torch::Tensor();
   Batch batch;
   for (auto m : opts_.modalities) batch.x.push_back(make_modality(joints, m, layout_).contiguous());
+  if (joints2.defined())
+    for (auto m : opts_.modalities) batch.x2.push_back(make_modality(joints2, m, layout_).contiguous());
   batch.y = torch::tensor(y, torch::kLong);
   batch.y_true = torch::tensor(yt, torch::kLong);
   batch.index = torch::tensor(idx, torch::kLong);

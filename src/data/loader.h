@@ -34,10 +34,18 @@ struct LoaderOptions {
   int prefetch = 2;              // batches built ahead
   std::vector<std::int64_t> subset;  // dataset indices to use (empty = all; may repeat)
   std::string feeder = "ntu";    // ntu: CTR-GCN NTU feeder; ucla: CTR-GCN NW-UCLA feeder
+  // A second, strongly augmented view of every sample in Batch::x2 (SOP+'s consistency term).
+  // There is no reference strong augmentation for skeletons; ours: an independent draw of the
+  // training augmentation with twice the rotation range (ntu feeder; the ucla feeder's own
+  // draw is already +-60 degrees and a 0.5-1.5 scale), then every joint of a sample zeroed
+  // over the whole window with probability `strong_joint_drop` (a skeleton Cutout).
+  bool second_view = false;
+  double strong_joint_drop = 0.1;
 };
 
 struct Batch {
   std::vector<torch::Tensor> x;  // per modality (B, C, window, V, M) float
+  std::vector<torch::Tensor> x2; // the strong second view, per modality (only with second_view)
   torch::Tensor y;               // (B,) long: the labels used for training (noisy if given)
   torch::Tensor y_true;          // (B,) long: the dataset's true labels
   torch::Tensor index;           // (B,) long: dataset indices (positions in the split)

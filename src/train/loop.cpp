@@ -190,6 +190,7 @@ data::LoaderOptions loader_options(const TrainConfig& cfg, bool train, std::vect
   o.seed = derive_seed(cfg.seed, 0xDA7A);
   o.prefetch = cfg.data.prefetch;
   o.feeder = cfg.data.feeder;
+  o.second_view = train && cfg.method.name == "sop" && cfg.method.sop_consistency > 0;
   return o;
 }
 

@@ -4,6 +4,7 @@
 
 #include <torch/torch.h>
 
+#include <cmath>
 #include <numeric>
 #include <set>
 
@@ -148,11 +149,54 @@ TEST_CASE("SOP: u/v rows follow the dataset index under shuffling; save/load is 
   REQUIRE(torch::equal(sop2->v(), sop->v()));
 }
 
-TEST_CASE("SOP: the consistency term is refused without a second view", "[unit][sop]") {
+TEST_CASE("SOP+ consistency: hand-computed KL, gradient only to the strong view", "[unit][sop]") {
+  // weak logits (0, ln 3): p = (.25, .75); strong logits (0, 0): q = (.5, .5)
+  // KL(p || q) = .25 ln(.25/.5) + .75 ln(.75/.5); d/d strong = q - p = (.25, -.25) (batch of 1)
+  auto weak = torch::tensor({{0.f, static_cast<float>(std::log(3.0))}}).requires_grad_(true);
+  auto strong = torch::zeros({1, 2}).requires_grad_(true);
+  auto l = sop_consistency_loss(weak, strong);
+  REQUIRE(l.item<double>() == Approx(0.25 * std::log(0.5) + 0.75 * std::log(1.5)).epsilon(1e-5));
+  l.backward();
+  REQUIRE_FALSE(weak.grad().defined());
+  REQUIRE(strong.grad()[0][0].item<float>() == Approx(0.25f));
+  REQUIRE(strong.grad()[0][1].item<float>() == Approx(-0.25f));
+  REQUIRE(sop_consistency_loss(strong, strong).item<double>() == Approx(0.0).margin(1e-7));
+}
+
+TEST_CASE("SOP+: the loader's second view and a training step with it", "[unit][sop]") {
   data::Dataset ds(sop_dataset());
+  const auto& split = ds.split("train");
   auto cfg = tiny_cfg();
   cfg.method.sop_consistency = 0.9;
-  REQUIRE_THROWS_AS(make_method(cfg, ds, torch::kCPU), ConfigError);
+  auto lo = loader_options(cfg, /*train=*/true, {data::Modality::joint, data::Modality::bone});
+  REQUIRE(lo.second_view);
+  REQUIRE_FALSE(loader_options(cfg, /*train=*/false, {data::Modality::joint}).second_view);
+  auto plain_opts = lo;
+  plain_opts.second_view = false;
+  lo.strong_joint_drop = 0.5;
+  data::Loader loader(split, ds.meta().layout, lo), plain(split, ds.meta().layout, plain_opts);
+  loader.start_epoch(1);
+  plain.start_epoch(1);
+  auto b = loader.next();
+  auto p = plain.next();
+  REQUIRE(b.has_value());
+  REQUIRE(b->x2.size() == 2);
+  REQUIRE(b->x2[0].sizes() == b->x[0].sizes());
+  // the first view does not depend on whether a second one is drawn; the second one differs
+  REQUIRE(torch::equal(b->x[0], p->x[0]));
+  REQUIRE(torch::equal(b->index, p->index));
+  REQUIRE_FALSE(torch::allclose(b->x2[0], b->x[0]));
+  // joint dropout: some (sample, joint) pairs are zero over every channel, frame and person
+  auto zero_joints = b->x2[0].abs().sum({1, 2, 4}).eq(0).sum().item<std::int64_t>();
+  REQUIRE(zero_joints > 0);
+  REQUIRE(b->x[0].abs().sum({1, 2, 4}).eq(0).sum().item<std::int64_t>() < zero_joints);
+  // the method trains on both views; without the second view it says what is missing
+  auto m = make_method(cfg, ds, torch::kCPU);
+  m->set_train(true);
+  auto st = m->train_step(*b, 0);
+  REQUIRE(std::isfinite(st.loss));
+  REQUIRE(st.samples == b->y.size(0));
+  REQUIRE_THROWS_WITH(m->train_step(*p, 0), Catch::Contains("no second view"));
 }
 
 TEST_CASE("SOP: SIGKILL then --resume reproduces the uninterrupted run", "[smoke][sop][resume]") {

@@ -40,16 +40,19 @@ SopLoss sop_loss(const torch::Tensor& logits, const torch::Tensor& y, const torc
   return r;
 }
 
+torch::Tensor sop_consistency_loss(const torch::Tensor& weak_logits, const torch::Tensor& strong_logits) {
+  auto p = torch::softmax(weak_logits.detach(), 1);
+  auto logp = torch::log_softmax(weak_logits.detach(), 1);
+  return (p * (logp - torch::log_softmax(strong_logits, 1))).sum(1).mean();
+}
+
 SopMethod::SopMethod(const models::ModelSpec& spec, const TrainConfig& cfg, const SopOptions& o, torch::Device d)
     : ClassifierMethod(spec, cfg, 1, d), o_(o) {
   NE_CHECK(o.num_samples > 0, ConfigError, "sop: the training split is empty");
   NE_CHECK(o.lr_u > 0 && o.lr_v > 0, ConfigError, "sop: method.lr_u and method.lr_v must be > 0 (got {}, {})", o.lr_u,
            o.lr_v);
   NE_CHECK(o.balance >= 0, ConfigError, "sop: method.sop_balance must be >= 0, got {}", o.balance);
-  NE_CHECK(o.consistency == 0, ConfigError,
-           "sop: method.sop_consistency = {} needs a second augmented view of each sample, which the loader does "
-           "not produce; use 0 (plain SOP, optionally with method.sop_balance)",
-           o.consistency);
+  NE_CHECK(o.consistency >= 0, ConfigError, "sop: method.sop_consistency must be >= 0, got {}", o.consistency);
   torch::manual_seed(derive_seed(cfg.seed, 200));
   auto opts = torch::TensorOptions().dtype(torch::kFloat32).device(d);
   u_ = torch::empty({o.num_samples, 1}, opts).normal_(0.0, o.init_std).set_requires_grad(true);
@@ -68,8 +71,18 @@ StepStats SopMethod::train_step(const data::Batch& b, int) {
   auto idx = b.index.to(device_);
   NE_CHECK(idx.numel() == 0 || idx.max().item<std::int64_t>() < o_.num_samples, DataError,
            "sop: batch index {} outside the {} per-sample parameters", idx.max().item<std::int64_t>(), o_.num_samples);
-  auto logits = nets_[0]->forward(x);
+  torch::Tensor logits, strong;
+  if (o_.consistency > 0) {
+    NE_CHECK(!b.x2.empty(), Error, "sop: method.sop_consistency > 0 but the batch has no second view");
+    // both views in one forward, as the reference does (BatchNorm sees both)
+    auto both = nets_[0]->forward(torch::cat({x, b.x2.at(0).to(device_)}));
+    logits = both.narrow(0, 0, x.size(0));
+    strong = both.narrow(0, x.size(0), x.size(0));
+  } else {
+    logits = nets_[0]->forward(x);
+  }
   auto l = sop_loss(logits, y, u_.index_select(0, idx), v_.index_select(0, idx), o_.balance);
+  if (strong.defined()) l.total = l.total + o_.consistency * sop_consistency_loss(logits, strong);
   opts_[0]->zero_grad();
   opt_u_->zero_grad();
   opt_v_->zero_grad();

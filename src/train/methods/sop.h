@@ -14,7 +14,7 @@ struct SopOptions {
   std::int64_t num_samples = 0;  // N: the training split's size
   double lr_u = 1.0, lr_v = 10.0;
   double balance = 0.0;          // lambda_B (class-balance prior term)
-  double consistency = 0.0;      // lambda_C (needs a second augmented view; not available)
+  double consistency = 0.0;      // lambda_C: KL between the weak and the strong view (Batch::x2)
   double init_std = 1e-8;
 };
 
@@ -27,6 +27,9 @@ struct SopLoss {
 };
 SopLoss sop_loss(const torch::Tensor& logits, const torch::Tensor& y, const torch::Tensor& u_b,
                  const torch::Tensor& v_b, double balance_weight);
+// SOP+'s consistency term: mean over the batch of KL(softmax(weak) [stop-grad] || softmax(strong)),
+// summed over classes; only the strong view's logits get gradient.
+torch::Tensor sop_consistency_loss(const torch::Tensor& weak_logits, const torch::Tensor& strong_logits);
 
 class SopMethod : public ClassifierMethod {
  public:
