@@ -3,11 +3,13 @@
 #include <catch2/catch.hpp>
 
 #include <fstream>
+#include <map>
 
 #include <torch/torch.h>
 
 #include "common/json_util.h"
 #include "common/npy.h"
+#include "common/skeleton_layout.h"
 #include "models/factory.h"
 #include "train/npc_model.h"
 #include "test_util.h"
@@ -140,4 +142,40 @@ TEST_CASE("npc CLI on a tiny classifier writes scores, confusion and result", "[
   auto bad = test::run_cli("npc --ckpt " + (dir / "nope.pt").string() + " --out " + (dir / "x").string());
   REQUIRE(bad.code != 0);
   REQUIRE(bad.output.find("--ckpt") != std::string::npos);
+}
+
+TEST_CASE("NPC's feature extractor: every backbone on NTU-25 and NW-UCLA-20 gets a fresh last layer only",
+          "[unit][npc]") {
+  const auto backbone = GENERATE(as<std::string>{}, "ctrgcn", "stgcn", "hdgcn");
+  const bool ucla = GENERATE(false, true);
+  models::ModelSpec spec;
+  spec.backbone = backbone;
+  spec.base_channels = 8;
+  spec.num_classes = 5;
+  spec.persons = ucla ? 1 : 2;
+  spec.layout = ucla ? ucla20_layout() : ntu25_layout();
+  INFO(backbone << (ucla ? " ucla20" : " ntu25"));
+  torch::manual_seed(1);
+  auto net = models::make_classifier(spec);
+  std::map<std::string, torch::Tensor> before;
+  for (auto& p : net->named_parameters()) before[p.key()] = p.value().detach().clone();
+  torch::manual_seed(2);
+  reset_last_layer(*net);
+  int changed = 0;
+  for (auto& p : net->named_parameters()) {
+    const bool last = p.key().rfind("fc.", 0) == 0 || p.key().rfind("fcn.", 0) == 0;
+    if (!torch::equal(p.value(), before[p.key()])) {
+      ++changed;
+      REQUIRE(last);
+    }
+  }
+  REQUIRE(changed >= 1);
+  // the NPC model runs on it: alphas for all K candidate labels in one op, posterior sums to 1
+  NpcModel m(net, 5);
+  m->eval();
+  torch::NoGradGuard ng;
+  auto x = torch::randn({2, 3, 16, spec.layout.num_joints, spec.persons});
+  auto post = npc_calibrated_posterior(npc_all_alphas(*m, m->fe->forward(x)), torch::softmax(net->forward(x), 1));
+  REQUIRE(post.sizes() == torch::IntArrayRef({2, 5}));
+  REQUIRE(torch::allclose(post.sum(1), torch::ones({2}), 1e-4, 1e-5));
 }

@@ -230,3 +230,26 @@ TEST_CASE("SOP: SIGKILL then --resume reproduces the uninterrupted run", "[smoke
     REQUIRE(torch::equal(ta, tb));
   }
 }
+
+TEST_CASE("SOP trains every backbone: one step moves u of the batch rows only", "[unit][sop]") {
+  const auto backbone = GENERATE(as<std::string>{}, "ctrgcn", "stgcn", "hdgcn");
+  INFO(backbone);
+  data::Dataset ds(sop_dataset());
+  auto cfg = tiny_cfg();
+  cfg.model.backbone = backbone;
+  auto m = make_method(cfg, ds, torch::kCPU);
+  auto* sop = dynamic_cast<SopMethod*>(m.get());
+  REQUIRE(sop != nullptr);
+  auto lo = loader_options(cfg, /*train=*/true, {data::Modality::joint});
+  data::Loader loader(ds.split("train"), ds.meta().layout, lo);
+  loader.start_epoch(0);
+  auto b = loader.next();
+  REQUIRE(b.has_value());
+  auto u0 = sop->u().detach().clone();
+  m->set_train(true);
+  auto st = m->train_step(*b, 0);
+  REQUIRE(std::isfinite(st.loss));
+  auto moved = (sop->u().detach() - u0).abs().squeeze(1).gt(0);
+  REQUIRE(moved.sum().item<std::int64_t>() == b->index.size(0));
+  REQUIRE(moved.index_select(0, b->index).all().item<bool>());
+}
