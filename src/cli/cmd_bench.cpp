@@ -2,7 +2,10 @@
 // --steps S]: times eval forward (inference mode) and full training steps (forward, backward,
 // SGD-nesterov) after warm-up; prints a table, or one JSON object per measurement with --json.
 #include <torch/torch.h>
+#if __has_include(<torch/csrc/autograd/profiler_legacy.h>)
 #include <torch/csrc/autograd/profiler_legacy.h>
+#define NE_HAVE_RECORD_PROFILE 1
+#endif
 
 #include <malloc.h>
 #include <sys/resource.h>
@@ -75,9 +78,14 @@ int run_bench(int argc, char** argv) {
   auto timed = [&](const std::string& m, const std::function<void()>& step, double flop_factor) {
     for (int i = 0; i < warmup; ++i) step();
     sync();
+#ifdef NE_HAVE_RECORD_PROFILE
     std::unique_ptr<torch::autograd::profiler::RecordProfile> prof;
     if (r.count("profile")) prof = std::make_unique<torch::autograd::profiler::RecordProfile>(
                                 r["profile"].as<std::string>() + "." + m + ".json");
+#else
+    std::unique_ptr<int> prof;
+    NE_CHECK(!r.count("profile"), ConfigError, "--profile: this LibTorch has no legacy RecordProfile");
+#endif
     auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < steps; ++i) step();
     sync();
