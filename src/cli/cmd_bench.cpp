@@ -7,7 +7,6 @@
 #define NE_HAVE_RECORD_PROFILE 1
 #endif
 
-#include <malloc.h>
 #include <sys/resource.h>
 
 #include <chrono>
@@ -15,6 +14,7 @@
 
 #include "cli/command.h"
 #include "cli/model_options.h"
+#include "common/allocator.h"
 #include "common/error.h"
 #include "models/factory.h"
 
@@ -60,9 +60,7 @@ int run_bench(int argc, char** argv) {
   if (malloc_mode == "tuned") {
     // Keep freed activation buffers in the heap instead of returning them to the kernel, so the
     // next step does not page-fault them in again.
-    mallopt(M_MMAP_THRESHOLD, 1 << 30);
-    mallopt(M_TRIM_THRESHOLD, 1 << 30);
-    mallopt(M_TOP_PAD, 64 << 20);
+    apply_tuned_malloc();
   }
   torch::Device device(r["device"].as<std::string>());
   NE_CHECK(!device.is_cuda() || torch::cuda::is_available(), ConfigError, "--device cuda: no CUDA device in this build");

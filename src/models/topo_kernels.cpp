@@ -18,12 +18,13 @@ inline __attribute__((always_inline)) void forward_body(const float* x, const fl
   for (std::int64_t k = 0; k < K; ++k)
     for (std::int64_t u = 0; u < U; ++u)
       for (std::int64_t v = 0; v < V; ++v) at[(k * V + v) * P + u] = a[(k * U + u) * V + v];
-  std::int64_t t = 0;
-  for (; t + 2 <= T; t += 2) {
+  for (std::int64_t t = 0; t < T; t += 2) {
+    // rows t and t + 1 (an odd T's last pass reads row t twice and stores it once)
+    const std::int64_t t1 = std::min(t + 1, T - 1);
     float acc0[P] = {0}, acc1[P] = {0};
     for (std::int64_t k = 0; k < K; ++k) {
       const float* x0 = x + (k * T + t) * V;
-      const float* x1 = x0 + V;
+      const float* x1 = x + (k * T + t1) * V;
       const float* ak = at + k * V * P;
       for (std::int64_t v = 0; v < V; ++v) {
         const float s0 = x0[v], s1 = x1[v];
@@ -35,20 +36,7 @@ inline __attribute__((always_inline)) void forward_body(const float* x, const fl
       }
     }
     std::memcpy(y + t * U, acc0, sizeof(float) * U);
-    std::memcpy(y + (t + 1) * U, acc1, sizeof(float) * U);
-  }
-  for (; t < T; ++t) {
-    float acc[P] = {0};
-    for (std::int64_t k = 0; k < K; ++k) {
-      const float* x0 = x + (k * T + t) * V;
-      const float* ak = at + k * V * P;
-      for (std::int64_t v = 0; v < V; ++v) {
-        const float s = x0[v];
-        const float* ar = ak + v * P;
-        for (std::int64_t u = 0; u < P; ++u) acc[u] += s * ar[u];
-      }
-    }
-    std::memcpy(y + t * U, acc, sizeof(float) * U);
+    if (t1 > t) std::memcpy(y + t1 * U, acc1, sizeof(float) * U);
   }
 }
 

@@ -376,12 +376,10 @@ TrainOutcome run_training_with(const TrainConfig& cfg, const RunOptions& ro, con
                            {"backbone", cfg.model.backbone}, {"epochs", cfg.epochs}, {"nets", nlohmann::json::array()}};
   const bool use_last = cfg.expert_checkpoint == "last" || !val_loader;
   const auto& final_val = metrics.back()["val_acc"];
+  auto score = [&](int k) { return use_last ? final_val[k].get<double>() : st.best_val[k]; };
   int expert = 0;
-  for (int k = 0; k < nets; ++k) {
-    const double score = use_last ? final_val[k].get<double>() : st.best_val[k];
-    const double best = use_last ? final_val[expert].get<double>() : st.best_val[expert];
-    if (score > best) expert = k;
-  }
+  for (int k = 1; k < nets; ++k)
+    if (score(k) > score(expert)) expert = k;
   EvalResult expert_eval;
   for (int k = 0; k < nets; ++k) {
     method->export_net(k, run_dir / fmt::format("net{}_last.pt", k));
