@@ -19,7 +19,9 @@ function(ne_add_test_folder folder)
     NE_BINARY="$<TARGET_FILE:noiseerasar>"
     NE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
     NE_SHARED_DATA="${NE_SHARED_DATA}")
-  catch_discover_tests(${tgt} TEST_PREFIX "${folder}: " PROPERTIES TIMEOUT 900
+  # --warn NoTests: a ctest entry that matches no Catch test case fails instead of passing silently
+  # (a ';' in a test name used to split it into two entries that ran nothing)
+  catch_discover_tests(${tgt} TEST_PREFIX "${folder}: " EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT 900
     # one intra-op thread per test: ctest runs tests in parallel, and two multi-threaded LibTorch
     # processes on two cores slow each other down ~4x (OpenMP threads spin while they wait)
     ENVIRONMENT NE_THREADS=1)

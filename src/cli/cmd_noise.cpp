@@ -15,20 +15,30 @@ namespace {
 
 std::vector<int> read_partner_map(const std::string& path, int K) {
   auto j = json::read_file(path);
-  std::vector<int> p(K, -1);
+  auto partner = [&](const json::Json& v, const std::string& where) {
+    NE_CHECK(v.is_number_integer(), ConfigError, "{}: partner of {} must be an integer class index, got {}", path,
+             where, v.dump());
+    const int q = v.get<int>();
+    NE_CHECK(q >= 0 && q < K, ConfigError, "{}: partner {} of {} out of range [0, {})", path, q, where, K);
+    return q;
+  };
+  std::vector<int> p;
   if (j.is_array()) {
     NE_CHECK(static_cast<int>(j.size()) == K, ConfigError, "{}: {} partners for {} classes", path, j.size(), K);
-    for (int c = 0; c < K; ++c) p[c] = j[c].get<int>();
+    for (int c = 0; c < K; ++c) p.push_back(partner(j[c], fmt::format("class {}", c)));
   } else {
     NE_CHECK(j.is_object(), ConfigError, "{}: expected a list or an object {{\"class\": partner}}", path);
-    auto cyc = noise::cyclic_partners(K);
-    p = cyc;
+    p = noise::cyclic_partners(K);
     for (auto it = j.begin(); it != j.end(); ++it) {
-      int c = std::stoi(it.key());
-      NE_CHECK(c >= 0 && c < K, ConfigError, "{}: class {} out of range", path, c);
-      p[c] = it.value().get<int>();
+      const std::string& key = it.key();
+      NE_CHECK(!key.empty() && key.size() < 10 && key.find_first_not_of("0123456789") == std::string::npos,
+               ConfigError, "{}: key \"{}\" is not a 0-based class index", path, key);
+      const int c = std::stoi(key);
+      NE_CHECK(c < K, ConfigError, "{}: class {} out of range [0, {})", path, c, K);
+      p[c] = partner(it.value(), fmt::format("class {}", c));
     }
   }
+  for (int c = 0; c < K; ++c) NE_CHECK(p[c] != c, ConfigError, "{}: class {} is its own partner", path, c);
   return p;
 }
 
@@ -73,7 +83,8 @@ int run_noise(int argc, char** argv) {
   const auto& meta = ds.meta();
   const std::string name = r["name"].as<std::string>(), split = r["split"].as<std::string>();
   NE_CHECK(split != "test", ConfigError, "refusing to corrupt the test split");
-  NE_CHECK(!name.empty() && name.find('/') == std::string::npos, ConfigError, "--name must be a plain file name");
+  NE_CHECK(!name.empty() && name.find('/') == std::string::npos && name.front() != '.', ConfigError,
+           "--name must be a plain file name (no '/', not starting with '.'), got '{}'", name);
   const auto& sp = ds.split(split);
   if (!r.count("type")) {  // report on an existing label file
     NE_CHECK(r.count("report"), ConfigError, "--type is required (or --report to describe an existing label file)");
@@ -89,6 +100,15 @@ int run_noise(int argc, char** argv) {
   o.variant = r["variant"].as<std::string>();
   o.partner_prob = r["partner-prob"].as<double>();
   o.instance_sd = r["instance-sd"].as<double>();
+  const bool asym = o.type == noise::NoiseType::asymmetric;
+  NE_CHECK(asym || (!r.count("partners") && !r.count("from-confusion") && !r.count("partner-prob")), ConfigError,
+           "--partners, --from-confusion and --partner-prob apply to --type asymmetric only");
+  NE_CHECK(!(r.count("partners") && r.count("from-confusion")), ConfigError,
+           "give --partners or --from-confusion, not both");
+  NE_CHECK(o.type == noise::NoiseType::instance || !r.count("instance-sd"), ConfigError,
+           "--instance-sd applies to --type instance only");
+  NE_CHECK(o.type == noise::NoiseType::symmetric || !r.count("variant"), ConfigError,
+           "--variant applies to --type symmetric only");
   if (r.count("partners")) o.partners = read_partner_map(r["partners"].as<std::string>(), meta.num_classes);
   if (r.count("from-confusion"))
     o.partners = partners_from_scores(r["from-confusion"].as<std::string>(), ds, r["confusion-split"].as<std::string>());

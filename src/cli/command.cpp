@@ -40,14 +40,14 @@ bool parse(cxxopts::Options& opts, int argc, char** argv, cxxopts::ParseResult& 
     std::string valid;
     for (const auto& g : opts.groups())
       for (const auto& o : opts.group_help(g).options) valid += (valid.empty() ? "--" : ", --") + o.l.front();
-    throw ConfigError(fmt::format("{}: {} (valid options: {})", opts.program(), e.what(), valid));
+    throw ConfigError(fmt::format("{} (valid options: {})", e.what(), valid));
   }
   if (out.count("help")) {
     std::cout << opts.help() << std::endl;
     return false;
   }
   if (!out.unmatched().empty())
-    throw ConfigError(fmt::format("{}: unexpected argument '{}'", opts.program(), out.unmatched().front()));
+    throw ConfigError(fmt::format("unexpected argument '{}'", out.unmatched().front()));
   apply_common(out);
   return true;
 }

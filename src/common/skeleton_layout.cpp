@@ -16,9 +16,17 @@ void SkeletonLayout::validate(const std::string& what) const {
              "{}: edge ({}, {}) out of range 0..{} (edges are 0-based)", what, a, b, num_joints - 1);
     NE_CHECK(a != b, DataError, "{}: self edge ({}, {}) in the edge list", what, a, b);
   }
-  for (auto [a, b] : bone_pairs)
+  // One bone per joint, as the reference bone modality: bone[v] = joint[v] - joint[parent(v)],
+  // the centre (or any root) paired with itself so its bone is zero.
+  NE_CHECK(static_cast<int>(bone_pairs.size()) == num_joints, DataError,
+           "{}: {} bone pairs for {} joints (one pair (v, parent) per joint, the centre paired with itself)", what,
+           bone_pairs.size(), num_joints);
+  std::set<int> firsts;
+  for (auto [a, b] : bone_pairs) {
     NE_CHECK(a >= 0 && a < num_joints && b >= 0 && b < num_joints, DataError,
              "{}: bone pair ({}, {}) out of range 0..{}", what, a, b, num_joints - 1);
+    NE_CHECK(firsts.insert(a).second, DataError, "{}: joint {} has two bone pairs", what, a);
+  }
 }
 
 nlohmann::json SkeletonLayout::to_json() const {
@@ -35,8 +43,10 @@ nlohmann::json SkeletonLayout::to_json() const {
 SkeletonLayout SkeletonLayout::from_json(const nlohmann::json& j, const std::string& what) {
   SkeletonLayout l;
   try {
-    int base = j.value("index_base", 0);
-    NE_CHECK(base == 0 || base == 1, DataError, "{}: index_base must be 0 or 1", what);
+    NE_CHECK(j.contains("index_base"), DataError,
+             "{}: index_base missing: say whether joint indices are 0-based (0) or 1-based (1)", what);
+    const int base = j.at("index_base").get<int>();
+    NE_CHECK(base == 0 || base == 1, DataError, "{}: index_base must be 0 or 1, got {}", what, base);
     l.name = j.value("name", std::string("custom"));
     l.num_joints = j.at("num_joints").get<int>();
     l.center = j.at("center").get<int>() - base;

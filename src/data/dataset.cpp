@@ -89,7 +89,28 @@ std::vector<std::int64_t> Dataset::noisy_labels(const std::string& label_name, c
   for (std::size_t i = 0; i < y.size(); ++i)
     NE_CHECK(y[i] >= 0 && y[i] < meta_.num_classes, DataError, "{}: label {} at {} not in 0..{}", p.string(), y[i], i,
              meta_.num_classes - 1);
+  auto report = p.parent_path() / (label_name + ".json");
+  if (std::filesystem::exists(report)) {
+    auto j = json::read_file(report);
+    if (j.contains("true_labels_fingerprint")) {
+      const auto want = j["true_labels_fingerprint"].get<std::string>(), have = labels_fingerprint(sp.labels());
+      NE_CHECK(want == have, DataError,
+               "{}: made from other true labels than split '{}' now has (fingerprint {} vs {}): the dataset was "
+               "rewritten after the noise was injected; run `noiseerasar noise --name {}` again",
+               p.string(), split_name, want, have, label_name);
+    }
+  }
   return y;
+}
+
+std::string labels_fingerprint(const std::vector<std::int64_t>& labels) {
+  std::uint64_t h = 1469598103934665603ULL;
+  for (std::int64_t y : labels)
+    for (int b = 0; b < 8; ++b) {
+      h ^= static_cast<std::uint64_t>(y >> (8 * b)) & 0xffU;
+      h *= 1099511628211ULL;
+    }
+  return fmt::format("{:016x}", h);
 }
 
 DatasetWriter::DatasetWriter(std::filesystem::path dir, DatasetMeta meta) : dir_(std::move(dir)), meta_(std::move(meta)) {

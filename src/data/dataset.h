@@ -45,6 +45,9 @@ class Dataset {
   const std::filesystem::path& dir() const { return dir_; }
   const Split& split(const std::string& name) const;  // opened on first use
   // Noisy training labels written by `noiseerasar noise` (labels/<name>.npy), checked against the split.
+  // labels/<label_name>.npy for a split. When its report (<label_name>.json) records the fingerprint
+  // of the true labels it was made from, a label file left from an older dataset in the same folder
+  // is refused.
   std::vector<std::int64_t> noisy_labels(const std::string& label_name, const std::string& split = "train") const;
 
  private:
@@ -55,6 +58,9 @@ class Dataset {
 
 // Writes a dataset folder: streams each split's samples, then meta.json last, so a folder with a
 // meta.json is always complete.
+// Fingerprint (FNV-1a, hex) of a label vector: ties a noisy-label file to the true labels it was made from.
+std::string labels_fingerprint(const std::vector<std::int64_t>& labels);
+
 class DatasetWriter {
  public:
   DatasetWriter(std::filesystem::path dir, DatasetMeta meta);

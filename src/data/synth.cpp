@@ -64,7 +64,10 @@ void SynthOptions::validate() const {
   NE_CHECK(benchmark != "xview" || views >= 2, ConfigError, "synth: xview needs --views >= 2");
   NE_CHECK(reps >= 1, ConfigError, "synth: --reps must be >= 1");
   NE_CHECK(persons == 1 || persons == 2, ConfigError, "synth: --persons must be 1 or 2, got {}", persons);
-  NE_CHECK(min_length >= 8 && min_length <= max_length, ConfigError, "synth: need 8 <= --min-length <= --max-length");
+  NE_CHECK(max_frames >= 8, ConfigError, "synth: --frames must be >= 8, got {}", max_frames);
+  NE_CHECK(min_length >= 8 && min_length <= max_length, ConfigError,
+           "synth: need 8 <= --min-length <= --max-length <= --frames, got {} / {} / {}", min_length, max_length,
+           max_frames);
   NE_CHECK(max_length <= max_frames, ConfigError, "synth: --max-length {} exceeds --frames {}", max_length, max_frames);
   NE_CHECK(jitter >= 0 && drop_prob >= 0 && drop_prob < 0.5 && distractor_prob >= 0 && distractor_prob <= 1 && fidget >= 0,
            ConfigError, "synth: jitter/fidget must be >= 0, drop prob in [0, 0.5), distractor prob in [0, 1]");

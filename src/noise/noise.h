@@ -39,6 +39,8 @@ struct NoiseResult {
   std::int64_t flipped = 0;
   double realised_rate = 0.0;
   nlohmann::json to_json(const NoiseOptions& o) const;  // the report written beside labels/<name>.npy
+  // The generating parameters only (type, ratio, seed and the type's own knobs).
+  static nlohmann::json params_json(const NoiseOptions& o, int num_classes);
 };
 
 // features: row-major (N, D), only used by the instance type.

@@ -5,7 +5,7 @@
 
 namespace ne::noise {
 
-nlohmann::json NoiseResult::to_json(const NoiseOptions& o) const {
+nlohmann::json NoiseResult::params_json(const NoiseOptions& o, int num_classes) {
   nlohmann::json j;
   j["type"] = noise_type_name(o.type);
   j["ratio"] = o.ratio;
@@ -13,9 +13,14 @@ nlohmann::json NoiseResult::to_json(const NoiseOptions& o) const {
   if (o.type == NoiseType::symmetric) j["variant"] = o.variant;
   if (o.type == NoiseType::asymmetric) {
     j["partner_prob"] = o.partner_prob;
-    j["partners"] = o.partners.empty() ? cyclic_partners(static_cast<int>(transitions.size())) : o.partners;
+    j["partners"] = o.partners.empty() ? cyclic_partners(num_classes) : o.partners;
   }
   if (o.type == NoiseType::instance) j["instance_sd"] = o.instance_sd;
+  return j;
+}
+
+nlohmann::json NoiseResult::to_json(const NoiseOptions& o) const {
+  nlohmann::json j = params_json(o, static_cast<int>(transitions.size()));
   j["num_samples"] = labels.size();
   j["flipped"] = flipped;
   j["realised_rate"] = realised_rate;

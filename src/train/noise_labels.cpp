@@ -23,6 +23,7 @@ nlohmann::json write_noisy_labels(const data::Dataset& ds, const noise::NoiseOpt
   report["dataset"] = ds.meta().name;
   report["split"] = split;
   report["name"] = name;
+  report["true_labels_fingerprint"] = data::labels_fingerprint(sp.labels());
   npy::save(path, res.labels);
   json::write_file(path.parent_path() / (name + ".json"), report);
   return report;
@@ -36,10 +37,16 @@ std::string ensure_noisy_labels(const data::Dataset& ds, const noise::NoiseOptio
   const auto name = noise_label_name(o);
   auto json_path = ds.dir() / "labels" / (name + ".json");
   if (std::filesystem::exists(json_path) && std::filesystem::exists(data::noisy_label_path(ds.dir(), name))) {
+    // Reuse only a file made with every parameter equal (variant, partners, q, sd included) from the
+    // same true labels; otherwise it is rewritten.
     auto j = json::read_file(json_path);
-    if (j.value("type", "") == noise::noise_type_name(o.type) && j.value("ratio", -1.0) == o.ratio &&
-        j.value("seed", 0ULL) == o.seed)
-      return name;
+    const auto& sp = ds.split("train");
+    auto want = noise::NoiseResult::params_json(o, ds.meta().num_classes);
+    bool same = j.value("split", "") == "train" &&
+                j.value("true_labels_fingerprint", "") == data::labels_fingerprint(sp.labels());
+    for (auto it = want.begin(); same && it != want.end(); ++it) same = j.contains(it.key()) && j[it.key()] == *it;
+    if (same) return name;
+    NE_LOG_INFO("[noise] labels/{}.json was made with other parameters or labels: rewriting it", name);
   }
   auto rep = write_noisy_labels(ds, o, name);
   NE_LOG_INFO("[noise] wrote labels/{}.npy: {} noise, ratio {}, realised {:.4f}", name, noise::noise_type_name(o.type),

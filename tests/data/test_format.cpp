@@ -54,6 +54,15 @@ TEST_CASE("meta.json round trip and validation errors name the problem", "[unit]
   bad["graph"]["inward_edges"][0] = {0, 99};
   REQUIRE_THROWS_WITH(DatasetMeta::from_json(bad, "m.json"), Catch::Contains("out of range"));
   bad = j;
+  bad["graph"]["bone_pairs"].erase(3);
+  REQUIRE_THROWS_WITH(DatasetMeta::from_json(bad, "m.json"), Catch::Contains("24 bone pairs for 25 joints"));
+  bad = j;
+  bad["graph"]["bone_pairs"][3] = bad["graph"]["bone_pairs"][4];
+  REQUIRE_THROWS_WITH(DatasetMeta::from_json(bad, "m.json"), Catch::Contains("joint 4 has two bone pairs"));
+  bad = j;
+  bad["graph"].erase("index_base");
+  REQUIRE_THROWS_WITH(DatasetMeta::from_json(bad, "m.json"), Catch::Contains("index_base missing"));
+  bad = j;
   bad["format_version"] = 7;
   REQUIRE_THROWS_WITH(DatasetMeta::from_json(bad, "m.json"), Catch::Contains("format_version 7"));
   bad = j;
@@ -110,7 +119,7 @@ TEST_CASE("synthetic dataset is deterministic for a seed, differs across seeds, 
   REQUIRE_THROWS_AS(o.validate(), ConfigError);
 }
 
-TEST_CASE("loading memory-maps: iterating a 230 MB split keeps the resident set small", "[unit][mmap]") {
+TEST_CASE("loading memory-maps: opening and iterating a 180 MB split keeps the resident set small", "[unit][mmap]") {
   test::TempDir d;
   DatasetMeta m = small_meta();
   m.max_frames = 300;
@@ -128,6 +137,8 @@ TEST_CASE("loading memory-maps: iterating a 230 MB split keeps the resident set 
     w.end_split();
     w.finish();
   }
+  // measured before the dataset is opened: an eager read of the split in Dataset or Loader would show
+  const long before = rss_kb();
   Dataset ds(d / "big");
   const auto& sp = ds.split("train");
   REQUIRE(sp.size() == N);
@@ -135,7 +146,6 @@ TEST_CASE("loading memory-maps: iterating a 230 MB split keeps the resident set 
   o.batch_size = 16;
   o.window = 64;
   Loader l(sp, m.layout, o);
-  const long before = rss_kb();
   l.start_epoch(0);
   double checksum = 0;
   std::int64_t seen = 0;

@@ -40,7 +40,7 @@ const std::filesystem::path& tiny_dataset() {
 }
 }  // namespace
 
-TEST_CASE("bone = joint[v1] - joint[v2] over the NTU pairs; joint 21's bone is zero", "[unit][features]") {
+TEST_CASE("bone = joint[v1] - joint[v2] over the NTU pairs, joint 21's bone is zero", "[unit][features]") {
   auto layout = ntu25_layout();
   auto x = torch::randn({2, 3, 5, 25, 2});
   auto b = to_bone(x, layout);
@@ -77,6 +77,26 @@ TEST_CASE("test-time crop keeps the centre 95%, train crop respects min length a
     REQUIRE(p.length[1] == 50);  // shorter than the minimum crop: keeps all valid frames
     REQUIRE(p.start[1] == 0);
   }
+  // a long sequence: length = min(max(floor(v * p), 64), v) with p ~ U[0.5, 1], so v = 300 gives
+  // lengths spread over [150, 300] (mean 225) and starts over [0, v - length]
+  std::int64_t lo = 1000, hi = 0, start_hi = 0;
+  double mean = 0;
+  const int draws = 2000;
+  for (int k = 0; k < draws; ++k) {
+    auto p = plan_crop({300}, true, 0.5, 1.0, 0.95, 64, rng);
+    REQUIRE(p.length[0] >= 150);
+    REQUIRE(p.length[0] <= 300);
+    REQUIRE(p.start[0] >= 0);
+    REQUIRE(p.start[0] + p.length[0] <= 300);
+    lo = std::min(lo, p.length[0]);
+    hi = std::max(hi, p.length[0]);
+    start_hi = std::max(start_hi, p.start[0]);
+    mean += static_cast<double>(p.length[0]) / draws;
+  }
+  REQUIRE(lo <= 152);
+  REQUIRE(hi >= 298);
+  REQUIRE(start_hi >= 120);
+  REQUIRE(mean == Approx(224.75).margin(3.0));  // E[floor(300 p)], sd of the mean ~1
 }
 
 TEST_CASE("crop_resize is F.interpolate(bilinear, align_corners=False) along time", "[unit][augment]") {
@@ -109,6 +129,34 @@ TEST_CASE("random rotation is Rz*Ry*Rx, orthonormal, keeps zero persons zero", "
   REQUIRE(r.select(4, 1).abs().max().item<float>() == 0.f);
   // norms of xyz vectors are preserved
   REQUIRE(torch::allclose(r.norm(2, 1), x.norm(2, 1), 1e-4, 1e-5));
+  // R = Rz(az) Ry(ay) Rx(ax) with the reference's sign conventions, built explicitly
+  const double ax = 0.1, ay = -0.2, az = 0.3;
+  auto rx = torch::tensor({1., 0., 0., 0., std::cos(ax), std::sin(ax), 0., -std::sin(ax), std::cos(ax)}).view({3, 3});
+  auto ry = torch::tensor({std::cos(ay), 0., -std::sin(ay), 0., 1., 0., std::sin(ay), 0., std::cos(ay)}).view({3, 3});
+  auto rz = torch::tensor({std::cos(az), std::sin(az), 0., -std::sin(az), std::cos(az), 0., 0., 0., 1.}).view({3, 3});
+  REQUIRE(torch::allclose(R, rz.matmul(ry).matmul(rx).to(torch::kFloat), 1e-5, 1e-6));
+  // the random angles: rotate the basis vectors (frame t holds e_t) and recover each sample's
+  // (ax, ay, az) from R[2] = (sin ay, -cos ay sin ax, cos ay cos ax), R[0][0] = cos az cos ay,
+  // R[1][0] = -sin az cos ay: every angle lies in [-0.3, 0.3] and the draws span the range
+  const int N = 400;
+  auto basis = torch::eye(3).view({1, 3, 3, 1, 1}).expand({N, 3, 3, 1, 1}).contiguous();
+  Rng rng2(5);
+  auto rb = random_rotate(basis, 0.3, rng2).to(torch::kDouble);  // rb[n][i][j] = R_n[i][j]
+  double amin[3] = {1, 1, 1}, amax[3] = {-1, -1, -1};
+  for (int n = 0; n < N; ++n) {
+    auto Rn = rb[n].view({3, 3});
+    auto at = [&](int i, int j) { return Rn[i][j].item<double>(); };
+    const double a[3] = {std::atan2(-at(2, 1), at(2, 2)), std::asin(at(2, 0)), std::atan2(-at(1, 0), at(0, 0))};
+    for (int k = 0; k < 3; ++k) {
+      REQUIRE(std::abs(a[k]) <= 0.3 + 1e-4);
+      amin[k] = std::min(amin[k], a[k]);
+      amax[k] = std::max(amax[k], a[k]);
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    REQUIRE(amin[k] < -0.28);
+    REQUIRE(amax[k] > 0.28);
+  }
 }
 
 TEST_CASE("valid frames follow the feeder rule (non-zero frame sums)", "[unit][data]") {

@@ -55,7 +55,7 @@ TEST_CASE("generic format: explicit splits, bad values and bad manifests are err
   std::ofstream(d / "seq" / "b.csv") << "1 2\n3 x\n";
   auto manifest = [&](const std::string& samples) {
     std::ofstream(d / "m.json") << R"({"name": "two", "num_classes": 2, "channels": 2, "persons": 1,
-      "skeleton": {"num_joints": 1, "center": 0, "inward_edges": []}, "samples": [)" << samples << "]}";
+      "skeleton": {"num_joints": 1, "center": 0, "index_base": 0, "inward_edges": []}, "samples": [)" << samples << "]}";
   };
   manifest(R"({"file": "seq/a.csv", "label": 1, "split": "val"})");
   imp::GenericOptions o{d / "m.json", d / "out", false};

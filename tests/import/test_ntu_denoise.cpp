@@ -129,7 +129,7 @@ TEST_CASE("two-actor assembly: non-overlapping bodies join actor 1, overlapping 
   REQUIRE(x_of(b, 25, 1, 0) == 0.f);
 }
 
-TEST_CASE("centring on joint 2 of actor 1 in its first non-zero frame; missing actors stay zero",
+TEST_CASE("centring on joint 2 of actor 1 in its first non-zero frame, missing actors stay zero",
           "[unit][ntu][centre]") {
   imp::NtuActors a;
   a.cols = 150;

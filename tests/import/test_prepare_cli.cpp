@@ -25,7 +25,7 @@ void tiny_stats(const sfs::path& d) {
 }
 }  // namespace
 
-TEST_CASE("prepare ntu: a corrupt file stops the import naming file and line; --skip-bad lists it", "[smoke][cli][ntu]") {
+TEST_CASE("prepare ntu: a corrupt file stops the import naming file and line, --skip-bad lists it", "[smoke][cli][ntu]") {
   test::TempDir d("prep-ntu");
   tiny_stats(d / "stats");
   sfs::create_directories(d / "raw");

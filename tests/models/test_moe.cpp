@@ -30,7 +30,7 @@ TEST_CASE("gate has the reference size and its weights sum to 1", "[unit][moe]")
   REQUIRE((w >= 0).all().item<bool>());
 }
 
-TEST_CASE("frozen experts stay in eval mode and get no gradient; the gate does", "[unit][moe]") {
+TEST_CASE("frozen experts stay in eval mode and get no gradient, the gate does", "[unit][moe]") {
   torch::manual_seed(2);
   auto moe = small_moe(MoeFuse::logits);
   REQUIRE(moe->experts_frozen());

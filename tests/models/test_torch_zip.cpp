@@ -49,7 +49,7 @@ TEST_CASE("export then import reproduces every tensor and the logits", "[unit][t
   REQUIRE(torch::equal(m->forward(x), m2->forward(x)));
 }
 
-TEST_CASE("CLI: import-weights rejects a mismatched file naming the keys; export/import/predict/info work",
+TEST_CASE("CLI: import-weights rejects a mismatched file naming the keys, export/import/predict/info work",
           "[smoke][cli][torchzip]") {
   test::TempDir dir("ne-cli");
   auto bad = test::run_cli("import-weights --backbone ctrgcn --from " + std::string(NE_TEST_DATA) +

@@ -25,11 +25,13 @@ TEST_CASE("symmetric exact: floor(rN) flips, never to the same class, targets un
     auto res = inject_symmetric(y, K, r, 7, "exact");
     REQUIRE(res.flipped == static_cast<std::int64_t>(std::floor(r * y.size() + 1e-9)));
     REQUIRE(res.realised_rate == Approx(std::floor(r * y.size() + 1e-9) / y.size()));
-    for (int c = 0; c < K; ++c) REQUIRE(res.transitions[c][c] + [&] {
-      std::int64_t f = 0;
-      for (int d = 0; d < K; ++d) f += d == c ? 0 : res.transitions[c][d];
-      return f;
-    }() == 1000);
+    // no self-flips: exactly floor(rN) labels differ from the truth (a flip to the same class would
+    // leave fewer), and the transition diagonal counts exactly the unchanged ones
+    std::int64_t differ = 0, diag = 0;
+    for (size_t i = 0; i < y.size(); ++i) differ += res.labels[i] != y[i];
+    for (int c = 0; c < K; ++c) diag += res.transitions[c][c];
+    REQUIRE(differ == res.flipped);
+    REQUIRE(diag == static_cast<std::int64_t>(y.size()) - differ);
   }
   // chi-square test of uniformity of the flip targets over the K-1 other classes, pooled
   auto res = inject_symmetric(y, K, 0.8, 11, "exact");
@@ -85,6 +87,19 @@ TEST_CASE("asymmetric: exact count, partner share close to q, the rest avoids c 
     double share = double(to_partner) / res.flipped;
     // binomial sd = sqrt(q(1-q)/4800) < 0.0071
     REQUIRE(share == Approx(q).margin(0.03));
+    // the rest goes uniformly to the K-2 classes other than c and its partner: pool the offsets
+    // d - c (mod K) of those flips over the classes (partner = c + 1 here, so offsets 2..K-1)
+    std::vector<double> rest(K, 0.0);
+    for (int c = 0; c < K; ++c)
+      for (int d = 0; d < K; ++d)
+        if (d != c && d != partners[c]) rest[(d - c + K) % K] += res.transitions[c][d];
+    REQUIRE(rest[0] == 0);
+    REQUIRE(rest[1] == 0);
+    const double n_rest = std::accumulate(rest.begin(), rest.end(), 0.0), e = n_rest / (K - 2);
+    REQUIRE(n_rest == res.flipped - to_partner);
+    double chi2 = 0;
+    for (int o = 2; o < K; ++o) chi2 += (rest[o] - e) * (rest[o] - e) / e;
+    REQUIRE(chi2 < 20.5);  // chi-square(5 dof) 0.999 quantile
   }
   // a custom partner map is honoured
   std::vector<int> p = {3, 2, 1, 0, 5, 4, 7, 6};

@@ -94,7 +94,7 @@ TEST_CASE("SOP loss: hand-computed values and which parameters get gradient", "[
   }
 }
 
-TEST_CASE("SOP: u/v rows follow the dataset index under shuffling; save/load is exact", "[unit][sop]") {
+TEST_CASE("SOP: u/v rows follow the dataset index under shuffling, save/load is exact", "[unit][sop]") {
   data::Dataset ds(sop_dataset());
   const auto& split = ds.split("train");
   auto cfg = tiny_cfg();
