@@ -53,6 +53,23 @@ def ntu_fixtures():
     info = list(v); info[2] = "72057594037931101 0 1"; write("body_info_tokens.skeleton", info)  # line 3
     short = list(v); short[33] = " ".join(short[33].split()[:11]); write("joint_tokens.skeleton", short)  # line 34
     write("no_bodies.skeleton", ["2", "0", "0"])
+    count = list(v); count[29] = "1 1"; write("count_tokens.skeleton", count)    # line 30
+    neg = list(v); neg[1] = "-1"; write("negative_count.skeleton", neg)         # line 2
+    bid = list(v); bid[30] = BODY_INFO.replace("931101", "93x101"); write("bad_body_id.skeleton", bid)  # line 31
+    fld = list(v); fld[2] = BODY_INFO.replace("-0.2", "-0.2.1"); write("body_info_field.skeleton", fld)  # line 3
+    xyz = list(v); xyz[5] = xyz[5].replace("-0.460000", "-0.46a"); write("bad_xyz.skeleton", xyz)  # line 6, y
+    nan = list(v); nan[4] = "nan" + nan[4][nan[4].index(" "):]; write("nan_xyz.skeleton", nan)  # line 5, x
+    inf = list(v); inf[34] = inf[34].replace("3.002000", "-inf"); write("inf_xyz.skeleton", inf)  # line 35, z
+    # the same bodyID twice in a frame: in a 1-frame file (line 30), and after a dropped frame (line 31)
+    write("dup_body.skeleton", ["1"] + frame_lines(0, bodies=2))
+    write("dup_body_dropped.skeleton", ["3", "0"] + frame_lines(0, bodies=2) + ["0"])
+    # two bodies of 12 all-zero frames: both kept by the denoising rules, then every frame is cut
+    zero = ["12"]
+    for _ in range(12):
+        zero.append("2")
+        for body_id in ("72057594037931101", "72057594037931102"):
+            zero += [body_id + BODY_INFO[BODY_INFO.index(" "):], "25"] + ["0 0 0 0 0 0 0 0 0 0 0 2"] * 25
+    write("all_zero.skeleton", zero)
 
 
 def npy_bytes(descr, shape, payload, fortran=False):

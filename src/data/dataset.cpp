@@ -148,7 +148,9 @@ void DatasetWriter::end_split() {
   writer_.reset();
   npy::save(split_label_path(dir_, split_), labels_);
   npy::save(split_frames_path(dir_, split_), frames_);
-  bool have_names = false;
+  // Written when the samples have names, and (empty) for an empty split, so that every split of
+  // a named dataset has its {split}_names.txt.
+  bool have_names = names_.empty();
   for (auto& n : names_) have_names = have_names || !n.empty();
   if (have_names) {
     std::string text;

@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "common/error.h"
+#include "data/importers/ntu_denoise.h"
 #include "data/importers/ntu_skeleton.h"
 #include "test_util.h"
 
@@ -114,27 +115,48 @@ TEST_CASE("NTU parser accepts CRLF and LF alike", "[unit][ntu]") {
 TEST_CASE("NTU parser: each corrupt file is an error naming the file and line", "[unit][ntu]") {
   struct Case {
     const char* file;
-    const char* where;  // ":<line>:"
-    const char* what;
+    const char* message;  // after the file path: ":<line>: <problem>", or ": <problem>" without a line
   };
   const Case cases[] = {
-      {"bad_token.skeleton", ":10:", "bad token '25O.5'"},
-      {"truncated.skeleton", ":41:", "unexpected end of file"},
-      {"frame_count_mismatch.skeleton", ":30:", "frame count mismatch"},
-      {"joint_count.skeleton", ":4:", "joint count 24"},
-      {"absurd_frames.skeleton", ":1:", "absurd frame count 1000000000"},
-      {"absurd_bodies.skeleton", ":2:", "absurd body count 1000000"},
-      {"body_info_tokens.skeleton", ":3:", "body info line has 3 tokens"},
-      {"joint_tokens.skeleton", ":34:", "joint line has 11 tokens"},
-      {"no_bodies.skeleton", "no_bodies.skeleton", "all 2 frames have no body"},
+      {"bad_token.skeleton", ":10: bad token '25O.5' (joint 6, field 4)"},
+      {"truncated.skeleton", ":41: unexpected end of file (truncated?) while expecting a joint line"},
+      {"frame_count_mismatch.skeleton", ":30: data after the 1 frames declared on line 1 (frame count mismatch)"},
+      {"joint_count.skeleton", ":4: joint count 24 (expected 25)"},
+      {"absurd_frames.skeleton", ":1: absurd frame count 1000000000 (limit 100000)"},
+      {"absurd_bodies.skeleton", ":2: absurd body count 1000000 in frame 1 (limit 32)"},
+      {"body_info_tokens.skeleton",
+       ":3: body info line has 3 tokens, expected 10 (bodyID clippedEdges ... trackingState)"},
+      {"joint_tokens.skeleton", ":34: joint line has 11 tokens, expected 12"},
+      {"count_tokens.skeleton", ":30: expected a body count (one integer), got '1 1'"},
+      {"negative_count.skeleton", ":2: negative body count -1"},
+      {"bad_body_id.skeleton", ":31: bad bodyID '7205759403793x101'"},
+      {"body_info_field.skeleton", ":3: bad token '-0.2.1' (body info field 8)"},
+      {"bad_xyz.skeleton", ":6: bad token '-0.46a' (joint 2, field 2)"},
+      {"nan_xyz.skeleton", ":5: bad token 'nan' (joint 1, field 1)"},
+      {"inf_xyz.skeleton", ":35: bad token '-inf' (joint 3, field 3)"},
+      {"dup_body.skeleton",
+       ":30: bodyID 72057594037931101 appears twice in frame 1 (frame from line 2, first seen on line 3)"},
+      {"dup_body_dropped.skeleton",
+       ":31: bodyID 72057594037931101 appears twice in frame 2 (frame from line 3, first seen on line 4)"},
+      {"no_bodies.skeleton", ": all 2 frames have no body"},
   };
   for (const auto& c : cases) {
     INFO(c.file);
-    REQUIRE_THROWS_AS(imp::read_ntu_skeleton(kFixtures / c.file), DataError);
-    REQUIRE_THROWS_WITH(imp::read_ntu_skeleton(kFixtures / c.file),
-                        Catch::Contains(std::string(c.file) + (c.where[0] == ':' ? c.where : "")) &&
-                            Catch::Contains(c.what));
+    const fs::path file = kFixtures / c.file;
+    REQUIRE_THROWS_AS(imp::read_ntu_skeleton(file), DataError);
+    REQUIRE_THROWS_WITH(imp::read_ntu_skeleton(file), file.string() + c.message);
   }
+  // The negative-count message names the count without its article, for every count.
+  REQUIRE_THROWS_WITH(imp::parse_ntu_skeleton("-3\n", "x", "f.skeleton"), "f.skeleton:1: negative frame count -3");
+}
+
+TEST_CASE("NTU denoising: a file with no non-zero frame left is an error naming the file", "[unit][ntu][denoise]") {
+  const fs::path file = kFixtures / "all_zero.skeleton";
+  auto s = imp::read_ntu_skeleton(file);  // parses: 12 frames, two bodies of 12 all-zero frames
+  REQUIRE(s.valid_frames == 12);
+  REQUIRE(s.bodies.size() == 2);
+  REQUIRE_THROWS_AS(imp::ntu_denoise(s, file.string()), DataError);
+  REQUIRE_THROWS_WITH(imp::ntu_denoise(s, file.string()), file.string() + ": no non-zero frame left after denoising");
 }
 
 TEST_CASE("NTU parser: absurd frame count that the file cannot hold, and frames without bodies", "[unit][ntu]") {

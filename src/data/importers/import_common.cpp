@@ -1,10 +1,15 @@
 #include "data/importers/import_common.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstring>
 
+#include <unistd.h>
+
 #include <fmt/format.h>
+
+#include "common/error.h"
 
 namespace ne::data::import {
 
@@ -15,6 +20,12 @@ std::string Report::summary() const {
     for (const auto& [name, n] : d.splits) s += fmt::format(" {} {}", name, n);
     s += "\n";
   }
+  if (!excluded.empty()) {
+    const std::size_t shown = std::min<std::size_t>(excluded.size(), 10);
+    s += fmt::format("excluded by the missing-skeleton list ({}): {}{}\n", excluded.size(),
+                     join({excluded.begin(), excluded.begin() + static_cast<std::ptrdiff_t>(shown)}),
+                     shown < excluded.size() ? ", ..." : "");
+  }
   if (skipped.empty()) {
     s += "skipped files: none\n";
   } else {
@@ -22,6 +33,41 @@ std::string Report::summary() const {
     for (const auto& k : skipped) s += "  " + k + "\n";
   }
   return s;
+}
+
+StagedDir::StagedDir(std::filesystem::path dir) : dir_(std::move(dir)) {
+  tmp_ = dir_;
+  tmp_ += fmt::format(".tmp-{}", ::getpid());
+  std::filesystem::remove_all(tmp_);  // left by a crashed run with the same pid
+  std::filesystem::create_directories(tmp_);
+}
+
+StagedDir::~StagedDir() {
+  if (done_) return;
+  std::error_code ec;
+  std::filesystem::remove_all(tmp_, ec);
+}
+
+void StagedDir::commit() {
+  namespace sfs = std::filesystem;
+  sfs::path old = dir_;
+  old += fmt::format(".old-{}", ::getpid());
+  std::error_code ec, ignored;
+  const bool replace = sfs::exists(dir_);
+  if (replace) {
+    sfs::remove_all(old, ignored);
+    sfs::rename(dir_, old, ec);
+  }
+  if (!ec) {
+    sfs::rename(tmp_, dir_, ec);
+    if (ec && replace) sfs::rename(old, dir_, ignored);
+  }
+  if (ec) throw Error(fmt::format("cannot move {} into place as {}: {}", tmp_.string(), dir_.string(), ec.message()));
+  done_ = true;
+  if (replace) {
+    if (sfs::is_directory(old / "labels")) sfs::rename(old / "labels", dir_ / "labels", ignored);
+    sfs::remove_all(old, ignored);
+  }
 }
 
 void tmvc_to_ctvm(const float* tmvc, int frames, int T, int V, int M, int C, float* out) {

@@ -18,7 +18,26 @@ struct Report {
   };
   std::vector<Written> datasets;
   std::vector<std::string> skipped;
-  std::string summary() const;  // human-readable, one line per dataset, then the skipped files
+  std::vector<std::string> excluded;  // sample names left out by the missing-skeleton list (NTU)
+  std::string summary() const;  // human-readable, one line per dataset, the excluded names, the skipped files
+};
+
+// A dataset folder written under the temporary sibling "<dir>.tmp-<pid>" and renamed to <dir> by
+// commit(), so a failed import leaves no half-written <dir>; destroyed without commit(), the
+// temporary is removed. An existing <dir> is replaced, keeping its labels/ (noisy label files,
+// which are checked against the new true labels by their fingerprint).
+class StagedDir {
+ public:
+  explicit StagedDir(std::filesystem::path dir);
+  ~StagedDir();
+  StagedDir(const StagedDir&) = delete;
+  StagedDir& operator=(const StagedDir&) = delete;
+  const std::filesystem::path& temp_path() const { return tmp_; }
+  void commit();
+
+ private:
+  std::filesystem::path dir_, tmp_;
+  bool done_ = false;
 };
 
 // Copies frames laid out [t][m][v][c] (frames x persons x joints x channels, C-order) into a

@@ -1,6 +1,7 @@
 #include "data/importers/ntu_import.h"
 
 #include <map>
+#include <memory>
 #include <set>
 
 #include "common/error.h"
@@ -46,6 +47,8 @@ Report import_ntu(const NtuOptions& opt) {
   for (const auto& b : benchmarks) splits.push_back(ntu_split(present, b, st.ntu120));  // validates the names first
 
   Report rep;
+  rep.excluded = st.excluded;
+  std::vector<std::unique_ptr<StagedDir>> staged;  // renamed into place once every benchmark is written
   std::map<std::string, std::string> bad;  // name -> reason, so later benchmarks skip without re-reading
   const int T = opt.max_frames;
   std::vector<float> sample(static_cast<std::size_t>(3) * T * kNtuJoints * 2);
@@ -66,7 +69,9 @@ Report import_ntu(const NtuOptions& opt) {
                        {"second_actor_padding", pad == NtuPad::zeros ? "zeros" : "copy of actor 1"},
                        {"order", "official: grouped by training subject / camera / setup ID, file order within"}};
     fs::path dir = opt.out / benchmarks[bi];
-    DatasetWriter w(dir, meta);
+    staged.push_back(std::make_unique<StagedDir>(dir));
+    const fs::path tmp = staged.back()->temp_path();
+    DatasetWriter w(tmp, meta);
     Report::Written written{dir, {}};
     for (const auto& [split, idx] : {std::pair{std::string("train"), &splits[bi].train}, {"test", &splits[bi].test}}) {
       w.begin_split(split);
@@ -101,10 +106,11 @@ Report import_ntu(const NtuOptions& opt) {
     if (!bad.empty()) {
       std::string text;
       for (const auto& [name, why] : bad) text += why + "\n";
-      ne::fs::write_text_atomic(dir / "skipped.txt", text);
+      ne::fs::write_text_atomic(tmp / "skipped.txt", text);
     }
     rep.datasets.push_back(written);
   }
+  for (auto& s : staged) s->commit();
   return rep;
 }
 

@@ -1,7 +1,8 @@
 #pragma once
 // `prepare ntu`: raw NTU RGB+D 60/120 .skeleton files -> one dataset folder per benchmark
 // (DIR/xsub, DIR/xview or DIR/xset), following the official CTR-GCN preprocessing exactly.
-// Memory: one sequence at a time; samples stream into the output files.
+// Memory: one sequence at a time; samples stream into the output files. Each benchmark is written
+// to a temporary sibling folder, renamed into place once all have been written (none on error).
 #include <filesystem>
 #include <string>
 #include <vector>

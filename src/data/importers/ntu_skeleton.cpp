@@ -1,5 +1,6 @@
 #include "data/importers/ntu_skeleton.h"
 
+#include <cstring>
 #include <fstream>
 #include <sstream>
 
@@ -46,13 +47,14 @@ class Lines {
   int line_ = 0;
 };
 
+// `what_count` is "<article> <noun>", e.g. "a body count".
 std::int64_t read_count(Lines& in, std::vector<std::string_view>& tok, const char* what_count) {
   auto l = in.next(what_count);
   split_ws(l, tok);
   std::int64_t v = 0;
   if (tok.size() != 1 || !parse_int64(tok[0], v))
     in.fail(fmt::format("expected {} (one integer), got '{}'", what_count, std::string(l)));
-  if (v < 0) in.fail(fmt::format("negative {} {}", what_count, v));
+  if (v < 0) in.fail(fmt::format("negative {} {}", std::strchr(what_count, ' ') + 1, v));
   return v;
 }
 
@@ -109,6 +111,8 @@ NtuSequence parse_ntu_skeleton(std::string_view text, const std::string& name, c
       continue;
     }
     ++valid;
+    const int frame_line = in.line();
+    std::vector<std::pair<std::string_view, int>> in_frame;  // bodyIDs of this frame, with their line
     for (int b = 0; b < B; ++b) {
       auto info = in.next("a body info line");
       split_ws(info, tok);
@@ -121,6 +125,11 @@ NtuSequence parse_ntu_skeleton(std::string_view text, const std::string& name, c
       for (std::size_t k = 1; k < tok.size(); ++k) {
         if (!is_number(tok[k])) in.fail(fmt::format("bad token '{}' (body info field {})", std::string(tok[k]), k + 1));
       }
+      for (const auto& [seen, ln] : in_frame)
+        if (seen == tok[0])
+          in.fail(fmt::format("bodyID {} appears twice in frame {} (frame from line {}, first seen on line {})",
+                              std::string(seen), f + 1, frame_line, ln));
+      in_frame.emplace_back(tok[0], in.line());
       std::string id(tok[0]);
       std::int64_t J = read_count(in, tok, "the joint count");
       if (J != kNtuJoints) in.fail(fmt::format("joint count {} (expected {})", J, kNtuJoints));
@@ -144,8 +153,6 @@ NtuSequence parse_ntu_skeleton(std::string_view text, const std::string& name, c
           if (k < 3) body->joints.push_back(static_cast<float>(v));
         }
       }
-      if (body->end() >= F)
-        in.fail(fmt::format("bodyID {} appears more often than there are frames", id));
     }
   }
   if (!in.only_blank_left()) {
@@ -155,9 +162,8 @@ NtuSequence parse_ntu_skeleton(std::string_view text, const std::string& name, c
   }
   s.valid_frames = valid + 1;
   if (s.valid_frames == 0) throw DataError(fmt::format("{}: all {} frames have no body", what, F));
-  for (auto& b : s.bodies)
-    if (b.end() >= s.valid_frames)
-      throw DataError(fmt::format("{}: bodyID {} appears twice in one frame", what, b.id));
+  // A bodyID appears at most once per valid frame (checked above), so every interval ends
+  // within the valid frames and the joints fit the reserved F x 25 x 3.
   if (s.bodies.size() > 1)
     for (auto& b : s.bodies) b.motion = ntu_motion(b, nullptr);
   return s;
