@@ -1,36 +1,37 @@
 #!/usr/bin/env bash
-# Importer benchmark (not a test): `prepare ntu` speed per file and peak RSS on the 21 real NTU
-# files replicated under synthetic names, and (optionally) the numpy reference parser's speed.
-#   tools/bench_importers.sh BUILD_DIR COPIES   e.g. tools/bench_importers.sh build 100
-# Prints: files, wall seconds, seconds per file, peak RSS (KiB).
+# Importer benchmark (not a test): `prepare ntu` wall time per file and peak RSS at NTU-60 scale.
+# Takes the first N names of the real NTU-60 statistics (all 56,578 by default) with their real
+# labels, performers, cameras, setups and replications, and links each name to one of the 21 real
+# .skeleton files in ../shared/data (round robin), so the importer does the full-size job: the
+# official split sizes (X-Sub 40,091 / 16,487) and a 7.2 GB X-Sub training array.
+#   tools/bench_importers.sh [BUILD_DIR] [N|all] [BENCHMARKS]   e.g. tools/bench_importers.sh build all xsub
+# Needs ~10 GB free under ${TMPDIR:-/tmp} for X-Sub at full size. Prints names, wall seconds,
+# milliseconds per file and peak RSS (MiB). The per-file parse time of our parser and of the
+# official Python parser: `build/tests/test_import "[.bench]"` and tools/bench_official_ntu_parse.py.
 set -euo pipefail
 BIN=${1:-build}/noiseerasar
-COPIES=${2:-20}
-SRC=${NE_SHARED_DATA:-$(dirname "$0")/../../shared/data}/ntu-rgbd-60-raw-samples/nturgb+d_skeletons
-WORK=$(mktemp -d /tmp/ne-bench-XXXXXX)
+N=${2:-all}
+BENCH=${3:-xsub}
+DATA=${NE_SHARED_DATA:-$(cd "$(dirname "$0")/../.." && pwd)/shared/data}/ntu-rgbd-60-raw-samples
+SRC=$DATA/nturgb+d_skeletons
+STATS=$DATA/statistics
+[ -d "$SRC" ] && [ -f "$STATS/skes_available_name.txt" ] || { echo "no NTU samples/statistics under $DATA" >&2; exit 1; }
+WORK=$(mktemp -d "${TMPDIR:-/tmp}/ne-bench-XXXXXX")
 trap 'rm -rf "$WORK"' EXIT
 mkdir -p "$WORK/raw" "$WORK/stats"
-: > "$WORK/stats/skes_available_name.txt"
-for s in label performer camera setup replication; do : > "$WORK/stats/$s.txt"; done
-n=0
-for ((k = 0; k < COPIES; k++)); do
-  for f in "$SRC"/*.skeleton; do
-    b=$(basename "$f" .skeleton)
-    # New setup number per copy (S001..S017 cycle) and replication 1/2, keep C, P, A: unique names.
-    setup=$(( (k % 17) + 1 )); rep=$(( (k / 17) % 2 + 1 )); blk=$(( k / 34 ))
-    cam=${b:5:3}; perf=${b:9:3}; act=${b:17:3}
-    perf=$(printf '%03d' $(( (10#$perf + blk * 40 - 1) % 40 + 1 )))
-    name=$(printf 'S%03dC%sP%sR%03dA%s' $setup $cam $perf $rep $act)
-    [ -e "$WORK/raw/$name.skeleton" ] && continue
-    ln -s "$f" "$WORK/raw/$name.skeleton"
-    echo "$name" >> "$WORK/stats/skes_available_name.txt"
-    echo $((10#$act)) >> "$WORK/stats/label.txt"; echo $((10#$perf)) >> "$WORK/stats/performer.txt"
-    echo $((10#$cam)) >> "$WORK/stats/camera.txt"; echo $setup >> "$WORK/stats/setup.txt"
-    echo $rep >> "$WORK/stats/replication.txt"
-    n=$((n + 1))
-  done
+if [ "$N" = all ]; then N=$(grep -c . "$STATS/skes_available_name.txt"); fi
+for s in skes_available_name label performer camera setup replication; do
+  head -n "$N" "$STATS/$s.txt" | tr -d '\r' > "$WORK/stats/$s.txt"
 done
+mapfile -t files < <(ls "$SRC"/*.skeleton)
+i=0
+while read -r name || [ -n "$name" ]; do
+  ln -s "${files[$((i % ${#files[@]}))]}" "$WORK/raw/$name.skeleton"
+  i=$((i + 1))
+done < "$WORK/stats/skes_available_name.txt"
 /usr/bin/time -f "%e %M" -o "$WORK/time" "$BIN" prepare ntu --raw "$WORK/raw" --stats "$WORK/stats" \
-  --out "$WORK/out" --benchmarks xsub -q > /dev/null
+  --out "$WORK/out" --benchmarks "$BENCH" -q > /dev/null
 read -r wall rss < "$WORK/time"
-echo "files $n wall_s $wall s_per_file $(python3 -c "print(round($wall / $n, 5))") peak_rss_kib $rss"
+du -sh "$WORK/out" | cut -f1 | sed 's/^/output /'
+awk -v n="$i" -v w="$wall" -v r="$rss" -v b="$BENCH" \
+  'BEGIN { printf "names %d benchmarks %s wall_s %.1f ms_per_file %.3f peak_rss_mib %.0f\n", n, b, w, 1000 * w / n, r / 1024 }'

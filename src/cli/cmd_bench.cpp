@@ -17,6 +17,7 @@
 #include "common/allocator.h"
 #include "common/error.h"
 #include "models/factory.h"
+#include "models/topo_kernels.h"
 
 namespace ne::cli {
 namespace {
@@ -109,6 +110,9 @@ int run_bench(int argc, char** argv) {
     }, 3.0);
   }
   const int threads = torch::get_num_threads();
+  // which topology-product path CTR-GCN used: our kernels' CPU build, or LibTorch's bmm
+  const char* topo_env = std::getenv("NE_TOPO");
+  const std::string topo_path = topo_env && std::string(topo_env) == "bmm" ? "bmm" : models::topo::active_isa();
   if (r.count("json")) {
     for (auto& res : results) {
       nlohmann::json j = {{"backbone", spec.backbone}, {"mode", res.mode},   {"batch", batch},
@@ -116,15 +120,17 @@ int run_bench(int argc, char** argv) {
                           {"device", device.str()},    {"samples_per_s", res.samples_per_s},
                           {"ms_per_step", res.ms_per_step}, {"gflops_per_s", res.gflops_per_s},
                           {"peak_rss_mb", res.rss},    {"width", spec.base_channels},
-                          {"macs_per_sample", macs},   {"malloc", malloc_mode}, {"steps", steps}};
+                          {"macs_per_sample", macs},   {"malloc", malloc_mode}, {"steps", steps},
+                          {"topo", topo_path}};
       j["peak_cuda_mb"] = nullptr;  // not exposed by this LibTorch build's C++ API
       std::cout << j.dump() << std::endl;
     }
     return 0;
   }
-  std::cout << fmt::format("{} width {} | batch {} | T {} | M {} | {} threads | {} | {:.3f} GMAC/sample | malloc {}\n",
-                           spec.backbone, spec.base_channels, batch, frames, spec.persons, threads, device.str(), macs / 1e9,
-                           malloc_mode);
+  std::cout << fmt::format(
+      "{} width {} | batch {} | T {} | M {} | {} threads | {} | {:.3f} GMAC/sample | malloc {} | topology {}\n",
+      spec.backbone, spec.base_channels, batch, frames, spec.persons, threads, device.str(), macs / 1e9, malloc_mode,
+      topo_path);
   std::cout << fmt::format("{:<6} {:>12} {:>12} {:>10} {:>12}\n", "mode", "samples/s", "ms/step", "GFLOP/s", "peak RSS MB");
   for (auto& res : results)
     std::cout << fmt::format("{:<6} {:>12.2f} {:>12.1f} {:>10.1f} {:>12.0f}\n", res.mode, res.samples_per_s, res.ms_per_step,

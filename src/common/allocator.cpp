@@ -7,8 +7,13 @@
 
 namespace ne {
 void apply_tuned_malloc() {
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
+  // Serve every block from the heap and never give freed memory back, so a training or inference
+  // step reuses the pages the previous step faulted in. glibc caps M_MMAP_THRESHOLD at 32 MiB on
+  // 64-bit (larger values are accepted and ignored), so activations above that were mmap'ed and
+  // page-faulted afresh every step (batch 64: ~300k faults a step); M_MMAP_MAX = 0 turns mmap
+  // off, M_TRIM_THRESHOLD = -1 turns trimming off.
+  mallopt(M_MMAP_MAX, 0);
+  mallopt(M_TRIM_THRESHOLD, -1);
   mallopt(M_TOP_PAD, 64 << 20);
 }
 

@@ -2,6 +2,8 @@
 
 #include <torch/torch.h>
 
+#include <limits>
+
 #include "common/error.h"
 #include "models/init.h"
 #include "models/macs.h"
@@ -49,6 +51,19 @@ torch::Tensor TemporalConvImpl::forward_folded(const torch::Tensor& x) {
   auto [w2, b2] = fold_bn(conv->weight, b, *bn);
   return torch::conv2d(x, w2, b2, {stride, 1}, {pad, 0}, {dilation, 1});
 }
+
+namespace {
+// max_pool2d with kernel (3, 1), stride (s, 1), padding (1, 0), as the max of three shifted strided
+// views: identical values (the padding never wins: it is -inf), without the index tensor that
+// LibTorch's CPU max_pool2d computes and discards. Inference only (no pooling indices to route
+// gradients through).
+torch::Tensor max3_time(const torch::Tensor& x, int64_t s) {
+  const int64_t t = x.size(2), to = (t - 1) / s + 1;
+  auto xp = torch::constant_pad_nd(x, {0, 0, 1, 1}, -std::numeric_limits<double>::infinity());  // (N, C, T+2, V)
+  auto view = [&](int64_t off) { return xp.slice(2, off, off + (to - 1) * s + 1, s); };
+  return torch::maximum(torch::maximum(view(0), view(1)), view(2));
+}
+}  // namespace
 
 MsTcnImpl::MsTcnImpl(int64_t channels_, int64_t stride_, bool separate_bias)
     : channels(channels_), branch_channels(channels_ / 4), stride(stride_) {
@@ -110,7 +125,7 @@ torch::Tensor MsTcnImpl::forward(torch::Tensor x) {
       auto* tc = seq->ptr(3)->as<TemporalConvImpl>();
       outs[i] = fold ? tc->forward_folded(yb) : tc->forward(yb);
     } else {
-      yb = torch::max_pool2d(yb, {3, 1}, {stride, 1}, {1, 0});
+      yb = fold ? max3_time(yb, stride) : torch::max_pool2d(yb, {3, 1}, {stride, 1}, {1, 0});
       outs[i] = seq->ptr(4)->as<torch::nn::BatchNorm2dImpl>()->forward(yb);
     }
   }

@@ -17,13 +17,20 @@ namespace {
 using torch::autograd::AutogradContext;
 using torch::autograd::variable_list;
 
-// Runs fn(b, scratch) for every b in [0, B), in parallel, with per-thread scratch.
+// Runs fn(b, scratch) for every b in [0, B), on LibTorch's intra-op thread count, with per-thread
+// scratch (topo::parallel_slices: OpenMP from a translation unit compiled with it).
 template <class Fn>
 void for_each_slice(std::int64_t B, std::int64_t scratch, Fn fn) {
-  at::parallel_for(0, B, 1, [&](std::int64_t b0, std::int64_t b1) {
-    std::vector<float> s(static_cast<std::size_t>(scratch));
-    for (std::int64_t b = b0; b < b1; ++b) fn(b, s.data());
-  });
+  struct Ctx {
+    Fn* fn;
+    std::int64_t scratch;
+  } ctx{&fn, scratch};
+  const int threads = at::in_parallel_region() ? 1 : at::get_num_threads();
+  topo::parallel_slices(B, threads, [](void* p, std::int64_t b0, std::int64_t b1) {
+    auto* c = static_cast<Ctx*>(p);
+    std::vector<float> s(static_cast<std::size_t>(c->scratch));
+    for (std::int64_t b = b0; b < b1; ++b) (*c->fn)(b, s.data());
+  }, &ctx);
 }
 
 struct TopoProductFn : torch::autograd::Function<TopoProductFn> {

@@ -5,6 +5,7 @@
 #include "models/ctrgc.h"
 #include "models/graph.h"
 #include "models/tcn.h"
+#include "models/topo_kernels.h"
 #include "models/topo_product.h"
 
 #include <map>
@@ -76,6 +77,50 @@ TEST_CASE("topo_product kernels equal bmm: values and both gradients", "[unit][m
   // explicit value: y[0, t, u] = sum_k sum_v x[0, k, t, v] a[0, k, u, v]
   auto e = torch::einsum("ktv,kuv->tu", {x[0], a[0]});
   REQUIRE(torch::allclose(y[0], e, 1e-5, 1e-5));
+}
+
+TEST_CASE("topology kernels: the AVX2 and AVX-512 builds are bit-identical, the baseline build agrees", "[unit][models]") {
+  // T = 64 and 17 (not a multiple of the row blocking), U = V = 25 and 20, K = 3
+  auto dims = GENERATE(std::vector<int64_t>{3, 64, 25, 25}, std::vector<int64_t>{3, 17, 20, 20},
+                       std::vector<int64_t>{2, 5, 7, 7});
+  const int64_t K = dims[0], T = dims[1], V = dims[2], U = dims[3];
+  torch::manual_seed(5);
+  auto x = torch::randn({K, T, V}), a = torch::randn({K, U, V}), dy = torch::randn({T, U});
+  std::vector<float> scratch(topo::scratch_floats(K, T, V, U));
+  const std::string before = topo::active_isa();
+  auto run = [&] {
+    auto y = torch::empty({T, U}), dx = torch::empty({K, T, V}), da = torch::empty({K, U, V});
+    topo::forward(x.data_ptr<float>(), a.data_ptr<float>(), y.data_ptr<float>(), K, T, V, U, scratch.data());
+    topo::backward_x(dy.data_ptr<float>(), a.data_ptr<float>(), dx.data_ptr<float>(), K, T, V, U, scratch.data());
+    topo::backward_a(dy.data_ptr<float>(), x.data_ptr<float>(), da.data_ptr<float>(), K, T, V, U, scratch.data());
+    return std::vector<torch::Tensor>{y, dx, da};
+  };
+  REQUIRE(topo::use_isa("plain"));
+  REQUIRE(std::string(topo::active_isa()) == "plain");
+  auto ref = run();
+  REQUIRE(torch::allclose(ref[0], torch::einsum("ktv,kuv->tu", {x, a}), 1e-5, 1e-5));
+  REQUIRE(torch::allclose(ref[1], torch::einsum("tu,kuv->ktv", {dy, a}), 1e-5, 1e-5));
+  REQUIRE(torch::allclose(ref[2], torch::einsum("tu,ktv->kuv", {dy, x}), 1e-5, 1e-5));
+  // The vector builds use FMA (one rounding per multiply-add), the baseline rounds the product
+  // first: close, not equal. Between the two FMA builds the summation order is the same whatever
+  // the row blocking, so they must agree bit for bit.
+  std::vector<torch::Tensor> fma;
+  int checked = 0;
+  for (const char* isa : {"avx2", "avx512"}) {
+    if (!topo::use_isa(isa)) {
+      WARN("this CPU/compiler has no " << isa << " build: not compared");
+      continue;
+    }
+    auto got = run();
+    for (int i = 0; i < 3; ++i) REQUIRE(torch::allclose(got[i], ref[i], 1e-5, 1e-5));
+    if (fma.empty()) fma = got;
+    else
+      for (int i = 0; i < 3; ++i) REQUIRE(torch::equal(got[i], fma[i]));
+    ++checked;
+  }
+  REQUIRE_FALSE(topo::use_isa("sse9"));
+  REQUIRE(topo::use_isa(before));
+  INFO(checked << " vector builds compared");
 }
 
 TEST_CASE("unit_gcn fused form gives the reference form's parameter gradients", "[unit][models]") {
