@@ -67,6 +67,10 @@ TEST_CASE("generic format: explicit splits, bad values and bad manifests are err
   manifest(R"({"file": "seq/a.csv", "label": 1, "split": "val"}, {"file": "seq/b.csv", "label": 0, "split": "val"})");
   o.out = d / "out2";
   REQUIRE_THROWS_WITH(imp::import_generic(o), Catch::Contains("b.csv:2:") && Catch::Contains("bad number 'x'"));
+  // nothing half-written: no output folder and no temporary left beside it
+  REQUIRE(!sfs::exists(d / "out2"));
+  for (const auto& e : sfs::directory_iterator(d.path))
+    REQUIRE(e.path().filename().string().find(".tmp-") == std::string::npos);
   o.skip_bad = true;
   auto rep = imp::import_generic(o);
   REQUIRE(rep.skipped.size() == 1);

@@ -10,6 +10,7 @@
 #include "common/log.h"
 #include "common/skeleton_layout.h"
 #include "data/dataset.h"
+#include "data/importers/import_common.h"
 
 namespace ne::data::import {
 namespace sfs = std::filesystem;
@@ -126,7 +127,8 @@ Report import_generic(const GenericOptions& opt) {
   meta.benchmark = json::get_or<std::string>(j, "benchmark", "", what);
   meta.provenance = {{"importer", "prepare generic"}, {"manifest", sfs::absolute(opt.manifest).string()},
                      {"skipped", rep.skipped}};
-  DatasetWriter w(opt.out, meta);
+  StagedDir staged(opt.out);  // written under a temp name, renamed into place at the end
+  DatasetWriter w(staged.temp_path(), meta);
   Report::Written written{opt.out, {}};
   std::vector<float> sample(per_frame * static_cast<std::size_t>(max_frames));
   for (const auto& split : split_order) {
@@ -145,11 +147,12 @@ Report import_generic(const GenericOptions& opt) {
       ++n;
     }
     w.end_split();
-    ne::fs::write_text_atomic(opt.out / (split + "_samples.tsv"), tsv);
+    ne::fs::write_text_atomic(staged.temp_path() / (split + "_samples.tsv"), tsv);
     written.splits.emplace_back(split, n);
     NE_LOG_INFO("[prepare generic] {}: {} sequences", split, n);
   }
   w.finish();
+  staged.commit();
   rep.datasets.push_back(written);
   return rep;
 }

@@ -4,6 +4,7 @@
 #include "common/log.h"
 #include "common/skeleton_layout.h"
 #include "data/dataset.h"
+#include "data/importers/import_common.h"
 #include "data/importers/npz_reader.h"
 
 namespace ne::data::import {
@@ -83,7 +84,8 @@ Report import_ntu_npz(const NpzOptions& opt) {
   if (meta.benchmark.empty()) meta.benchmark = "npz";
   meta.layout = ntu25_layout();
   meta.provenance = {{"importer", "prepare ntu-npz"}, {"source", std::filesystem::absolute(opt.npz).string()}};
-  DatasetWriter w(opt.out, meta);
+  StagedDir staged(opt.out);  // written under a temp name, renamed into place at the end
+  DatasetWriter w(staged.temp_path(), meta);
   Report rep;
   Report::Written written{opt.out, {}};
   std::vector<float> row(static_cast<std::size_t>(T) * 150), sample(row.size());
@@ -104,6 +106,7 @@ Report import_ntu_npz(const NpzOptions& opt) {
     NE_LOG_INFO("[prepare ntu-npz] {}: {} samples", split, N);
   }
   w.finish();
+  staged.commit();
   rep.datasets.push_back(written);
   return rep;
 }

@@ -10,6 +10,7 @@
 #include "common/log.h"
 #include "common/skeleton_layout.h"
 #include "data/dataset.h"
+#include "data/importers/import_common.h"
 
 namespace ne::data::import {
 namespace fs = std::filesystem;
@@ -130,7 +131,8 @@ Report import_nw_ucla(const UclaOptions& opt) {
                      {"order", "sorted by sample name"},
                      {"values", "raw camera coordinates (no centring); CTR-GCN feeder transform applies at load"},
                      {"skipped", rep.skipped}};
-  DatasetWriter w(opt.out, meta);
+  StagedDir staged(opt.out);  // written under a temp name, renamed into place at the end
+  DatasetWriter w(staged.temp_path(), meta);
   std::vector<float> sample(static_cast<std::size_t>(3) * max_frames * kJoints);
   Report::Written written{opt.out, {}};
   for (const auto& [split, views] : {std::pair{std::string("train"), opt.train_views}, {"test", opt.test_views}}) {
@@ -147,6 +149,7 @@ Report import_nw_ucla(const UclaOptions& opt) {
     NE_LOG_INFO("[prepare nw-ucla] {}: {} sequences (views {})", split, n, fmt::join(views, "+"));
   }
   w.finish();
+  staged.commit();
   rep.datasets.push_back(written);
   return rep;
 }
