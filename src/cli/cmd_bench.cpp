@@ -17,7 +17,7 @@
 #include "common/allocator.h"
 #include "common/error.h"
 #include "models/factory.h"
-#include "models/topo_kernels.h"
+#include "models/topo_product.h"
 
 namespace ne::cli {
 namespace {
@@ -110,9 +110,7 @@ int run_bench(int argc, char** argv) {
     }, 3.0);
   }
   const int threads = torch::get_num_threads();
-  // which topology-product path CTR-GCN used: our kernels' CPU build, or LibTorch's bmm
-  const char* topo_env = std::getenv("NE_TOPO");
-  const std::string topo_path = topo_env && std::string(topo_env) == "bmm" ? "bmm" : models::topo::active_isa();
+  const std::string topo_path = models::topo_product_path();
   if (r.count("json")) {
     for (auto& res : results) {
       nlohmann::json j = {{"backbone", spec.backbone}, {"mode", res.mode},   {"batch", batch},

@@ -83,8 +83,7 @@ int run_noise(int argc, char** argv) {
   const auto& meta = ds.meta();
   const std::string name = r["name"].as<std::string>(), split = r["split"].as<std::string>();
   NE_CHECK(split != "test", ConfigError, "refusing to corrupt the test split");
-  NE_CHECK(!name.empty() && name.find('/') == std::string::npos && name.front() != '.', ConfigError,
-           "--name must be a plain file name (no '/', not starting with '.'), got '{}'", name);
+  data::noisy_label_path(ds.dir(), name);  // validates --name
   const auto& sp = ds.split(split);
   if (!r.count("type")) {  // report on an existing label file
     NE_CHECK(r.count("report"), ConfigError, "--type is required (or --report to describe an existing label file)");

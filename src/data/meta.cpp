@@ -104,6 +104,8 @@ std::filesystem::path split_frames_path(const std::filesystem::path& dir, const 
   return dir / (split + "_frames.npy");
 }
 std::filesystem::path noisy_label_path(const std::filesystem::path& dir, const std::string& name) {
+  NE_CHECK(!name.empty() && name.find('/') == std::string::npos && name.front() != '.', ConfigError,
+           "label name '{}' must be a plain file name (no '/', not starting with '.')", name);
   return dir / "labels" / (name + ".npy");
 }
 

@@ -49,6 +49,7 @@ std::filesystem::path split_data_path(const std::filesystem::path& dir, const st
 std::filesystem::path split_label_path(const std::filesystem::path& dir, const std::string& split);
 std::filesystem::path split_names_path(const std::filesystem::path& dir, const std::string& split);
 std::filesystem::path split_frames_path(const std::filesystem::path& dir, const std::string& split);
+// DIR/labels/NAME.npy; ConfigError unless NAME is a plain file name (no '/', no leading '.').
 std::filesystem::path noisy_label_path(const std::filesystem::path& dir, const std::string& name);
 
 }  // namespace ne::data

@@ -74,17 +74,23 @@ struct TopoProductFn : torch::autograd::Function<TopoProductFn> {
   }
 };
 
-bool kernels_apply(const torch::Tensor& x, const torch::Tensor& a) {
-  // NE_TOPO=bmm forces LibTorch's batched matmul (for benchmarks and comparisons)
-  static const bool forced_bmm = [] {
+// NE_TOPO=bmm forces LibTorch's batched matmul (for benchmarks and comparisons)
+bool forced_bmm() {
+  static const bool yes = [] {
     const char* e = std::getenv("NE_TOPO");
     return e && std::string(e) == "bmm";
   }();
-  return !forced_bmm && x.device().is_cpu() && a.device().is_cpu() && x.scalar_type() == torch::kFloat &&
+  return yes;
+}
+
+bool kernels_apply(const torch::Tensor& x, const torch::Tensor& a) {
+  return !forced_bmm() && x.device().is_cpu() && a.device().is_cpu() && x.scalar_type() == torch::kFloat &&
          a.scalar_type() == torch::kFloat && a.size(2) <= topo::kMaxU && x.size(1) * x.size(3) <= topo::kMaxKV;
 }
 
 }  // namespace
+
+std::string topo_product_path() { return forced_bmm() ? "bmm" : topo::active_isa(); }
 
 torch::Tensor topo_product_bmm(const torch::Tensor& x, const torch::Tensor& a) {
   torch::Tensor y;

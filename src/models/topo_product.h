@@ -6,9 +6,15 @@
 // graphs, or NE_TOPO=bmm in the environment) it is K batched matrix products.
 #include <torch/torch.h>
 
+#include <string>
+
 namespace ne::models {
 
 torch::Tensor topo_product(const torch::Tensor& x, const torch::Tensor& a);
+
+// The CPU path in use for eligible shapes: "bmm" (NE_TOPO=bmm) or the kernels' build
+// ("avx512", "avx2", "plain"; topo::active_isa).
+std::string topo_product_path();
 
 // The same product with LibTorch's bmm (the fallback; tests compare the two).
 torch::Tensor topo_product_bmm(const torch::Tensor& x, const torch::Tensor& a);

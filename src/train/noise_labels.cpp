@@ -11,14 +11,12 @@ namespace ne::train {
 nlohmann::json write_noisy_labels(const data::Dataset& ds, const noise::NoiseOptions& o, const std::string& name,
                                   const std::string& split) {
   NE_CHECK(split != "test", ConfigError, "refusing to corrupt the test split");
-  NE_CHECK(!name.empty() && name.find('/') == std::string::npos, ConfigError, "label name '{}' must be a plain file name",
-           name);
+  auto path = data::noisy_label_path(ds.dir(), name);  // validates the name
   const auto& sp = ds.split(split);
   std::vector<float> feats;
   int D = 0;
   if (o.type == noise::NoiseType::instance) feats = data::sequence_descriptors(sp, ds.meta(), &D);
   auto res = noise::inject(sp.labels(), ds.meta().num_classes, o, &feats, D);
-  auto path = data::noisy_label_path(ds.dir(), name);
   auto report = res.to_json(o);
   report["dataset"] = ds.meta().name;
   report["split"] = split;

@@ -19,35 +19,33 @@ std::string slurp(const sfs::path& p) {
 }
 void write(const sfs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 
+// Runs `noiseerasar <args>`, requires the exit code and that the output contains `text`.
+test::RunResult expect(const std::string& args, int code, const std::string& text) {
+  auto r = test::run_cli(args);
+  INFO("noiseerasar " << args << "\n" << r.output);
+  REQUIRE(r.code == code);
+  REQUIRE_THAT(r.output, Catch::Contains(text));
+  return r;
+}
+
 // 3 classes x 1 training subject x 1 view x 10 reps = 30 training samples, 30 test samples.
 const std::string kSynth = " --classes 3 --subjects 2 --views 1 --reps 10 --frames 32 --min-length 16 --max-length 32";
 }  // namespace
 
 TEST_CASE("CLI: help, unknown options and missing inputs give clear one-line errors and exit codes", "[smoke][cli]") {
-  auto h = test::run_cli("noise --help");
-  REQUIRE(h.code == 0);
-  REQUIRE_THAT(h.output, Catch::Contains("--ratio") && Catch::Contains("--type"));
-  auto none = test::run_cli("");
-  REQUIRE(none.code == 2);
-  REQUIRE_THAT(none.output, Catch::Contains("synth") && Catch::Contains("noise") && Catch::Contains("info"));
-  auto unk = test::run_cli("synth --frobnicate 3");
-  REQUIRE(unk.code == 2);
-  REQUIRE_THAT(unk.output, Catch::Contains("frobnicate") && Catch::Contains("valid options: --out"));
+  auto h = expect("noise --help", 0, "--ratio");
+  REQUIRE_THAT(h.output, Catch::Contains("--type"));
+  auto none = expect("", 2, "synth");
+  REQUIRE_THAT(none.output, Catch::Contains("noise") && Catch::Contains("info"));
+  auto unk = expect("synth --frobnicate 3", 2, "valid options: --out");
+  REQUIRE_THAT(unk.output, Catch::Contains("frobnicate"));
   // the subcommand prefix once, then the message
   REQUIRE(unk.output.find("noiseerasar synth: error:") == 0);
   REQUIRE(unk.output.find("noiseerasar synth", 5) == std::string::npos);
-  auto sub = test::run_cli("frobnicate");
-  REQUIRE(sub.code == 2);
-  REQUIRE_THAT(sub.output, Catch::Contains("unknown subcommand 'frobnicate'"));
-  auto miss = test::run_cli("info --dataset /nonexistent/ds");
-  REQUIRE(miss.code == 1);
-  REQUIRE_THAT(miss.output, Catch::Contains("/nonexistent/ds"));
-  auto req = test::run_cli("noise --type symmetric --ratio 0.2 --name x");
-  REQUIRE(req.code == 2);
-  REQUIRE_THAT(req.output, Catch::Contains("--dataset"));
-  auto frames = test::run_cli("synth --out /tmp/never --frames 4");
-  REQUIRE(frames.code == 2);
-  REQUIRE_THAT(frames.output, Catch::Contains("--frames must be >= 8, got 4"));
+  expect("frobnicate", 2, "unknown subcommand 'frobnicate'");
+  expect("info --dataset /nonexistent/ds", 1, "/nonexistent/ds");
+  expect("noise --type symmetric --ratio 0.2 --name x", 2, "--dataset");
+  expect("synth --out /tmp/never --frames 4", 2, "--frames must be >= 8, got 4");
 }
 
 TEST_CASE("CLI: synth, info and noise: label files, report, test split untouched", "[smoke][cli][noise]") {
@@ -88,9 +86,8 @@ TEST_CASE("CLI: synth, info and noise: label files, report, test split untouched
   REQUIRE(changed == 12);
   REQUIRE(diag == 18);
   // the test split is never corrupted: refused explicitly, and untouched by the run above
-  auto t = test::run_cli("noise --dataset " + ds + " --type symmetric --ratio 0.4 --name bad --split test");
-  REQUIRE(t.code == 2);
-  REQUIRE_THAT(t.output, Catch::Contains("refusing to corrupt the test split"));
+  expect("noise --dataset " + ds + " --type symmetric --ratio 0.4 --name bad --split test", 2,
+         "refusing to corrupt the test split");
   REQUIRE(!sfs::exists(d / "ds/labels/bad.npy"));
   REQUIRE(slurp(d / "ds/test_label.npy") == test_labels_before);
   REQUIRE(slurp(d / "ds/test_data.npy") == test_data_before);
@@ -99,8 +96,7 @@ TEST_CASE("CLI: synth, info and noise: label files, report, test split untouched
   REQUIRE(again.code == 0);
   REQUIRE_THAT(again.output, Catch::Contains("12 of 30 labels changed"));
   // a label name that would write a hidden file is refused
-  auto dot = test::run_cli("noise --dataset " + ds + " --type symmetric --ratio 0.4 --name ..");
-  REQUIRE(dot.code == 2);
+  expect("noise --dataset " + ds + " --type symmetric --ratio 0.4 --name ..", 2, "must be a plain file name");
 
   SECTION("asymmetric with a partner map, and bad maps named with their file") {
     write(d / "partners.json", R"({"0": 2, "1": 0, "2": 1})");
@@ -114,33 +110,26 @@ TEST_CASE("CLI: synth, info and noise: label files, report, test split untouched
     const int partner[3] = {2, 0, 1};
     for (size_t i = 0; i < truth.size(); ++i)
       if (an[i] != truth[i]) REQUIRE(an[i] == partner[truth[i]]);
+    // bad maps: the error names the file and the problem
+    const std::string asym = "noise --dataset " + ds + " --type asymmetric --ratio 0.4 --name x --partners ";
     write(d / "bad_key.json", R"({"a": 1})");
-    auto bk = test::run_cli("noise --dataset " + ds + " --type asymmetric --ratio 0.4 --partners " +
-                            (d / "bad_key.json").string() + " --name x");
-    REQUIRE(bk.code == 2);
-    REQUIRE_THAT(bk.output, Catch::Contains("bad_key.json") && Catch::Contains("not a 0-based class index"));
+    auto bk = expect(asym + (d / "bad_key.json").string(), 2, "not a 0-based class index");
+    REQUIRE_THAT(bk.output, Catch::Contains("bad_key.json"));
     write(d / "bad_val.json", R"({"0": "x"})");
-    auto bv = test::run_cli("noise --dataset " + ds + " --type asymmetric --ratio 0.4 --partners " +
-                            (d / "bad_val.json").string() + " --name x");
-    REQUIRE(bv.code == 2);
-    REQUIRE_THAT(bv.output, Catch::Contains("bad_val.json") && Catch::Contains("must be an integer"));
+    auto bv = expect(asym + (d / "bad_val.json").string(), 2, "must be an integer");
+    REQUIRE_THAT(bv.output, Catch::Contains("bad_val.json"));
     write(d / "self.json", R"([0, 2, 1])");
-    auto sp = test::run_cli("noise --dataset " + ds + " --type asymmetric --ratio 0.4 --partners " +
-                            (d / "self.json").string() + " --name x");
-    REQUIRE(sp.code == 2);
-    REQUIRE_THAT(sp.output, Catch::Contains("class 0 is its own partner"));
-    auto sym = test::run_cli("noise --dataset " + ds + " --type symmetric --ratio 0.4 --partners " +
-                             (d / "partners.json").string() + " --name x");
-    REQUIRE(sym.code == 2);
-    REQUIRE_THAT(sym.output, Catch::Contains("--type asymmetric only"));
+    expect(asym + (d / "self.json").string(), 2, "class 0 is its own partner");
+    expect("noise --dataset " + ds + " --type symmetric --ratio 0.4 --name x --partners " +
+               (d / "partners.json").string(),
+           2, "--type asymmetric only");
   }
   SECTION("a label file made from other true labels is refused") {
     auto y = truth;
     std::swap(y[0], y[29]);  // classes 0 and 2: the split's true labels change
     REQUIRE(y != truth);
     npy::save(d / "ds/train_label.npy", y);
-    auto st = test::run_cli("noise --dataset " + ds + " --report --name sym40");
-    REQUIRE(st.code == 1);
-    REQUIRE_THAT(st.output, Catch::Contains("sym40.npy") && Catch::Contains("made from other true labels"));
+    auto st = expect("noise --dataset " + ds + " --report --name sym40", 1, "made from other true labels");
+    REQUIRE_THAT(st.output, Catch::Contains("sym40.npy"));
   }
 }

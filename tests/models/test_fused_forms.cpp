@@ -105,7 +105,6 @@ TEST_CASE("topology kernels: the AVX2 and AVX-512 builds are bit-identical, the 
   // first: close, not equal. Between the two FMA builds the summation order is the same whatever
   // the row blocking, so they must agree bit for bit.
   std::vector<torch::Tensor> fma;
-  int checked = 0;
   for (const char* isa : {"avx2", "avx512"}) {
     if (!topo::use_isa(isa)) {
       WARN("this CPU/compiler has no " << isa << " build: not compared");
@@ -116,11 +115,9 @@ TEST_CASE("topology kernels: the AVX2 and AVX-512 builds are bit-identical, the 
     if (fma.empty()) fma = got;
     else
       for (int i = 0; i < 3; ++i) REQUIRE(torch::equal(got[i], fma[i]));
-    ++checked;
   }
   REQUIRE_FALSE(topo::use_isa("sse9"));
   REQUIRE(topo::use_isa(before));
-  INFO(checked << " vector builds compared");
 }
 
 TEST_CASE("unit_gcn fused form gives the reference form's parameter gradients", "[unit][models]") {
