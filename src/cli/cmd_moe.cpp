@@ -18,7 +18,7 @@ int run_moe(int argc, char** argv) {
   opts.add_options("moe")("joint", "joint expert", cxxopts::value<std::string>())(
       "bone", "bone expert", cxxopts::value<std::string>())("motion", "motion expert", cxxopts::value<std::string>())(
       "clean", "clean_indices.npy from `select` (default: all training samples)", cxxopts::value<std::string>())(
-      "finetune-experts", "train the experts with the gate (the reference code)")(
+      "unfreeze-experts", "train the experts with the gate (the reference code)")(
       "cache-experts", "frozen experts: compute their logits once on the un-augmented clean set")(
       "fuse", "logits (reference code) | probs (paper Eq. 2)", cxxopts::value<std::string>()->default_value("logits"))(
       "gate-width", "gate base channels", cxxopts::value<int>()->default_value("64"));
@@ -33,7 +33,7 @@ int run_moe(int argc, char** argv) {
   mc.joint = r["joint"].as<std::string>();
   mc.bone = r["bone"].as<std::string>();
   mc.motion = r["motion"].as<std::string>();
-  mc.finetune_experts = r.count("finetune-experts") > 0;
+  mc.unfreeze_experts = r.count("unfreeze-experts") > 0;
   mc.cache_experts = r.count("cache-experts") > 0;
   mc.fuse = r["fuse"].as<std::string>();
   mc.gate_base_channels = r["gate-width"].as<int>();

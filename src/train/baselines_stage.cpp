@@ -2,6 +2,8 @@
 
 #include "train/baselines_stage.h"
 
+#include <chrono>
+
 #include "common/error.h"
 #include "common/json_util.h"
 #include "common/log.h"
@@ -32,8 +34,11 @@ nlohmann::json sop_stage(const nlohmann::json& sec, const TrainConfig& base, boo
   ro.resume = !fresh && same && std::filesystem::exists(dir / "state.pt");
   ro.overwrite = !ro.resume;
   NE_LOG_INFO("[run] stage {}: {}", c.name, ro.resume ? "resuming" : "starting");
+  const auto t0 = std::chrono::steady_clock::now();
   auto out = run_training(c, ro);
   NE_CHECK(!out.interrupted, Error, "interrupted during stage {}: rerun the same command to continue", c.name);
+  out.result["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  json::write_file(dir / "result.json", out.result);
   return out.result;
 }
 
@@ -77,6 +82,7 @@ nlohmann::json run_baselines_stage(const nlohmann::json& sec, const TrainConfig&
     if (m == "sop") {
       auto r = sop_stage(sec, base, fresh, what);
       rows.push_back(row("sop", r["best_val"], "best-val"));
+      rows.back()["wall_s"] = r.value("wall_s", 0.0);
       rows.push_back(row("sop", r["last"], "last"));
     } else if (m == "npc") {
       auto r = npc_stage(sec, base, ce_expert, fresh, what);

@@ -36,6 +36,7 @@ void TrainConfig::validate() const {
            "method must be ce, coteach or sop, got '{}'", method.name);
   NE_CHECK(method.forget_rate < 1.0, ConfigError, "forget_rate must be < 1");
   NE_CHECK(method.num_gradual >= 1, ConfigError, "num_gradual must be >= 1");
+  NE_CHECK(method.warmup_epochs >= 0, ConfigError, "method.warmup_epochs must be >= 0");
   NE_CHECK(device == "cpu" || device.rfind("cuda", 0) == 0, ConfigError, "device must be cpu or cuda[:i], got '{}'", device);
 }
 
@@ -65,9 +66,10 @@ nlohmann::json TrainConfig::to_json() const {
           {"data",
            {{"feeder", data.feeder}, {"window", data.window}, {"p_min", data.p_min}, {"p_max", data.p_max},
             {"test_p", data.test_p}, {"min_crop", data.min_crop}, {"random_rot", data.random_rot},
-            {"rot_theta", data.rot_theta}, {"repeat", data.repeat}, {"prefetch", data.prefetch}}},
+            {"rot_theta", data.rot_theta}, {"repeat", data.repeat}, {"shuffle", data.shuffle}, {"prefetch", data.prefetch}}},
           {"method",
            {{"name", method.name}, {"forget_rate", method.forget_rate}, {"num_gradual", method.num_gradual},
+            {"warmup_epochs", method.warmup_epochs},
             {"exponent", method.exponent}, {"lr_u", method.lr_u}, {"lr_v", method.lr_v},
             {"sop_balance", method.sop_balance}, {"sop_consistency", method.sop_consistency}}},
           {"model",
@@ -76,7 +78,7 @@ nlohmann::json TrainConfig::to_json() const {
 }
 
 void TrainConfig::merge_json(const nlohmann::json& j, const std::string& what) {
-  json::check_keys(j, {"name", "dataset", "labels", "modality", "out", "epochs", "batch_size", "test_batch_size",
+  json::check_keys(j, {"description", "name", "dataset", "labels", "modality", "out", "epochs", "batch_size", "test_batch_size",
                        "val_fraction", "seed", "device", "threads", "report_test_best", "checkpoint_every_steps",
                        "log_every_steps", "expert_checkpoint", "optim", "schedule", "data", "method", "model"},
                    what);
@@ -123,10 +125,11 @@ void TrainConfig::merge_json(const nlohmann::json& j, const std::string& what) {
     const auto& d = j.at("data");
     const std::string w = what + ": data";
     json::check_keys(d, {"feeder", "window", "p_min", "p_max", "test_p", "min_crop", "random_rot", "rot_theta", "repeat",
-                         "prefetch"},
+                         "shuffle", "prefetch"},
                      w);
     take(d, "feeder", data.feeder, w);
     take(d, "window", data.window, w);
+    take(d, "shuffle", data.shuffle, w);
     take(d, "p_min", data.p_min, w);
     take(d, "p_max", data.p_max, w);
     take(d, "test_p", data.test_p, w);
@@ -139,12 +142,13 @@ void TrainConfig::merge_json(const nlohmann::json& j, const std::string& what) {
   if (j.contains("method")) {
     const auto& m = j.at("method");
     const std::string w = what + ": method";
-    json::check_keys(m, {"name", "forget_rate", "num_gradual", "exponent", "lr_u", "lr_v", "sop_balance",
+    json::check_keys(m, {"name", "forget_rate", "num_gradual", "warmup_epochs", "exponent", "lr_u", "lr_v", "sop_balance",
                          "sop_consistency"},
                      w);
     take(m, "name", method.name, w);
     take(m, "forget_rate", method.forget_rate, w);
     take(m, "num_gradual", method.num_gradual, w);
+    take(m, "warmup_epochs", method.warmup_epochs, w);
     take(m, "exponent", method.exponent, w);
     take(m, "lr_u", method.lr_u, w);
     take(m, "lr_v", method.lr_v, w);

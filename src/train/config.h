@@ -40,6 +40,7 @@ struct DataConfig {
   bool random_rot = true;
   double rot_theta = 0.3;
   int repeat = 1;              // visits of each training sample per epoch (NW-UCLA recipe: 5)
+  bool shuffle = true;         // shuffle the training order each epoch (the official MoE loader: false)
   int prefetch = 2;
 };
 
@@ -47,6 +48,7 @@ struct MethodConfig {
   std::string name = "ce";     // ce | coteach | sop
   double forget_rate = -1;     // co-teaching tau; < 0 = the label file's noise ratio
   int num_gradual = 10;        // T_k
+  int warmup_epochs = 0;       // co-teaching: epochs on every sample (forget rate 0) before the ramp
   double exponent = 1.0;       // c
   // SOP (issue 6)
   double lr_u = 1.0, lr_v = 10.0, sop_balance = 0.0, sop_consistency = 0.0;

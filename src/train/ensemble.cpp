@@ -26,3 +26,46 @@ torch::Tensor ensemble_scores(const std::vector<torch::Tensor>& scores, const st
 }
 
 }  // namespace ne::train
+
+namespace ne::train {
+
+std::vector<double> choose_ensemble_weights(const std::vector<torch::Tensor>& scores, const torch::Tensor& labels,
+                                            const std::vector<double>& prior, int steps, double* acc) {
+  NE_CHECK(!scores.empty() && scores.size() == prior.size() && steps >= 1, ConfigError,
+           "choose_ensemble_weights: {} score sets for {} prior weights", scores.size(), prior.size());
+  const std::size_t S = scores.size();
+  double psum = 0;
+  for (double w : prior) psum += w;
+  std::vector<torch::Tensor> probs;
+  for (auto& s : scores) probs.push_back(s.to(torch::kDouble).softmax(1));
+  std::vector<int> c(S, 0);
+  std::vector<double> best;
+  double best_acc = -1;
+  // every composition of `steps` into S non-negative parts
+  std::function<void(std::size_t, int)> rec = [&](std::size_t i, int left) {
+    if (i + 1 == S) {
+      c[i] = left;
+      std::vector<double> w(S);
+      auto fused = torch::zeros_like(probs[0]);
+      for (std::size_t k = 0; k < S; ++k) {
+        w[k] = double(c[k]) / steps;
+        if (c[k]) fused += w[k] * probs[k];
+      }
+      const double a = fused.argmax(1).eq(labels).to(torch::kDouble).mean().item<double>();
+      if (a > best_acc + 1e-12) best_acc = a, best = w;
+      return;
+    }
+    for (int v = 0; v <= left; ++v) c[i] = v, rec(i + 1, left - v);
+  };
+  {  // the prior itself is the first candidate: a grid point must be strictly better to replace it
+    auto fused = torch::zeros_like(probs[0]);
+    for (std::size_t k = 0; k < S; ++k) fused += (prior[k] / psum) * probs[k];
+    best_acc = fused.argmax(1).eq(labels).to(torch::kDouble).mean().item<double>();
+    best = prior;
+  }
+  rec(0, steps);
+  if (acc) *acc = best_acc;
+  return best;
+}
+
+}  // namespace ne::train

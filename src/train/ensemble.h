@@ -14,4 +14,12 @@ torch::Tensor load_scores(const std::filesystem::path& p, std::int64_t rows, std
 // Weighted sum of softmax(scores_i); all (N, K).
 torch::Tensor ensemble_scores(const std::vector<torch::Tensor>& scores, const std::vector<double>& weights);
 
+// The stream weights that maximise the ensemble's accuracy against `labels` (the noisy
+// validation labels: no test data) over the grid of weights in steps of 1/`steps` summing to 1.
+// `prior` (the fixed default weights) is the first candidate and a grid point replaces it only
+// when strictly more accurate (the first such point in grid order wins ties among themselves), so
+// an uninformative validation split keeps the default. Returns the weights; *acc gets the accuracy.
+std::vector<double> choose_ensemble_weights(const std::vector<torch::Tensor>& scores, const torch::Tensor& labels,
+                                            const std::vector<double>& prior, int steps = 10, double* acc = nullptr);
+
 }  // namespace ne::train

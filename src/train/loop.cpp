@@ -9,6 +9,7 @@
 #include "common/fs.h"
 #include "common/json_util.h"
 #include "common/log.h"
+#include "common/npy.h"
 #include "common/rng.h"
 #include "common/signal.h"
 #include "train/evaluator.h"
@@ -176,7 +177,7 @@ double label_noise_ratio(const data::Dataset& ds, const std::string& labels) {
 data::LoaderOptions loader_options(const TrainConfig& cfg, bool train, std::vector<data::Modality> modalities) {
   data::LoaderOptions o;
   o.batch_size = train ? cfg.batch_size : cfg.test_batch_size;
-  o.shuffle = train;
+  o.shuffle = train && cfg.data.shuffle;
   o.drop_last = train;
   o.augment = train;
   o.window = cfg.data.window;
@@ -203,6 +204,11 @@ TrainOutcome run_training_with(const TrainConfig& cfg, const RunOptions& ro, con
   cfg.validate();
   if (cfg.threads > 0) torch::set_num_threads(cfg.threads);  // the config's "threads" (0: the CLI's choice)
   const auto device = parse_device(cfg.device);
+  if (cfg.schedule.kind == "step")
+    for (int step : cfg.schedule.steps)
+      if (step >= cfg.epochs)
+        NE_LOG_WARN("[train] {}: schedule step {} never fires within {} epochs (the learning rate does not decay "
+                    "there)", cfg.name, step, cfg.epochs);
   data::Dataset ds(cfg.dataset);
   const auto& meta = ds.meta();
   const auto& train_split = ds.split("train");
@@ -399,6 +405,16 @@ TrainOutcome run_training_with(const TrainConfig& cfg, const RunOptions& ro, con
   std::filesystem::copy_file(chosen, run_dir / "expert.pt.tmp", std::filesystem::copy_options::overwrite_existing);
   std::filesystem::rename(run_dir / "expert.pt.tmp", run_dir / "expert.pt");
   write_scores(run_dir / "test_scores.npy", expert_eval.scores);
+  if (val_loader) {
+    // the expert's logits on the (noisy) validation split, for choices made on validation data
+    // (e.g. the ensemble weights): rows in val_index.npy order, labels = the noisy labels
+    method->restore_net(expert, chosen);
+    auto predict = [&](const data::Batch& b) { return method->predict(b, expert); };
+    auto v = evaluate(*val_loader, predict, K, false);
+    write_scores(run_dir / "val_scores.npy", v.scores);
+    std::vector<std::int64_t> vi(v.index.data_ptr<std::int64_t>(), v.index.data_ptr<std::int64_t>() + v.index.numel());
+    npy::save(run_dir / "val_index.npy", vi);
+  }
   write_confusion_csv(run_dir / "confusion.csv", expert_eval, meta.class_names);
   result["expert_net"] = expert;
   result["expert"] = expert_eval.to_json();

@@ -37,7 +37,9 @@ LrPoint lr_at(const OptimConfig& o, const ScheduleConfig& s, int epochs, int epo
   return p;
 }
 
-double forget_rate_at(double tau, int num_gradual, double exponent, int epoch) {
+double forget_rate_at(double tau, int num_gradual, double exponent, int epoch, int warmup) {
+  if (epoch < warmup) return 0.0;
+  epoch -= warmup;
   const double end = std::pow(tau, exponent);
   if (epoch >= num_gradual) return tau;
   if (num_gradual == 1) return end;

@@ -66,7 +66,7 @@ TrainOutcome run_moe(const TrainConfig& cfg, const MoeConfig& mc, const std::vec
                                      {"motion", total[2].item<double>()}, {"per_class", per_class}};
   out.result["method"] = "noiseerasar-moe";
   out.result["clean_set_size"] = clean.size();
-  out.result["experts_frozen"] = !mc.finetune_experts;
+  out.result["experts_frozen"] = !mc.unfreeze_experts;
   out.result["fuse"] = mc.fuse;
   json::write_file(out.run_dir / "result.json", out.result);
   NE_LOG_INFO("[moe] mean gate weights on test: joint {:.3f} bone {:.3f} motion {:.3f}", total[0].item<double>(),

@@ -2,6 +2,8 @@
 
 #include "train/pipeline.h"
 
+#include <chrono>
+
 #include "common/error.h"
 #include "common/fs.h"
 #include "common/json_util.h"
@@ -53,8 +55,12 @@ nlohmann::json train_stage(const TrainConfig& cfg, bool fresh, const std::functi
   ro.resume = !fresh && same_config && std::filesystem::exists(dir / "state.pt");
   ro.overwrite = !ro.resume;
   NE_LOG_INFO("[run] stage {}: {}", cfg.name, ro.resume ? "resuming" : "starting");
+  const auto t0 = std::chrono::steady_clock::now();
   auto out = run(ro);
   NE_CHECK(!out.interrupted, Error, "interrupted during stage {}: rerun the same command to continue", cfg.name);
+  // this sitting's wall time of the stage (a resumed stage: the time since the resume)
+  out.result["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  json::write_file(dir / "result.json", out.result);
   return out.result;
 }
 
@@ -62,6 +68,35 @@ nlohmann::json row(const std::string& method, const std::string& modality, const
                    const std::string& selected) {
   return {{"method", method}, {"modality", modality}, {"top1", eval.at("top1")}, {"top5", eval.at("top5")},
           {"selected", selected}};
+}
+
+// Ensemble weights chosen on the noisy validation split: every co-teaching stage wrote its
+// expert's validation logits (val_scores.npy, rows = val_index.npy).
+std::vector<double> choose_stream_weights(const std::filesystem::path& root, const std::vector<std::string>& modalities,
+                                          const data::Dataset& ds, const std::string& labels,
+                                          const std::vector<double>& prior, nlohmann::json& report) {
+  std::vector<torch::Tensor> val;
+  std::vector<std::int64_t> index;
+  for (const auto& m : modalities) {
+    const auto dir = root / ("coteach-" + m);
+    NE_CHECK(std::filesystem::exists(dir / "val_scores.npy"), ConfigError,
+             "ensemble.choose = val needs {}/val_scores.npy (a validation split: train.val_fraction > 0)", dir.string());
+    auto idx = npy::load<std::int64_t>(dir / "val_index.npy");
+    NE_CHECK(index.empty() || idx == index, DataError, "{}: validation rows differ from the other streams'", dir.string());
+    index = idx;
+    val.push_back(load_scores(dir / "val_scores.npy", static_cast<std::int64_t>(idx.size()), ds.meta().num_classes));
+  }
+  const auto noisy = labels.empty() ? ds.split("train").labels() : ds.noisy_labels(labels, "train");
+  std::vector<std::int64_t> y;
+  for (auto i : index) y.push_back(noisy.at(i));
+  double acc = 0;
+  auto w = choose_ensemble_weights(val, torch::tensor(y, torch::kLong), prior, 10, &acc);
+  report["val_samples"] = index.size();
+  report["val_acc_noisy"] = acc;
+  report["chosen"] = w;
+  NE_LOG_INFO("[run] ensemble weights chosen on the noisy validation split ({} samples): {} (val acc {:.3f})",
+              index.size(), nlohmann::json(w).dump(), acc);
+  return w;
 }
 
 }  // namespace
@@ -72,7 +107,17 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   json::check_keys(j, {"name", "out", "dataset", "synth", "noise", "train", "baseline", "baselines", "coteach", "modalities", "select",
                        "moe", "ensemble", "description"},
                    what);
-  const std::string name = j.value("name", "run");
+  std::string name = j.value("name", "run");
+  if (po.seed > 0) {
+    // one seed of a config: the noise draw and every initialisation/augmentation follow it
+    if (j.contains("noise")) j["noise"]["seed"] = po.seed;
+    j["train"]["seed"] = po.seed;
+    const auto cut = name.rfind("-seed");
+    if (cut != std::string::npos && cut + 5 < name.size() &&
+        name.find_first_not_of("0123456789", cut + 5) == std::string::npos)
+      name.resize(cut);
+    name += fmt::format("-seed{}", po.seed);
+  }
   const std::filesystem::path root = std::filesystem::path(po.out_override.empty() ? j.value("out", "runs") : po.out_override) / name;
   fs::ensure_dir(root);
   NE_LOG_INFO("[run] pipeline {} -> {}", name, root.string());
@@ -119,11 +164,16 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   ce.modality = "joint";
   if (j.contains("baseline")) ce.merge_json(j["baseline"], what + ": baseline");
   auto ce_res = train_stage(ce, po.fresh, [&](const RunOptions& ro) { return run_training(ce, ro); });
+  summary["wall_s"] = nlohmann::json::object();
+  summary["wall_s"][ce.name] = ce_res.value("wall_s", 0.0);
   summary["rows"].push_back(row("ce", "joint", ce_res["best_val"], "best-val"));
   summary["rows"].push_back(row("ce", "joint", ce_res["last"], "last"));
   if (j.contains("baselines"))  // SOP / NPC (issue 6), see baselines_stage.h
-    for (auto& r : run_baselines_stage(j["baselines"], base, root / ce.name / "expert.pt", po.fresh, what))
+    for (auto& r : run_baselines_stage(j["baselines"], base, root / ce.name / "expert.pt", po.fresh, what)) {
+      if (r.contains("wall_s")) summary["wall_s"][r["method"].get<std::string>() + "-joint"] = r["wall_s"];
+      r.erase("wall_s");
       summary["rows"].push_back(r);
+    }
 
   std::vector<std::filesystem::path> experts;
   std::vector<torch::Tensor> stream_scores;
@@ -135,6 +185,7 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
     if (j.contains("coteach")) ct.merge_json(j["coteach"], what + ": coteach");
     auto res = train_stage(ct, po.fresh, [&](const RunOptions& ro) { return run_training(ct, ro); });
     summary["rows"].push_back(row("coteach", m, res["expert"], res["selected"]));
+    summary["wall_s"][ct.name] = res.value("wall_s", 0.0);
     experts.push_back(root / ct.name / "expert.pt");
     const auto& test = ds.split("test");
     stream_scores.push_back(load_scores(root / ct.name / "test_scores.npy", test.size(), ds.meta().num_classes));
@@ -143,17 +194,29 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   // 4. ensemble of the co-teaching experts (the weights chosen by expert_checkpoint)
   const std::string sel_cfg_expert = base.expert_checkpoint;
   std::vector<double> weights = {0.6, 0.6, 0.4};
-  if (j.contains("ensemble")) weights = j["ensemble"].value("weights", weights);
+  std::string choose = "fixed";
+  if (j.contains("ensemble")) {
+    json::check_keys(j["ensemble"], {"weights", "choose"}, what + ": ensemble");
+    weights = j["ensemble"].value("weights", weights);
+    choose = j["ensemble"].value("choose", choose);
+    NE_CHECK(choose == "fixed" || choose == "val", ConfigError, "{}: ensemble.choose must be fixed or val, got '{}'",
+             what, choose);
+  }
   weights.resize(modalities.size(), 0.4);
-  {
-    auto fused = ensemble_scores(stream_scores, weights);
+  nlohmann::json ensemble_choice = {{"choose", choose}, {"prior", weights}};
+  std::vector<std::pair<std::string, std::vector<double>>> ensembles = {{"ensemble", weights}};
+  if (choose == "val")  // the fixed-weight row stays (the paper's ablation); the chosen weights add a row
+    ensembles.push_back({"ensemble-val", choose_stream_weights(root, modalities, ds, labels, weights, ensemble_choice)});
+  for (const auto& [method_name, w] : ensembles) {
+    auto fused = ensemble_scores(stream_scores, w);
     const auto& test = ds.split("test");
     auto r = score_tensor_metrics(fused, torch::tensor(test.labels(), torch::kLong), ds.meta().num_classes);
-    write_scores(root / "ensemble_scores.npy", fused);
+    write_scores(root / (method_name == "ensemble" ? "ensemble_scores.npy" : "ensemble_val_scores.npy"), fused);
     std::string mods;
     for (auto& m : modalities) mods += (mods.empty() ? "" : "+") + m;
-    auto rr = row("ensemble", mods, r.to_json(), sel_cfg_expert);
-    rr["weights"] = weights;
+    auto rr = row(method_name, mods, r.to_json(), sel_cfg_expert);
+    rr["weights"] = w;
+    if (method_name != "ensemble") rr["weights_choice"] = ensemble_choice;
     summary["rows"].push_back(rr);
   }
 
@@ -174,9 +237,19 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
     NE_LOG_INFO("[run] stage select: done already, skipped");
     sel_report = json::read_file(sc.out_dir / "select_report.json");
   } else {
+    const auto t0 = std::chrono::steady_clock::now();
     sel_report = global_select(sel_cfg, sc);
+    sel_report["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    json::write_file(sc.out_dir / "select_report.json", sel_report);
   }
+  summary["wall_s"]["select"] = sel_report.value("wall_s", 0.0);
   summary["selection"] = sel_report["union"];
+  summary["selection"]["keep_per_modality"] = sel_report["keep"];
+  {
+    const bool given = sel_cfg.method.forget_rate >= 0;
+    summary["forget_rate"] = {{"value", given ? sel_cfg.method.forget_rate : label_noise_ratio(ds, labels)},
+                              {"source", given ? "method.forget_rate" : "the label file's true noise ratio (as the official code)"}};
+  }
   auto clean = npy::load<std::int64_t>(sc.out_dir / "clean_indices.npy");
 
   // 6. CM-MoE
@@ -188,16 +261,17 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   mc.motion = experts[2];
   if (j.contains("moe")) {
     const auto& m = j["moe"];
-    json::check_keys(m, {"train", "finetune_experts", "cache_experts", "fuse", "gate_base_channels", "gate_dropout"},
+    json::check_keys(m, {"train", "unfreeze_experts", "cache_experts", "fuse", "gate_base_channels", "gate_dropout"},
                      what + ": moe");
     if (m.contains("train")) moe.merge_json(m["train"], what + ": moe.train");
-    mc.finetune_experts = m.value("finetune_experts", false);
+    mc.unfreeze_experts = m.value("unfreeze_experts", false);
     mc.cache_experts = m.value("cache_experts", false);
     mc.fuse = m.value("fuse", "logits");
     mc.gate_base_channels = m.value("gate_base_channels", 64);
     mc.gate_dropout = m.value("gate_dropout", 0.1);
   }
   auto moe_res = train_stage(moe, po.fresh, [&](const RunOptions& ro) { return run_moe(moe, mc, clean, ro); });
+  summary["wall_s"]["moe"] = moe_res.value("wall_s", 0.0);
   summary["rows"].push_back(row("noiseerasar", "joint+bone+motion", moe_res["best_val"], "best-val"));
   summary["rows"].push_back(row("noiseerasar", "joint+bone+motion", moe_res["last"], "last"));
   summary["noiseerasar_selected"] = moe_res["selected"];
@@ -224,6 +298,10 @@ std::string format_summary_md(const nlohmann::json& s) {
                        "against the true labels.\n",
                        s["selection"]["size"].get<std::int64_t>(), 100 * s["selection"]["fraction"].get<double>(),
                        s["selection"]["precision"].get<double>(), s["selection"]["recall"].get<double>());
+  if (s.contains("forget_rate"))
+    out += fmt::format("Co-teaching forget rate and selection keep fraction per modality: tau = {:.3f} ({}); keep = {:.3f}.\n",
+                       s["forget_rate"]["value"].get<double>(), s["forget_rate"]["source"].get<std::string>(),
+                       s["selection"].value("keep_per_modality", 0.0));
   if (s.contains("gate_weights_test"))
     out += fmt::format("Mean CM-MoE gate weights on test: joint {:.3f}, bone {:.3f}, motion {:.3f}.\n",
                        s["gate_weights_test"]["joint"].get<double>(), s["gate_weights_test"]["bone"].get<double>(),

@@ -14,6 +14,7 @@ struct PipelineOptions {
   std::filesystem::path config;    // configs/*.json
   std::string out_override;        // --out
   bool fresh = false;              // --fresh: rerun every stage
+  std::uint64_t seed = 0;          // --seed S (> 0): noise and training seed S, run name "<name>-seedS"
 };
 
 // Returns summary.json's content.

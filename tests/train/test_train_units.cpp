@@ -58,6 +58,11 @@ TEST_CASE("forget-rate ramp R(T): linspace(0, tau^c, T_k) then tau", "[unit][cot
   REQUIRE(forget_rate_at(0.5, 10, 1.0, 30) == Approx(0.5));
   // the reference applies the exponent to the ramp's end value only
   REQUIRE(forget_rate_at(0.5, 10, 2.0, 9) == Approx(0.25));
+  // a warm-up of W epochs on every sample shifts the ramp by W
+  REQUIRE(forget_rate_at(0.5, 10, 1.0, 4, 5) == 0.0);
+  REQUIRE(forget_rate_at(0.5, 10, 1.0, 5, 5) == 0.0);
+  REQUIRE(forget_rate_at(0.5, 10, 1.0, 6, 5) == Approx(0.5 / 9));
+  REQUIRE(forget_rate_at(0.5, 10, 1.0, 14, 5) == Approx(0.5));
   REQUIRE(forget_rate_at(0.5, 10, 2.0, 10) == Approx(0.5));
 }
 
@@ -137,4 +142,29 @@ TEST_CASE("config JSON is strict and round-trips", "[unit][config]") {
   REQUIRE_THROWS_WITH(d.merge_json({{"optim", {{"lr", "fast"}}}}, "cfg.json"), Catch::Contains("wrong type"));
   d.method.name = "mixup";
   REQUIRE_THROWS_AS(d.validate(), ConfigError);
+}
+
+TEST_CASE("ensemble weights chosen on validation: keep the prior unless a grid point is strictly better", "[unit][ensemble]") {
+  // stream 0 is right on every sample, streams 1 and 2 are confidently wrong on all but the first
+  auto y = torch::tensor({0, 1, 2, 1}, torch::kLong);
+  auto onehot = [](std::vector<std::int64_t> c) {
+    return 10 * torch::nn::functional::one_hot(torch::tensor(c, torch::kLong), 3).to(torch::kFloat);
+  };
+  std::vector<torch::Tensor> s = {onehot({0, 1, 2, 1}), onehot({0, 0, 0, 0}), onehot({0, 2, 1, 0})};
+  double acc = 0;
+  auto w = choose_ensemble_weights(s, y, {0.6, 0.6, 0.4}, 10, &acc);
+  // the prior (0.375/0.375/0.25) gets at most 2 of 4 (ties); sample 3 needs w0 > w1 + w2, so the first grid point
+  // (in grid order, w0 ascending) that gets all 4 right is (0.6, 0, 0.4)
+  REQUIRE(acc == Approx(1.0));
+  REQUIRE(w.size() == 3);
+  auto fused = ensemble_scores(s, w);
+  REQUIRE(fused.argmax(1).eq(y).all().item<bool>());
+  REQUIRE(w[0] == Approx(0.6));
+  REQUIRE(w[1] == Approx(0.0));
+  REQUIRE(w[2] == Approx(0.4));
+  // uninformative validation (every stream equal): the prior itself is kept
+  std::vector<torch::Tensor> same = {onehot({0, 1, 2, 1}), onehot({0, 1, 2, 1}), onehot({0, 1, 2, 1})};
+  auto w2 = choose_ensemble_weights(same, y, {0.6, 0.6, 0.4}, 10, &acc);
+  REQUIRE(w2 == std::vector<double>{0.6, 0.6, 0.4});
+  REQUIRE(acc == Approx(1.0));
 }

@@ -95,7 +95,8 @@ CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2,
 }
 
 CoTeachMethod::CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, double tau, torch::Device d)
-    : ClassifierMethod(spec, cfg, 2, d), tau_(tau), num_gradual_(cfg.method.num_gradual), exponent_(cfg.method.exponent) {}
+    : ClassifierMethod(spec, cfg, 2, d), tau_(tau), num_gradual_(cfg.method.num_gradual), exponent_(cfg.method.exponent),
+      warmup_(cfg.method.warmup_epochs) {}
 
 StepStats CoTeachMethod::train_step(const data::Batch& b, int epoch) {
   auto x = b.x.at(0).to(device_);
@@ -103,7 +104,7 @@ StepStats CoTeachMethod::train_step(const data::Batch& b, int epoch) {
   auto clean = b.y.eq(b.y_true).to(device_);
   auto l1 = nets_[0]->forward(x), l2 = nets_[1]->forward(x);
   auto ce1 = per_sample_ce(l1, y), ce2 = per_sample_ce(l2, y);
-  const double forget = forget_rate_at(tau_, num_gradual_, exponent_, epoch);
+  const double forget = forget_rate_at(tau_, num_gradual_, exponent_, epoch, warmup_);
   auto [loss1, loss2, keep1, keep2] = coteach_losses(ce1, ce2, forget);
   opts_[0]->zero_grad();
   opts_[1]->zero_grad();
@@ -121,7 +122,7 @@ StepStats CoTeachMethod::train_step(const data::Batch& b, int epoch) {
 }
 
 nlohmann::json CoTeachMethod::epoch_info(int epoch) const {
-  return {{"forget_rate", forget_rate_at(tau_, num_gradual_, exponent_, epoch)}, {"tau", tau_}};
+  return {{"forget_rate", forget_rate_at(tau_, num_gradual_, exponent_, epoch, warmup_)}, {"tau", tau_}};
 }
 
 }  // namespace ne::train

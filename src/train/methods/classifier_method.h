@@ -62,6 +62,7 @@ class CoTeachMethod : public ClassifierMethod {
   double tau_;
   int num_gradual_;
   double exponent_;
+  int warmup_;
 };
 
 }  // namespace ne::train

@@ -24,13 +24,13 @@ MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const Skeleton
   go.dropout = mc.gate_dropout;
   torch::manual_seed(cfg.seed + 7);
   moe_ = models::MoE(ex[0], ex[1], ex[2], models::Gate(go, layout), models::parse_moe_fuse(mc.fuse));
-  moe_->set_experts_frozen(!mc.finetune_experts);
+  moe_->set_experts_frozen(!mc.unfreeze_experts);
   moe_->to(d);
   std::vector<torch::Tensor> params;
   for (auto& p : moe_->parameters())
     if (p.requires_grad()) params.push_back(p);
   opt_ = make_optimizer(params, cfg.optim);
-  NE_CHECK(!(mc.cache_experts && mc.finetune_experts), ConfigError, "--cache-experts needs frozen experts");
+  NE_CHECK(!(mc.cache_experts && mc.unfreeze_experts), ConfigError, "--cache-experts needs frozen experts");
 }
 
 void MoeMethod::build_cache(data::Loader& loader) {
@@ -112,7 +112,7 @@ void MoeMethod::export_net(int, const std::filesystem::path& path) {
   nlohmann::json meta = {{"format_version", kMoeFormat},
                          {"kind", "noiseerasar-moe"},
                          {"fuse", mc_.fuse},
-                         {"experts_frozen", !mc_.finetune_experts},
+                         {"experts_frozen", !mc_.unfreeze_experts},
                          {"gate", {{"base_channels", mc_.gate_base_channels}, {"dropout", mc_.gate_dropout},
                                    {"num_joints", moe_->gate->opt.num_joints}, {"persons", moe_->gate->opt.persons}}},
                          {"experts", {mc_.joint.string(), mc_.bone.string(), mc_.motion.string()}}};
@@ -139,7 +139,7 @@ void MoeMethod::restore_net(int, const std::filesystem::path& path) {
   torch::serialize::InputArchive m;
   ar.read("moe", m);
   moe_->load(m);
-  moe_->set_experts_frozen(!mc_.finetune_experts);
+  moe_->set_experts_frozen(!mc_.unfreeze_experts);
 }
 
 models::MoE load_moe(const std::filesystem::path& path, torch::Device device) {

@@ -15,7 +15,7 @@ namespace ne::train {
 
 struct MoeConfig {
   std::filesystem::path joint, bone, motion;  // expert checkpoints (noiseerasar classifier .pt)
-  bool finetune_experts = false;               // the reference code trains the experts too
+  bool unfreeze_experts = false;               // the reference code trains the experts too
   bool cache_experts = false;                  // frozen experts: logits computed once, un-augmented
   std::string fuse = "logits";                 // logits (reference code) | probs (paper Eq. 2)
   int gate_base_channels = 64;

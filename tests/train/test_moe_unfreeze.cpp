@@ -1,0 +1,71 @@
+#include <catch2/catch.hpp>
+
+#include <torch/torch.h>
+
+#include "models/checkpoint_io.h"
+#include "models/factory.h"
+#include "test_util.h"
+#include "train/methods/moe_method.h"
+
+using namespace ne;
+using namespace ne::train;
+
+namespace {
+// Parameters and buffers of the three experts inside the MoE, copied.
+std::vector<torch::Tensor> expert_state(MoeMethod& m) {
+  std::vector<torch::Tensor> v;
+  auto& moe = dynamic_cast<models::MoEImpl&>(m.net_module(0));
+  for (auto& e : moe.experts) {
+    for (auto& p : e->named_parameters(true)) v.push_back(p.value().detach().clone());
+    for (auto& b : e->named_buffers(true)) v.push_back(b.value().detach().clone());
+  }
+  return v;
+}
+}  // namespace
+
+TEST_CASE("moe.unfreeze_experts: experts change when on, stay bit-identical when off", "[unit][moe]") {
+  test::TempDir dir("ne-moe-unfreeze");
+  models::ModelSpec spec;
+  spec.base_channels = 8;
+  spec.num_classes = 4;
+  spec.persons = 1;
+  spec.layout = ucla20_layout();
+  MoeConfig mc;
+  const char* names[3] = {"joint", "bone", "motion"};
+  for (int k = 0; k < 3; ++k) {
+    torch::manual_seed(10 + k);
+    auto net = models::make_classifier(spec);
+    models::save_classifier(dir / (std::string(names[k]) + ".pt"), spec, *net);
+  }
+  mc.joint = dir / "joint.pt";
+  mc.bone = dir / "bone.pt";
+  mc.motion = dir / "motion.pt";
+  mc.gate_base_channels = 8;
+  TrainConfig cfg;
+  cfg.optim.lr = 0.05;
+  torch::manual_seed(5);
+  data::Batch b;
+  for (int k = 0; k < 3; ++k) b.x.push_back(torch::randn({6, 3, 12, 20, 1}));
+  b.y = torch::tensor({0, 1, 2, 3, 0, 1}, torch::kLong);
+  b.y_true = b.y.clone();
+  b.index = torch::arange(6, torch::kLong);
+  for (bool unfreeze : {false, true}) {
+    mc.unfreeze_experts = unfreeze;
+    MoeMethod m(mc, cfg, spec.layout, 1, torch::kCPU);
+    const auto before = expert_state(m);
+    m.set_train(true);
+    m.begin_epoch(0, 0.05, 0.9);
+    for (int s = 0; s < 2; ++s) m.train_step(b, 0);
+    const auto after = expert_state(m);
+    REQUIRE(before.size() == after.size());
+    std::size_t changed = 0;
+    for (std::size_t i = 0; i < before.size(); ++i) changed += !torch::equal(before[i], after[i]);
+    INFO("unfreeze " << unfreeze << ": " << changed << " of " << before.size() << " expert tensors changed");
+    if (unfreeze) {
+      // every expert's classifier weights and BatchNorm statistics move
+      REQUIRE(changed > before.size() / 2);
+    } else {
+      REQUIRE(changed == 0);
+    }
+  }
+}
