@@ -6,7 +6,7 @@
 #include "cli/command.h"
 #include "common/error.h"
 #include "data/dataset.h"
-#include "train/ensemble.h"
+#include "train/pipeline/ensemble.h"
 
 namespace ne::cli {
 namespace {

@@ -10,9 +10,11 @@
 #include "common/json_util.h"
 #include "data/dataset.h"
 #include "models/checkpoint_io.h"
-#include "train/evaluator.h"
-#include "train/loop.h"
-#include "train/methods/moe_method.h"
+#include "train/engine/evaluator.h"
+#include "train/engine/trainer.h"
+#include "train/engine/loaders.h"
+#include "train/engine/device.h"
+#include "train/methods/moe.h"
 
 namespace ne::cli {
 namespace {

@@ -7,7 +7,7 @@
 #include "cli/train_flags.h"
 #include "common/error.h"
 #include "common/npy.h"
-#include "train/moe_stage.h"
+#include "train/pipeline/moe_finetuner.h"
 
 namespace ne::cli {
 namespace {
@@ -42,7 +42,7 @@ int run_moe(int argc, char** argv) {
   train::RunOptions ro;
   ro.resume = r.count("resume") > 0;
   ro.overwrite = r.count("overwrite") > 0;
-  auto out = train::run_moe(cfg, mc, clean, ro);
+  auto out = train::MoeFineTuner(cfg, mc, clean).run(ro);
   if (out.interrupted) return 130;
   std::cout << fmt::format("CM-MoE: test top-1 {:.2f}% (best-val), last {:.2f}%; run dir {}\n",
                            100 * out.result["best_val"]["top1"].get<double>(),

@@ -8,54 +8,10 @@
 #include "common/npy.h"
 #include "data/dataset.h"
 #include "noise/noise.h"
-#include "train/noise_labels.h"
+#include "train/pipeline/noise_labels.h"
 
 namespace ne::cli {
 namespace {
-
-std::vector<int> read_partner_map(const std::string& path, int K) {
-  auto j = json::read_file(path);
-  auto partner = [&](const json::Json& v, const std::string& where) {
-    NE_CHECK(v.is_number_integer(), ConfigError, "{}: partner of {} must be an integer class index, got {}", path,
-             where, v.dump());
-    const int q = v.get<int>();
-    NE_CHECK(q >= 0 && q < K, ConfigError, "{}: partner {} of {} out of range [0, {})", path, q, where, K);
-    return q;
-  };
-  std::vector<int> p;
-  if (j.is_array()) {
-    NE_CHECK(static_cast<int>(j.size()) == K, ConfigError, "{}: {} partners for {} classes", path, j.size(), K);
-    for (int c = 0; c < K; ++c) p.push_back(partner(j[c], fmt::format("class {}", c)));
-  } else {
-    NE_CHECK(j.is_object(), ConfigError, "{}: expected a list or an object {{\"class\": partner}}", path);
-    p = noise::cyclic_partners(K);
-    for (auto it = j.begin(); it != j.end(); ++it) {
-      const std::string& key = it.key();
-      NE_CHECK(!key.empty() && key.size() < 10 && key.find_first_not_of("0123456789") == std::string::npos,
-               ConfigError, "{}: key \"{}\" is not a 0-based class index", path, key);
-      const int c = std::stoi(key);
-      NE_CHECK(c < K, ConfigError, "{}: class {} out of range [0, {})", path, c, K);
-      p[c] = partner(it.value(), fmt::format("class {}", c));
-    }
-  }
-  for (int c = 0; c < K; ++c) NE_CHECK(p[c] != c, ConfigError, "{}: class {} is its own partner", path, c);
-  return p;
-}
-
-std::vector<int> partners_from_scores(const std::string& path, const data::Dataset& ds, const std::string& split) {
-  std::vector<std::int64_t> shape;
-  auto scores = npy::load<float>(path, &shape);
-  const auto& sp = ds.split(split);
-  const int K = ds.meta().num_classes;
-  NE_CHECK(shape.size() == 2 && shape[0] == sp.size() && shape[1] == K, DataError,
-           "{}: scores must have shape ({}, {}) to match split '{}'", path, sp.size(), K, split);
-  std::vector<std::vector<std::int64_t>> cm(K, std::vector<std::int64_t>(K, 0));
-  for (std::int64_t i = 0; i < sp.size(); ++i) {
-    const float* row = scores.data() + i * K;
-    cm[sp.labels()[i]][std::max_element(row, row + K) - row]++;
-  }
-  return noise::partners_from_confusion(cm);
-}
 
 int run_noise(int argc, char** argv) {
   cxxopts::Options opts(argv[0], "Inject label noise into a dataset's training labels (test labels are never touched)");
@@ -108,9 +64,9 @@ int run_noise(int argc, char** argv) {
            "--instance-sd applies to --type instance only");
   NE_CHECK(o.type == noise::NoiseType::symmetric || !r.count("variant"), ConfigError,
            "--variant applies to --type symmetric only");
-  if (r.count("partners")) o.partners = read_partner_map(r["partners"].as<std::string>(), meta.num_classes);
+  if (r.count("partners")) o.partners = train::read_partner_map(r["partners"].as<std::string>(), meta.num_classes);
   if (r.count("from-confusion"))
-    o.partners = partners_from_scores(r["from-confusion"].as<std::string>(), ds, r["confusion-split"].as<std::string>());
+    o.partners = train::partners_from_scores(r["from-confusion"].as<std::string>(), ds, r["confusion-split"].as<std::string>());
   auto report = train::write_noisy_labels(ds, o, name, split);
   std::cout << fmt::format("wrote {} ({} noise, ratio {}, seed {}): realised rate {:.4f}\n",
                            data::noisy_label_path(ds.dir(), name).string(), noise::noise_type_name(o.type), o.ratio,

@@ -8,7 +8,7 @@
 #include "cli/command.h"
 #include "cli/train_flags.h"
 #include "common/error.h"
-#include "train/npc_run.h"
+#include "train/baselines/npc/npc_run.h"
 
 namespace ne::cli {
 namespace {
@@ -32,7 +32,10 @@ int run_npc_cmd(int argc, char** argv) {
       "knn", "neighbours of the KNN prior", cxxopts::value<int>()->default_value("10"))(
       "seed", "random seed", cxxopts::value<std::uint64_t>())(
       "device", "cpu | cuda | cuda:N", cxxopts::value<std::string>())(
-      "out", "output folder (required)", cxxopts::value<std::string>());
+      "out", "output folder (required)", cxxopts::value<std::string>())(
+      "resume", "continue an interrupted run in --out from its checkpoint (otherwise it starts over)");
+  opts.add_options("testing")("abort-after-steps", "kill the process (SIGKILL) after N steps, to test --resume",
+                              cxxopts::value<std::int64_t>());
   add_common(opts);
   cxxopts::ParseResult r;
   if (!parse(opts, argc, argv, r)) return 0;
@@ -59,7 +62,11 @@ int run_npc_cmd(int argc, char** argv) {
   c.beta = r["beta"].as<double>();
   c.knn = r["knn"].as<int>();
   c.out = r["out"].as<std::string>();
-  auto res = train::run_npc(c);
+  train::RunOptions ro;
+  ro.resume = r.count("resume") > 0;
+  ro.overwrite = !ro.resume;
+  if (r.count("abort-after-steps")) ro.abort_after_steps = r["abort-after-steps"].as<std::int64_t>();
+  auto res = train::run_npc(c, ro);
   std::cout << fmt::format("npc: calibrated test top-1 {:.2f}% top-5 {:.2f}% (classifier {:.2f}%) -> {}\n",
                            100 * res["top1"].get<double>(), 100 * res["top5"].get<double>(),
                            100 * res["classifier"]["top1"].get<double>(), c.out.string());

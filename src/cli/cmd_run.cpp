@@ -5,7 +5,7 @@
 
 #include "cli/command.h"
 #include "common/error.h"
-#include "train/pipeline.h"
+#include "train/pipeline/pipeline.h"
 
 namespace ne::cli {
 namespace {

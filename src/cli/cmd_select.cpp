@@ -6,7 +6,7 @@
 #include "cli/command.h"
 #include "cli/train_flags.h"
 #include "common/error.h"
-#include "train/select.h"
+#include "train/select/selector.h"
 
 namespace ne::cli {
 namespace {
@@ -34,7 +34,7 @@ int run_select(int argc, char** argv) {
   if (r.count("keep")) sc.keep = r["keep"].as<double>();
   NE_CHECK(r.count("select-out"), ConfigError, "--select-out is required");
   sc.out_dir = r["select-out"].as<std::string>();
-  auto rep = train::global_select(cfg, sc);
+  auto rep = train::Selector(cfg, sc).run();
   std::cout << rep.dump(2) << std::endl;
   return 0;
 }

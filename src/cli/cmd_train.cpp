@@ -7,8 +7,10 @@
 #include "cli/train_flags.h"
 #include "common/error.h"
 #include "data/dataset.h"
-#include "train/loop.h"
-#include "train/noise_labels.h"
+#include "train/engine/trainer.h"
+#include "train/engine/loaders.h"
+#include "train/engine/device.h"
+#include "train/pipeline/noise_labels.h"
 
 namespace ne::cli {
 namespace {
@@ -31,7 +33,7 @@ int run_train(int argc, char** argv) {
     cfg.labels = train::ensure_noisy_labels(ds, o);
   }
   if (!r.count("name") && cfg.name == "train")
-    cfg.name = fmt::format("{}-{}-{}{}", cfg.method.name, cfg.model.backbone, cfg.modality,
+    cfg.name = fmt::format("{}-{}-{}{}", train::to_string(cfg.method.name), cfg.model.backbone, cfg.modality,
                            cfg.labels.empty() ? "-clean" : "-" + cfg.labels);
   if (r.count("dump-config")) {
     std::cout << cfg.to_json().dump(2) << std::endl;

@@ -63,14 +63,7 @@ void apply_set(train::TrainConfig& cfg, const std::string& kv) {
   cfg.merge_json(patch, "--set " + kv);
 }
 
-std::string default_dataset() {
-  const std::string dir = "data/synth";
-  if (!std::filesystem::exists(std::filesystem::path(dir) / "meta.json")) {
-    NE_LOG_INFO("[synth] no dataset given: generating the built-in synthetic dataset in {}", dir);
-    data::write_synth_dataset(data::SynthOptions{}, dir);
-  }
-  return dir;
-}
+std::string default_dataset() { return data::ensure_default_synth_dataset(); }
 
 train::TrainConfig train_config_from_flags(const cxxopts::ParseResult& r, train::TrainConfig cfg) {
   if (r.count("config")) {
@@ -83,13 +76,13 @@ train::TrainConfig train_config_from_flags(const cxxopts::ParseResult& r, train:
   if (r.count("dataset")) cfg.dataset = r["dataset"].as<std::string>();
   if (r.count("labels")) cfg.labels = r["labels"].as<std::string>();
   if (r.count("modality")) cfg.modality = r["modality"].as<std::string>();
-  if (r.count("method")) cfg.method.name = r["method"].as<std::string>();
+  if (r.count("method")) cfg.method.name = train::parse_method_kind(r["method"].as<std::string>());
   if (r.count("backbone")) cfg.model.backbone = r["backbone"].as<std::string>();
   if (r.count("base-channels")) cfg.model.base_channels = r["base-channels"].as<int>();
   if (r.count("epochs")) cfg.epochs = r["epochs"].as<int>();
   if (r.count("batch-size")) cfg.batch_size = r["batch-size"].as<int>();
   if (r.count("lr")) cfg.optim.lr = r["lr"].as<double>();
-  if (r.count("optimizer")) cfg.optim.name = r["optimizer"].as<std::string>();
+  if (r.count("optimizer")) cfg.optim.name = train::parse_optimizer_kind(r["optimizer"].as<std::string>());
   if (r.count("window")) cfg.data.window = r["window"].as<int>();
   if (r.count("forget-rate")) cfg.method.forget_rate = r["forget-rate"].as<double>();
   if (r.count("lr-u")) cfg.method.lr_u = r["lr-u"].as<double>();

@@ -1,6 +1,10 @@
 #include "common/fs.h"
 
+#include <fcntl.h>
 #include <unistd.h>
+
+#include <atomic>
+#include <random>
 
 #include <cerrno>
 #include <cstring>
@@ -13,8 +17,7 @@ namespace ne::fs {
 
 AtomicFile::AtomicFile(stdfs::path path) : path_(std::move(path)) {
   if (path_.has_parent_path()) ensure_dir(path_.parent_path());
-  tmp_ = path_;
-  tmp_ += fmt::format(".tmp-{}", ::getpid());
+  tmp_ = unique_temp_path(path_);
   f_ = std::fopen(tmp_.c_str(), "wb");
   NE_CHECK(f_ != nullptr, Error, "cannot create {}: {}", tmp_.string(), std::strerror(errno));
 }
@@ -56,6 +59,51 @@ void AtomicFile::commit() {
     stdfs::remove(tmp_, ec);
     throw Error(fmt::format("cannot rename {} into place: {}", path_.string(), ec.message()));
   }
+}
+
+stdfs::path unique_temp_path(const stdfs::path& path) {
+  static std::atomic<std::uint64_t> counter{0};
+  std::random_device rd;
+  auto tmp = path;
+  tmp += fmt::format(".tmp-{}-{:08x}{:x}", ::getpid(), rd(), counter++);
+  return tmp;
+}
+
+void write_atomic_with(const stdfs::path& path, const std::function<void(const stdfs::path& tmp)>& write) {
+  if (path.has_parent_path()) ensure_dir(path.parent_path());
+  const auto tmp = unique_temp_path(path);
+  auto drop = [&] {
+    std::error_code ec;
+    stdfs::remove(tmp, ec);
+  };
+  try {
+    write(tmp);
+  } catch (...) {
+    drop();
+    throw;
+  }
+  const int fd = ::open(tmp.c_str(), O_RDONLY);
+  const bool synced = fd >= 0 && ::fsync(fd) == 0;
+  const int err = errno;
+  if (fd >= 0) ::close(fd);
+  if (!synced) {
+    drop();
+    throw Error(fmt::format("writing {} failed: {}", path.string(), std::strerror(err)));
+  }
+  std::error_code ec;
+  stdfs::rename(tmp, path, ec);
+  if (ec) {
+    drop();
+    throw Error(fmt::format("cannot rename {} into place: {}", path.string(), ec.message()));
+  }
+}
+
+void copy_atomic(const stdfs::path& src, const stdfs::path& dst) {
+  write_atomic_with(dst, [&](const stdfs::path& tmp) {
+    std::error_code ec;
+    stdfs::copy_file(src, tmp, stdfs::copy_options::overwrite_existing, ec);
+    NE_CHECK(!ec, Error, "cannot copy {} to {}: {}", src.string(), dst.string(), ec.message());
+  });
 }
 
 void write_text_atomic(const stdfs::path& path, const std::string& text) {

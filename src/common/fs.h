@@ -10,7 +10,7 @@
 namespace ne::fs {
 namespace stdfs = std::filesystem;
 
-// A file being written atomically: data goes to "<path>.tmp-<pid>", commit() flushes, fsyncs and
+// A file being written atomically: data goes to unique_temp_path(path), commit() flushes, fsyncs and
 // renames it over <path>. Destroyed without commit(), the temporary is removed.
 class AtomicFile {
  public:
@@ -31,6 +31,15 @@ class AtomicFile {
   std::FILE* f_ = nullptr;
 };
 
+// A temporary name beside `path` unique to this writer: "<path>.tmp-<pid>-<random>" (two
+// processes writing the same file never share a temporary).
+stdfs::path unique_temp_path(const stdfs::path& path);
+// Atomic write through a writer that only takes a file name (LibTorch archives): `write` fills the
+// temporary, which is then fsynced and renamed over `path`; on any failure the temporary is
+// removed, the old `path` is untouched and the error names `path`.
+void write_atomic_with(const stdfs::path& path, const std::function<void(const stdfs::path& tmp)>& write);
+// Copies src over dst atomically.
+void copy_atomic(const stdfs::path& src, const stdfs::path& dst);
 void write_text_atomic(const stdfs::path& path, const std::string& text);
 std::string read_text(const stdfs::path& path);  // throws DataError naming the file
 void ensure_dir(const stdfs::path& dir);

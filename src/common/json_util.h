@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <initializer_list>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -15,7 +16,9 @@ using Json = nlohmann::json;
 Json read_file(const std::filesystem::path& path);                     // DataError on parse failure
 void write_file(const std::filesystem::path& path, const Json& j);     // atomic, pretty-printed
 // Throws ConfigError "<what>: unknown key 'x' (valid: a, b, c)" for keys not in `allowed`.
+// The message suggests the nearest valid key when one is close ("did you mean 'epochs'?").
 void check_keys(const Json& j, std::initializer_list<const char*> allowed, const std::string& what);
+void check_keys(const Json& j, const std::vector<std::string>& allowed, const std::string& what);
 
 template <class T>
 T get(const Json& j, const char* key, const std::string& what) {

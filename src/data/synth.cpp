@@ -210,4 +210,13 @@ std::pair<std::int64_t, std::int64_t> write_synth_dataset(const SynthOptions& o,
   return {counts[0], counts[1]};
 }
 
+std::string ensure_default_synth_dataset() {
+  const std::string dir = "data/synth";
+  if (!std::filesystem::exists(std::filesystem::path(dir) / "meta.json")) {
+    NE_LOG_INFO("[synth] no dataset given: generating the built-in synthetic dataset in {}", dir);
+    write_synth_dataset(SynthOptions{}, dir);
+  }
+  return dir;
+}
+
 }  // namespace ne::data

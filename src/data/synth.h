@@ -42,5 +42,8 @@ std::vector<float> synth_sequence(const SynthOptions& o, int cls, int subject, i
 
 // Writes a complete dataset folder (train/test splits for o.benchmark). Returns sample counts.
 std::pair<std::int64_t, std::int64_t> write_synth_dataset(const SynthOptions& o, const std::filesystem::path& out);
+// The built-in synthetic dataset in data/synth (default options), generated on first use; returns
+// its folder. What subcommands use when no --dataset is given.
+std::string ensure_default_synth_dataset();
 
 }  // namespace ne::data

@@ -5,6 +5,7 @@
 #include <unistd.h>
 
 #include "common/error.h"
+#include "common/fs.h"
 #include "models/state_dict.h"
 
 namespace ne::models {
@@ -14,17 +15,13 @@ void save_classifier(const std::filesystem::path& path, const ModelSpec& spec, C
   nlohmann::json meta = {{"format_version", kCheckpointFormatVersion}, {"kind", "noiseerasar-classifier"}, {"spec", spec.to_json()}};
   ar.write("__noiseerasar_meta__", c10::IValue(meta.dump()));
   for (auto& [k, v] : module_state_dict(model)) ar.write(k, v.detach().to(torch::kCPU), /*is_buffer=*/!v.requires_grad());
-  auto tmp = path;
-  tmp += ".tmp-" + std::to_string(::getpid());
-  if (path.has_parent_path()) std::filesystem::create_directories(path.parent_path());
-  try {
-    ar.save_to(tmp.string());
-  } catch (const c10::Error& e) {
-    std::error_code ec;
-    std::filesystem::remove(tmp, ec);
-    throw CheckpointError(fmt::format("{}: cannot write checkpoint: {}", path.string(), e.what_without_backtrace()));
-  }
-  std::filesystem::rename(tmp, path);
+  fs::write_atomic_with(path, [&](const std::filesystem::path& tmp) {
+    try {
+      ar.save_to(tmp.string());
+    } catch (const c10::Error& e) {
+      throw CheckpointError(fmt::format("{}: cannot write checkpoint: {}", path.string(), e.what_without_backtrace()));
+    }
+  });
 }
 
 std::pair<ModelSpec, Classifier> load_classifier(const std::filesystem::path& path, torch::Device device) {

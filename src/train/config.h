@@ -1,6 +1,9 @@
 #pragma once
-// The typed training configuration, parsed once from JSON (strict: unknown keys are errors) and
-// overridden by command-line flags. The fully resolved config is written to the run directory.
+// The typed training configuration, parsed once from JSON (strict: unknown keys are errors that
+// suggest the nearest valid key) and overridden by command-line flags. Every key is declared
+// once, in the `fields` list of its struct: JSON output, the valid-key lists and merging are all
+// generated from it. Enumerations are parsed here, at the boundary; the rest of the code
+// compares enums. The fully resolved config is written to the run directory.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -9,27 +12,63 @@
 
 namespace ne::train {
 
-struct OptimConfig {
-  std::string name = "sgd";  // sgd (momentum, nesterov) | adam
-  double lr = 0.1;
-  double momentum = 0.9;
-  bool nesterov = true;
-  double weight_decay = 4e-4;
-  double beta1 = 0.9, beta2 = 0.999;
-};
-
+enum class MethodKind { ce, coteach, sop };
+enum class OptimizerKind { sgd, adam };
 // Learning-rate plans of the references:
 //   step    (CTR-GCN) epoch e < warmup: lr*(e+1)/warmup; then lr * gamma^(#steps <= e)
 //   cosine  (HD-GCN)  linear warm-up per epoch, then cosine per iteration to lr*min_factor
 //   coteach (Co-teaching / NoiseEraSAR) constant until decay_start*epochs, then linear to 0,
 //           and Adam's beta1 switches from 0.9 to 0.1 at the decay start
+//   constant
+enum class ScheduleKind { step, cosine, coteach, constant };
+// Which weights become expert.pt: the best-validation epoch of the network with the best
+// validation accuracy, or the last epoch of the network with the best final validation accuracy.
+enum class ExpertCheckpoint { best_val, last };
+
+// name <-> value; parse_* throw ConfigError naming the valid values
+std::string to_string(MethodKind k);
+std::string to_string(OptimizerKind k);
+std::string to_string(ScheduleKind k);
+std::string to_string(ExpertCheckpoint k);
+MethodKind parse_method_kind(const std::string& s);
+OptimizerKind parse_optimizer_kind(const std::string& s);
+ScheduleKind parse_schedule_kind(const std::string& s);
+ExpertCheckpoint parse_expert_checkpoint(const std::string& s);
+void to_json(nlohmann::json& j, MethodKind k);
+void to_json(nlohmann::json& j, OptimizerKind k);
+void to_json(nlohmann::json& j, ScheduleKind k);
+void to_json(nlohmann::json& j, ExpertCheckpoint k);
+void from_json(const nlohmann::json& j, MethodKind& k);
+void from_json(const nlohmann::json& j, OptimizerKind& k);
+void from_json(const nlohmann::json& j, ScheduleKind& k);
+void from_json(const nlohmann::json& j, ExpertCheckpoint& k);
+
+struct OptimConfig {
+  OptimizerKind name = OptimizerKind::sgd;  // sgd (momentum, nesterov) | adam
+  double lr = 0.1;
+  double momentum = 0.9;
+  bool nesterov = true;
+  double weight_decay = 4e-4;
+  double beta1 = 0.9, beta2 = 0.999;
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("name", s.name), v("lr", s.lr), v("momentum", s.momentum), v("nesterov", s.nesterov),
+        v("weight_decay", s.weight_decay), v("beta1", s.beta1), v("beta2", s.beta2);
+  }
+};
+
 struct ScheduleConfig {
-  std::string kind = "step";
+  ScheduleKind kind = ScheduleKind::step;
   int warmup_epochs = 5;
   std::vector<int> steps = {35, 55};
   double gamma = 0.1;
   double decay_start = 0.6;
   double min_factor = 1e-3;
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("kind", s.kind), v("warmup_epochs", s.warmup_epochs), v("steps", s.steps), v("gamma", s.gamma),
+        v("decay_start", s.decay_start), v("min_factor", s.min_factor);
+  }
 };
 
 struct DataConfig {
@@ -42,16 +81,27 @@ struct DataConfig {
   int repeat = 1;              // visits of each training sample per epoch (NW-UCLA recipe: 5)
   bool shuffle = true;         // shuffle the training order each epoch (the official MoE loader: false)
   int prefetch = 2;
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("feeder", s.feeder), v("window", s.window), v("p_min", s.p_min), v("p_max", s.p_max), v("test_p", s.test_p),
+        v("min_crop", s.min_crop), v("random_rot", s.random_rot), v("rot_theta", s.rot_theta), v("repeat", s.repeat),
+        v("shuffle", s.shuffle), v("prefetch", s.prefetch);
+  }
 };
 
 struct MethodConfig {
-  std::string name = "ce";     // ce | coteach | sop
+  MethodKind name = MethodKind::ce;
   double forget_rate = -1;     // co-teaching tau; < 0 = the label file's noise ratio
   int num_gradual = 10;        // T_k
   int warmup_epochs = 0;       // co-teaching: epochs on every sample (forget rate 0) before the ramp
   double exponent = 1.0;       // c
-  // SOP (issue 6)
-  double lr_u = 1.0, lr_v = 10.0, sop_balance = 0.0, sop_consistency = 0.0;
+  double lr_u = 1.0, lr_v = 10.0, sop_balance = 0.0, sop_consistency = 0.0;  // SOP
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("name", s.name), v("forget_rate", s.forget_rate), v("num_gradual", s.num_gradual),
+        v("warmup_epochs", s.warmup_epochs), v("exponent", s.exponent), v("lr_u", s.lr_u), v("lr_v", s.lr_v),
+        v("sop_balance", s.sop_balance), v("sop_consistency", s.sop_consistency);
+  }
 };
 
 struct ModelConfig {
@@ -59,9 +109,14 @@ struct ModelConfig {
   int base_channels = 64;
   double dropout = 0.0;
   int hdgcn_com = 0;
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("backbone", s.backbone), v("base_channels", s.base_channels), v("dropout", s.dropout), v("hdgcn_com", s.hdgcn_com);
+  }
 };
 
 struct TrainConfig {
+  std::string description;      // free text, for the reader of a config file
   std::string name = "train";
   std::string dataset;          // dataset folder
   std::string labels;           // noisy label name (labels/<name>.npy); empty = clean labels
@@ -77,15 +132,22 @@ struct TrainConfig {
   bool report_test_best = false;  // evaluate test every epoch and report the test-best epoch
   int checkpoint_every_steps = 0; // mid-epoch checkpoints (0 = once per epoch)
   int log_every_steps = 0;        // plain progress lines when not on a TTY (0 = ~10 per epoch)
-  // Which weights become expert.pt / test_scores.npy: the best-validation epoch of the network with
-  // the best validation accuracy, or the last epoch of the network with the best final validation
-  // accuracy (more robust when the noisy validation split is tiny).
-  std::string expert_checkpoint = "best-val";  // best-val | last
+  ExpertCheckpoint expert_checkpoint = ExpertCheckpoint::best_val;
   OptimConfig optim;
   ScheduleConfig schedule;
   DataConfig data;
   MethodConfig method;
   ModelConfig model;
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("description", s.description), v("name", s.name), v("dataset", s.dataset), v("labels", s.labels),
+        v("modality", s.modality), v("out", s.out), v("epochs", s.epochs), v("batch_size", s.batch_size),
+        v("test_batch_size", s.test_batch_size), v("val_fraction", s.val_fraction), v("seed", s.seed),
+        v("device", s.device), v("threads", s.threads), v("report_test_best", s.report_test_best),
+        v("checkpoint_every_steps", s.checkpoint_every_steps), v("log_every_steps", s.log_every_steps),
+        v("expert_checkpoint", s.expert_checkpoint), v("optim", s.optim), v("schedule", s.schedule), v("data", s.data),
+        v("method", s.method), v("model", s.model);
+  }
 
   void validate() const;  // throws ConfigError
   nlohmann::json to_json() const;

@@ -12,7 +12,7 @@
 #include "common/npy.h"
 #include "data/dataset.h"
 #include "models/checkpoint_io.h"
-#include "train/methods/moe_method.h"
+#include "train/methods/moe.h"
 #include "test_util.h"
 
 using namespace ne;

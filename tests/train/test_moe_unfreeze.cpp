@@ -5,7 +5,7 @@
 #include "models/checkpoint_io.h"
 #include "models/factory.h"
 #include "test_util.h"
-#include "train/methods/moe_method.h"
+#include "train/methods/moe.h"
 
 using namespace ne;
 using namespace ne::train;

@@ -11,7 +11,7 @@
 #include "common/npy.h"
 #include "common/skeleton_layout.h"
 #include "models/factory.h"
-#include "train/npc_model.h"
+#include "train/baselines/npc/npc_model.h"
 #include "test_util.h"
 
 using namespace ne;
@@ -138,6 +138,22 @@ TEST_CASE("npc CLI on a tiny classifier writes scores, confusion and result", "[
   REQUIRE(shape[1] == 4);
   for (float v : sc) REQUIRE(std::isfinite(v));
   REQUIRE(std::filesystem::exists(dir / "npc/confusion.csv"));
+  REQUIRE(std::filesystem::exists(dir / "npc/npc_model.pt"));
+  // NPC runs on the Trainer: killed mid-run (step 10 of 24, inside epoch 2) and resumed, it ends
+  // with the same calibrated scores to the bit as the uninterrupted run
+  const std::string npc_args = "npc --ckpt " + (dir / "runs/ce/expert.pt").string() + " --dataset " + ds +
+                               " --epochs 1 --min-steps 20 --batch-size 8 --out " + (dir / "npc-killed").string();
+  auto killed = test::run_cli(npc_args + " --abort-after-steps 10");
+  REQUIRE(killed.code != 0);
+  REQUIRE_FALSE(std::filesystem::exists(dir / "npc-killed/result.json"));
+  auto resumed = test::run_cli(npc_args + " --resume");
+  INFO(resumed.output);
+  REQUIRE(resumed.code == 0);
+  REQUIRE(resumed.output.find("resuming") != std::string::npos);
+  std::vector<std::int64_t> shape2;
+  auto sc2 = npy::load<float>(dir / "npc-killed/test_scores.npy", &shape2);
+  REQUIRE(shape2 == shape);
+  REQUIRE(sc2 == sc);
   // the classifier was not changed: a missing --ckpt is a clear error
   auto bad = test::run_cli("npc --ckpt " + (dir / "nope.pt").string() + " --out " + (dir / "x").string());
   REQUIRE(bad.code != 0);

@@ -11,8 +11,10 @@
 #include "common/error.h"
 #include "data/dataset.h"
 #include "models/checkpoint_io.h"
-#include "train/loop.h"
-#include "train/method_factory.h"
+#include "train/engine/trainer.h"
+#include "train/engine/loaders.h"
+#include "train/engine/device.h"
+#include "train/methods/factory.h"
 #include "train/methods/sop.h"
 #include "test_util.h"
 
@@ -37,7 +39,7 @@ std::string sop_dataset() {
 }
 TrainConfig tiny_cfg(std::uint64_t seed = 1) {
   TrainConfig c;
-  c.method.name = "sop";
+  c.method.name = MethodKind::sop;
   c.model.base_channels = 8;
   c.data.window = 16;
   c.batch_size = 8;
@@ -168,7 +170,11 @@ TEST_CASE("SOP+: the loader's second view and a training step with it", "[unit][
   const auto& split = ds.split("train");
   auto cfg = tiny_cfg();
   cfg.method.sop_consistency = 0.9;
+  // the method asks for the second view (the loop names no method)
+  auto method = make_method(cfg, ds, torch::kCPU);
   auto lo = loader_options(cfg, /*train=*/true, {data::Modality::joint, data::Modality::bone});
+  REQUIRE_FALSE(lo.second_view);
+  method->adjust_train_loader(lo);
   REQUIRE(lo.second_view);
   REQUIRE_FALSE(loader_options(cfg, /*train=*/false, {data::Modality::joint}).second_view);
   auto plain_opts = lo;

@@ -6,12 +6,12 @@
 
 #include "common/error.h"
 #include "train/config.h"
-#include "train/ensemble.h"
-#include "train/evaluator.h"
-#include "train/lr_schedule.h"
-#include "train/methods/classifier_method.h"
-#include "train/select.h"
-#include "train/val_split.h"
+#include "train/pipeline/ensemble.h"
+#include "train/engine/evaluator.h"
+#include "train/engine/lr_schedule.h"
+#include "train/methods/coteach.h"
+#include "train/select/selector.h"
+#include "train/engine/val_split.h"
 
 using namespace ne;
 using namespace ne::train;
@@ -32,10 +32,10 @@ TEST_CASE("CTR-GCN step schedule: 5-epoch linear warm-up, x0.1 at 35 and 55", "[
 
 TEST_CASE("co-teaching plan: constant, then linear decay to 0 and beta1 0.1 from 60%", "[unit][schedule]") {
   OptimConfig o;
-  o.name = "adam";
+  o.name = OptimizerKind::adam;
   o.lr = 1e-3;
   ScheduleConfig s;
-  s.kind = "coteach";
+  s.kind = ScheduleKind::coteach;
   s.decay_start = 0.6;
   // NoiseEraSAR: 55 epochs, decay start int(0.6 * 55) = 33
   REQUIRE(lr_at(o, s, 55, 32).lr == Approx(1e-3));
@@ -44,7 +44,7 @@ TEST_CASE("co-teaching plan: constant, then linear decay to 0 and beta1 0.1 from
   REQUIRE(lr_at(o, s, 55, 33).beta1 == Approx(0.1));
   REQUIRE(lr_at(o, s, 55, 44).lr == Approx(1e-3 * 11 / 22.0));
   REQUIRE(lr_at(o, s, 55, 54).lr == Approx(1e-3 / 22.0));
-  s.kind = "cosine";
+  s.kind = ScheduleKind::cosine;
   s.warmup_epochs = 5;
   o.lr = 0.1;
   REQUIRE(lr_at(o, s, 90, 5, 0.0).lr == Approx(0.1));
@@ -139,31 +139,41 @@ TEST_CASE("config JSON is strict and round-trips", "[unit][config]") {
   d.merge_json(c.to_json(), "t");
   REQUIRE(d.to_json() == c.to_json());
   REQUIRE_THROWS_WITH(d.merge_json({{"epoch", 3}}, "cfg.json"), Catch::Contains("unknown key 'epoch'"));
+  // the nearest valid key is suggested
+  REQUIRE_THROWS_WITH(d.merge_json({{"epoch", 3}}, "cfg.json"), Catch::Contains("did you mean 'epochs'?"));
   REQUIRE_THROWS_WITH(d.merge_json({{"optim", {{"lr", "fast"}}}}, "cfg.json"), Catch::Contains("wrong type"));
-  d.method.name = "mixup";
-  REQUIRE_THROWS_AS(d.validate(), ConfigError);
+  REQUIRE_THROWS_WITH(d.merge_json({{"optim", {{"l", 0.1}}}}, "cfg.json"), Catch::Contains("cfg.json: optim: unknown key 'l'"));
+  // enumerations are parsed at the boundary: an unknown name is an error naming the key and the valid names
+  REQUIRE_THROWS_WITH(d.merge_json({{"method", {{"name", "mixup"}}}}, "cfg.json"),
+                      Catch::Contains("cfg.json: method: key 'name': unknown method 'mixup' (valid: ce, coteach, sop)"));
+  REQUIRE_THROWS_WITH(d.merge_json({{"expert_checkpoint", "best"}}, "cfg.json"), Catch::Contains("valid: best-val, last"));
+  d.merge_json({{"method", {{"name", "coteach"}}}, {"schedule", {{"kind", "cosine"}}}}, "cfg.json");
+  REQUIRE(d.method.name == MethodKind::coteach);
+  REQUIRE(d.schedule.kind == ScheduleKind::cosine);
+  REQUIRE(d.to_json()["method"]["name"] == "coteach");
 }
 
 TEST_CASE("ensemble weights chosen on validation: keep the prior unless a grid point is strictly better", "[unit][ensemble]") {
-  // stream 0 is right on every sample, streams 1 and 2 are confidently wrong on all but the first
+  // stream 0 is right on every sample; streams 1 and 2 always say class 0 (wrong on all but the first)
   auto y = torch::tensor({0, 1, 2, 1}, torch::kLong);
-  auto onehot = [](std::vector<std::int64_t> c) {
-    return 10 * torch::nn::functional::one_hot(torch::tensor(c, torch::kLong), 3).to(torch::kFloat);
+  auto onehot = [](std::vector<std::int64_t> c, float logit) {
+    return logit * torch::nn::functional::one_hot(torch::tensor(c, torch::kLong), 3).to(torch::kFloat);
   };
-  std::vector<torch::Tensor> s = {onehot({0, 1, 2, 1}), onehot({0, 0, 0, 0}), onehot({0, 2, 1, 0})};
+  // stream 0 is also more confident (softmax 0.9999 vs 0.987), so w0 = w1 + w2 = 0.5 is no tie
+  std::vector<torch::Tensor> s = {onehot({0, 1, 2, 1}, 10), onehot({0, 0, 0, 0}, 5), onehot({0, 0, 0, 0}, 5)};
   double acc = 0;
   auto w = choose_ensemble_weights(s, y, {0.6, 0.6, 0.4}, 10, &acc);
-  // the prior (0.375/0.375/0.25) gets at most 2 of 4 (ties); sample 3 needs w0 > w1 + w2, so the first grid point
-  // (in grid order, w0 ascending) that gets all 4 right is (0.6, 0, 0.4)
+  // the prior (0.375/0.375/0.25) gets 1 of 4; every sample but the first needs w0 >= w1 + w2, so the
+  // first grid point (w0 ascending, then w1) with 4 of 4 is (0.5, 0, 0.5)
   REQUIRE(acc == Approx(1.0));
   REQUIRE(w.size() == 3);
   auto fused = ensemble_scores(s, w);
   REQUIRE(fused.argmax(1).eq(y).all().item<bool>());
-  REQUIRE(w[0] == Approx(0.6));
+  REQUIRE(w[0] == Approx(0.5));
   REQUIRE(w[1] == Approx(0.0));
-  REQUIRE(w[2] == Approx(0.4));
+  REQUIRE(w[2] == Approx(0.5));
   // uninformative validation (every stream equal): the prior itself is kept
-  std::vector<torch::Tensor> same = {onehot({0, 1, 2, 1}), onehot({0, 1, 2, 1}), onehot({0, 1, 2, 1})};
+  std::vector<torch::Tensor> same = {onehot({0, 1, 2, 1}, 10), onehot({0, 1, 2, 1}, 10), onehot({0, 1, 2, 1}, 10)};
   auto w2 = choose_ensemble_weights(same, y, {0.6, 0.6, 0.4}, 10, &acc);
   REQUIRE(w2 == std::vector<double>{0.6, 0.6, 0.4});
   REQUIRE(acc == Approx(1.0));

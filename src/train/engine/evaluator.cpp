@@ -1,6 +1,6 @@
 #include <torch/torch.h>
 
-#include "train/evaluator.h"
+#include "train/engine/evaluator.h"
 
 #include "common/error.h"
 #include "common/fs.h"

@@ -1,4 +1,4 @@
-#include "train/lr_schedule.h"
+#include "train/engine/lr_schedule.h"
 
 #include <cmath>
 
@@ -6,8 +6,8 @@ namespace ne::train {
 
 LrPoint lr_at(const OptimConfig& o, const ScheduleConfig& s, int epochs, int epoch, double iter_frac) {
   LrPoint p{o.lr, o.beta1};
-  if (s.kind == "constant") return p;
-  if (s.kind == "step") {
+  if (s.kind == ScheduleKind::constant) return p;
+  if (s.kind == ScheduleKind::step) {
     if (epoch < s.warmup_epochs) {
       p.lr = o.lr * (epoch + 1) / s.warmup_epochs;
     } else {
@@ -17,7 +17,7 @@ LrPoint lr_at(const OptimConfig& o, const ScheduleConfig& s, int epochs, int epo
     }
     return p;
   }
-  if (s.kind == "cosine") {
+  if (s.kind == ScheduleKind::cosine) {
     if (epoch < s.warmup_epochs) {
       p.lr = o.lr * (epoch + 1) / s.warmup_epochs;
     } else {
@@ -36,6 +36,8 @@ LrPoint lr_at(const OptimConfig& o, const ScheduleConfig& s, int epochs, int epo
   }
   return p;
 }
+
+bool per_iteration(const ScheduleConfig& s) { return s.kind == ScheduleKind::cosine; }
 
 double forget_rate_at(double tau, int num_gradual, double exponent, int epoch, int warmup) {
   if (epoch < warmup) return 0.0;

@@ -1,4 +1,4 @@
-#include "train/progress.h"
+#include "train/engine/progress.h"
 
 #include <unistd.h>
 

@@ -1,16 +1,17 @@
-#include "train/val_split.h"
+#include "train/engine/val_split.h"
 
 #include <algorithm>
 #include <cmath>
 
 #include "common/rng.h"
+#include "common/seed_streams.h"
 
 namespace ne::train {
 
 ValSplit make_val_split(const std::vector<std::int64_t>& labels, int K, double fraction, std::uint64_t seed) {
   std::vector<std::vector<std::int64_t>> by_class(K);
   for (std::size_t i = 0; i < labels.size(); ++i) by_class[labels[i]].push_back(static_cast<std::int64_t>(i));
-  Rng rng(derive_seed(seed, 0x7A1));
+  Rng rng(derive_seed(seed, seed_stream::kValSplit));
   ValSplit s;
   for (auto& members : by_class) {
     rng.shuffle(members);

@@ -1,6 +1,6 @@
 #include <torch/torch.h>
 
-#include "train/method.h"
+#include "train/methods/method.h"
 
 #include "train/config.h"
 
@@ -12,7 +12,7 @@ torch::Tensor per_sample_ce(const torch::Tensor& logits, const torch::Tensor& y)
 }
 
 std::unique_ptr<torch::optim::Optimizer> make_optimizer(const std::vector<torch::Tensor>& params, const OptimConfig& o) {
-  if (o.name == "adam")
+  if (o.name == OptimizerKind::adam)
     return std::make_unique<torch::optim::Adam>(
         params, torch::optim::AdamOptions(o.lr).betas({o.beta1, o.beta2}).weight_decay(o.weight_decay));
   return std::make_unique<torch::optim::SGD>(

@@ -1,9 +1,11 @@
 #include <torch/torch.h>
 
-#include "train/methods/moe_method.h"
+#include "train/methods/moe.h"
 
 #include "common/error.h"
+#include "common/fs.h"
 #include "common/log.h"
+#include "common/seed_streams.h"
 #include "models/checkpoint_io.h"
 
 namespace ne::train {
@@ -22,7 +24,7 @@ MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const Skeleton
   go.persons = persons;
   go.base_channels = mc.gate_base_channels;
   go.dropout = mc.gate_dropout;
-  torch::manual_seed(cfg.seed + 7);
+  torch::manual_seed(cfg.seed + seed_stream::kGateInit);
   moe_ = models::MoE(ex[0], ex[1], ex[2], models::Gate(go, layout), models::parse_moe_fuse(mc.fuse));
   moe_->set_experts_frozen(!mc.unfreeze_experts);
   moe_->to(d);
@@ -64,9 +66,10 @@ models::MoeOutput MoeMethod::fused(const data::Batch& b, bool use_cache) {
 
 torch::Tensor MoeMethod::predict(const data::Batch& b, int) { return fused(b, false).logits; }
 
-void MoeMethod::begin_epoch(int, double lr, double) {
-  set_lr(lr);
-  weight_sum_ = torch::zeros({3});
+void MoeMethod::begin_epoch(int, double lr, double) { set_lr(lr); }
+
+void MoeMethod::reset_epoch_stats() {
+  weight_sum_.zero_();
   weight_count_ = 0;
 }
 
@@ -99,12 +102,23 @@ void MoeMethod::save(torch::serialize::OutputArchive& ar) {
   torch::serialize::OutputArchive o;
   opt_->save(o);
   ar.write("optim0", o);
+  ar.write("moe_epoch_weight_sum", weight_sum_, /*is_buffer=*/true);
+  ar.write("moe_epoch_weight_count", torch::tensor({weight_count_}, torch::kLong), /*is_buffer=*/true);
 }
 
 void MoeMethod::load(torch::serialize::InputArchive& ar) {
   torch::serialize::InputArchive o;
   ar.read("optim0", o);
   opt_->load(o);
+  torch::Tensor s, c;
+  try {
+    ar.read("moe_epoch_weight_sum", s, /*is_buffer=*/true);
+    ar.read("moe_epoch_weight_count", c, /*is_buffer=*/true);
+  } catch (const c10::Error&) {
+    throw CheckpointError("moe: the resume state has no gate-weight statistics (not written by the MoE stage?)");
+  }
+  weight_sum_ = s.to(torch::kFloat).clone();
+  weight_count_ = c.item<std::int64_t>();
 }
 
 void MoeMethod::export_net(int, const std::filesystem::path& path) {
@@ -120,16 +134,19 @@ void MoeMethod::export_net(int, const std::filesystem::path& path) {
   torch::serialize::OutputArchive m;
   moe_->save(m);
   ar.write("moe", m);
-  auto tmp = path;
-  tmp += ".tmp";
-  ar.save_to(tmp.string());
-  std::filesystem::rename(tmp, path);
+  fs::write_atomic_with(path, [&](const std::filesystem::path& tmp) {
+    try {
+      ar.save_to(tmp.string());
+    } catch (const c10::Error& e) {
+      throw CheckpointError(fmt::format("{}: cannot write checkpoint: {}", path.string(), e.what_without_backtrace()));
+    }
+  });
   // the expert specs are needed to rebuild the module: keep copies of the expert checkpoints
   const std::filesystem::path src[3] = {mc_.joint, mc_.bone, mc_.motion};
   const char* names[3] = {"joint", "bone", "motion"};
   for (int k = 0; k < 3; ++k) {
     auto dst = path.parent_path() / fmt::format("expert_{}.pt", names[k]);
-    if (!std::filesystem::exists(dst)) std::filesystem::copy_file(src[k], dst);
+    if (!std::filesystem::exists(dst)) fs::copy_atomic(src[k], dst);
   }
 }
 

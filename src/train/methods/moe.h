@@ -9,7 +9,7 @@
 
 #include "models/moe.h"
 #include "train/config.h"
-#include "train/method.h"
+#include "train/methods/method.h"
 
 namespace ne::train {
 
@@ -30,6 +30,7 @@ class MoeMethod : public Method {
   torch::nn::Module& net_module(int) override { return *moe_; }
   torch::Tensor predict(const data::Batch& b, int k) override;
   void begin_epoch(int epoch, double lr, double beta1) override;
+  void reset_epoch_stats() override;
   void set_lr(double lr) override;
   StepStats train_step(const data::Batch& b, int epoch) override;
   void set_train(bool train) override { moe_->train(train); }
@@ -40,7 +41,6 @@ class MoeMethod : public Method {
   void restore_net(int k, const std::filesystem::path& path) override;
   // Precomputes expert logits (N x 3 x K) for the given un-augmented loader (cache_experts).
   void build_cache(data::Loader& loader);
-  models::MoE moe() const { return moe_; }
 
  private:
   models::MoeOutput fused(const data::Batch& b, bool use_cache);
@@ -49,7 +49,7 @@ class MoeMethod : public Method {
   models::MoE moe_{nullptr};
   std::unique_ptr<torch::optim::Optimizer> opt_;
   std::map<std::int64_t, torch::Tensor> cache_;  // dataset index -> (3, K) expert logits
-  torch::Tensor weight_sum_;
+  torch::Tensor weight_sum_ = torch::zeros({3});  // this epoch's gate weights, summed
   std::int64_t weight_count_ = 0;
 };
 

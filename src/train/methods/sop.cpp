@@ -4,6 +4,7 @@
 
 #include "common/error.h"
 #include "common/rng.h"
+#include "common/seed_streams.h"
 
 #include <fmt/ranges.h>
 
@@ -53,7 +54,7 @@ SopMethod::SopMethod(const models::ModelSpec& spec, const TrainConfig& cfg, cons
            o.lr_v);
   NE_CHECK(o.balance >= 0, ConfigError, "sop: method.sop_balance must be >= 0, got {}", o.balance);
   NE_CHECK(o.consistency >= 0, ConfigError, "sop: method.sop_consistency must be >= 0, got {}", o.consistency);
-  torch::manual_seed(derive_seed(cfg.seed, 200));
+  torch::manual_seed(derive_seed(cfg.seed, seed_stream::kSopParams));
   auto opts = torch::TensorOptions().dtype(torch::kFloat32).device(d);
   u_ = torch::empty({o.num_samples, 1}, opts).normal_(0.0, o.init_std).set_requires_grad(true);
   v_ = torch::empty({o.num_samples, spec.num_classes}, opts).normal_(0.0, o.init_std).set_requires_grad(true);

@@ -6,7 +6,7 @@
 // Spec: shared/docs/algorithms.md §4.
 #include <torch/torch.h>
 
-#include "train/methods/classifier_method.h"
+#include "train/methods/classifier.h"
 
 namespace ne::train {
 
@@ -35,6 +35,8 @@ class SopMethod : public ClassifierMethod {
  public:
   SopMethod(const models::ModelSpec& spec, const TrainConfig& cfg, const SopOptions& o, torch::Device d);
   std::string name() const override { return "sop"; }
+  // SOP+ (consistency > 0) trains on a second, strongly augmented view of each sample
+  void adjust_train_loader(data::LoaderOptions& o) const override { o.second_view = o_.consistency > 0; }
   StepStats train_step(const data::Batch& b, int epoch) override;
   void save(torch::serialize::OutputArchive& ar) override;
   void load(torch::serialize::InputArchive& ar) override;

@@ -1,14 +1,17 @@
 #include <torch/torch.h>
 
-#include "train/baselines_stage.h"
+#include "train/pipeline/baselines_stage.h"
+#include "train/pipeline/stage_runner.h"
 
 #include <chrono>
 
 #include "common/error.h"
 #include "common/json_util.h"
 #include "common/log.h"
-#include "train/loop.h"
-#include "train/npc_run.h"
+#include "train/engine/trainer.h"
+#include "train/engine/loaders.h"
+#include "train/engine/device.h"
+#include "train/baselines/npc/npc_run.h"
 
 namespace ne::train {
 namespace {
@@ -21,25 +24,10 @@ nlohmann::json row(const std::string& method, const nlohmann::json& eval, const 
 nlohmann::json sop_stage(const nlohmann::json& sec, const TrainConfig& base, bool fresh, const std::string& what) {
   TrainConfig c = base;
   c.name = "sop-joint";
-  c.method.name = "sop";
+  c.method.name = MethodKind::sop;
   c.modality = "joint";
   if (sec.contains("sop")) c.merge_json(sec["sop"], what + ": baselines.sop");
-  const auto dir = std::filesystem::path(c.out) / c.name;
-  const bool same = std::filesystem::exists(dir / "config.json") && json::read_file(dir / "config.json") == c.to_json();
-  if (!fresh && same && std::filesystem::exists(dir / "result.json") && std::filesystem::exists(dir / "expert.pt")) {
-    NE_LOG_INFO("[run] stage {}: done already, skipped", c.name);
-    return json::read_file(dir / "result.json");
-  }
-  RunOptions ro;
-  ro.resume = !fresh && same && std::filesystem::exists(dir / "state.pt");
-  ro.overwrite = !ro.resume;
-  NE_LOG_INFO("[run] stage {}: {}", c.name, ro.resume ? "resuming" : "starting");
-  const auto t0 = std::chrono::steady_clock::now();
-  auto out = run_training(c, ro);
-  NE_CHECK(!out.interrupted, Error, "interrupted during stage {}: rerun the same command to continue", c.name);
-  out.result["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  json::write_file(dir / "result.json", out.result);
-  return out.result;
+  return run_train_stage(c, fresh, [&](const RunOptions& ro) { return run_training(c, ro); });
 }
 
 nlohmann::json npc_stage(const nlohmann::json& sec, const TrainConfig& base, const std::filesystem::path& ce_expert,
@@ -60,15 +48,18 @@ nlohmann::json npc_stage(const nlohmann::json& sec, const TrainConfig& base, con
     c.knn = n.value("knn", c.knn);
     if (n.contains("batch_size")) c.base.batch_size = c.base.test_batch_size = n["batch_size"].get<int>();
   }
-  const bool same = std::filesystem::exists(c.out / "npc_config.json") &&
-                    json::read_file(c.out / "npc_config.json") == c.to_json();
-  if (!fresh && same && std::filesystem::exists(c.out / "result.json") &&
-      std::filesystem::last_write_time(c.out / "result.json") >= std::filesystem::last_write_time(ce_expert)) {
-    NE_LOG_INFO("[run] stage npc-joint: done already, skipped");
-    return json::read_file(c.out / "result.json");
-  }
-  NE_LOG_INFO("[run] stage npc-joint: starting (on {})", c.ckpt);
-  return run_npc(c);
+  Stage st;
+  st.name = "npc-joint";
+  st.dir = c.out;
+  st.identity = c.to_json();
+  st.identity_file = "npc_config.json";
+  st.inputs = {ce_expert};
+  return run_stage(st, fresh, [&](const RunOptions& ro) {
+    TrainOutcome o;
+    o.run_dir = c.out;
+    o.result = run_npc(c, ro);
+    return o;
+  });
 }
 
 }  // namespace

@@ -1,8 +1,9 @@
 #include <torch/torch.h>
 
-#include "train/ensemble.h"
+#include "train/pipeline/ensemble.h"
 
 #include "common/error.h"
+#include "common/log.h"
 #include "common/npy.h"
 
 namespace ne::train {
@@ -66,6 +67,35 @@ std::vector<double> choose_ensemble_weights(const std::vector<torch::Tensor>& sc
   rec(0, steps);
   if (acc) *acc = best_acc;
   return best;
+}
+
+// Ensemble weights chosen on the noisy validation split: every co-teaching stage wrote its
+// expert's validation logits (val_scores.npy, rows = val_index.npy).
+std::vector<double> choose_stream_weights(const std::filesystem::path& root, const std::vector<std::string>& modalities,
+                                          const data::Dataset& ds, const std::string& labels,
+                                          const std::vector<double>& prior, nlohmann::json& report) {
+  std::vector<torch::Tensor> val;
+  std::vector<std::int64_t> index;
+  for (const auto& m : modalities) {
+    const auto dir = root / ("coteach-" + m);
+    NE_CHECK(std::filesystem::exists(dir / "val_scores.npy"), ConfigError,
+             "ensemble.choose = val needs {}/val_scores.npy (a validation split: train.val_fraction > 0)", dir.string());
+    auto idx = npy::load<std::int64_t>(dir / "val_index.npy");
+    NE_CHECK(index.empty() || idx == index, DataError, "{}: validation rows differ from the other streams'", dir.string());
+    index = idx;
+    val.push_back(load_scores(dir / "val_scores.npy", static_cast<std::int64_t>(idx.size()), ds.meta().num_classes));
+  }
+  const auto noisy = labels.empty() ? ds.split("train").labels() : ds.noisy_labels(labels, "train");
+  std::vector<std::int64_t> y;
+  for (auto i : index) y.push_back(noisy.at(i));
+  double acc = 0;
+  auto w = choose_ensemble_weights(val, torch::tensor(y, torch::kLong), prior, 10, &acc);
+  report["val_samples"] = index.size();
+  report["val_acc_noisy"] = acc;
+  report["chosen"] = w;
+  NE_LOG_INFO("[run] ensemble weights chosen on the noisy validation split ({} samples): {} (val acc {:.3f})",
+              index.size(), nlohmann::json(w).dump(), acc);
+  return w;
 }
 
 }  // namespace ne::train

@@ -6,7 +6,8 @@
 
 #include <torch/torch.h>
 
-#include "train/evaluator.h"
+#include "data/dataset.h"
+#include "train/engine/evaluator.h"
 
 namespace ne::train {
 
@@ -21,5 +22,12 @@ torch::Tensor ensemble_scores(const std::vector<torch::Tensor>& scores, const st
 // an uninformative validation split keeps the default. Returns the weights; *acc gets the accuracy.
 std::vector<double> choose_ensemble_weights(const std::vector<torch::Tensor>& scores, const torch::Tensor& labels,
                                             const std::vector<double>& prior, int steps = 10, double* acc = nullptr);
+
+// The stream weights chosen on the noisy validation split of a pipeline run: every co-teaching
+// stage <root>/coteach-<modality> wrote its expert's validation logits (val_scores.npy, rows =
+// val_index.npy). Fills `report` (samples, accuracy, chosen weights).
+std::vector<double> choose_stream_weights(const std::filesystem::path& root, const std::vector<std::string>& modalities,
+                                          const data::Dataset& ds, const std::string& labels,
+                                          const std::vector<double>& prior, nlohmann::json& report);
 
 }  // namespace ne::train

@@ -1,6 +1,6 @@
 #include <torch/torch.h>
 
-#include "train/moe_stage.h"
+#include "train/pipeline/moe_finetuner.h"
 
 #include "common/json_util.h"
 #include "common/log.h"
@@ -8,13 +8,13 @@
 namespace ne::train {
 
 TrainConfig moe_defaults(TrainConfig c) {
-  c.method.name = "ce";  // the loop's method is the MoE; the name is informative only
-  c.optim.name = "sgd";
+  c.method.name = MethodKind::ce;  // the Trainer's method is the MoE; the name is informative only
+  c.optim.name = OptimizerKind::sgd;
   c.optim.lr = 0.01;
   c.optim.momentum = 0.9;
   c.optim.nesterov = true;
   c.optim.weight_decay = 5e-4;
-  c.schedule.kind = "step";
+  c.schedule.kind = ScheduleKind::step;
   c.schedule.warmup_epochs = 1;
   c.schedule.steps = {10, 20};
   c.epochs = 10;
@@ -22,8 +22,10 @@ TrainConfig moe_defaults(TrainConfig c) {
   return c;
 }
 
-TrainOutcome run_moe(const TrainConfig& cfg, const MoeConfig& mc, const std::vector<std::int64_t>& clean,
-                     const RunOptions& ro) {
+TrainOutcome MoeFineTuner::run(const RunOptions& ro) {
+  const auto& cfg = cfg_;
+  const auto& mc = mc_;
+  const auto& clean = clean_;
   const std::vector<data::Modality> mods = {data::Modality::joint, data::Modality::bone, data::Modality::motion};
   auto factory = [&](const TrainConfig& c, const data::Dataset& ds, torch::Device d) -> std::unique_ptr<Method> {
     auto m = std::make_unique<MoeMethod>(mc, c, ds.meta().layout, ds.meta().persons, d);
@@ -36,7 +38,11 @@ TrainOutcome run_moe(const TrainConfig& cfg, const MoeConfig& mc, const std::vec
     }
     return m;
   };
-  auto out = run_training_with(cfg, ro, factory, mods, clean);
+  TrainSetup setup;
+  setup.factory = factory;
+  setup.modalities = mods;
+  setup.subset = clean;
+  auto out = Trainer(cfg, ro, setup).run();
   if (out.interrupted) return out;
   // gate weights on the test set: mean per modality and per class
   data::Dataset ds(cfg.dataset);

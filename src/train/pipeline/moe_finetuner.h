@@ -1,15 +1,27 @@
 #pragma once
-// The CM-MoE stage: gate (+ frozen or fine-tuned experts) trained by the training loop on the
-// clean subset with the noisy labels; reports fused accuracy and the gate weights per modality
-// and per class on the test set.
-#include "train/loop.h"
-#include "train/methods/moe_method.h"
+// The MoE fine-tuner (the design card's name for the CM-MoE stage): loads the three experts
+// (frozen by default, moe.unfreeze_experts trains them too), trains the gate with the Trainer on
+// the Selector's clean subset with the noisy labels, and reports the fused accuracy and the gate
+// weights per modality and per class on the test set.
+#include "train/engine/trainer.h"
+#include "train/engine/loaders.h"
+#include "train/engine/device.h"
+#include "train/methods/moe.h"
 
 namespace ne::train {
 
 // The reference recipe (moe.yaml): SGD Nesterov, lr 0.01, wd 5e-4, 10 epochs, batch 32.
 TrainConfig moe_defaults(TrainConfig base);
-TrainOutcome run_moe(const TrainConfig& cfg, const MoeConfig& mc, const std::vector<std::int64_t>& clean,
-                     const RunOptions& ro);
+class MoeFineTuner {
+ public:
+  MoeFineTuner(TrainConfig cfg, MoeConfig mc, std::vector<std::int64_t> clean)
+      : cfg_(std::move(cfg)), mc_(std::move(mc)), clean_(std::move(clean)) {}
+  TrainOutcome run(const RunOptions& ro);
+
+ private:
+  TrainConfig cfg_;
+  MoeConfig mc_;
+  std::vector<std::int64_t> clean_;
+};
 
 }  // namespace ne::train

@@ -1,6 +1,6 @@
 #include <torch/torch.h>
 
-#include "train/pipeline.h"
+#include "train/pipeline/pipeline.h"
 
 #include <chrono>
 
@@ -10,12 +10,15 @@
 #include "common/log.h"
 #include "common/npy.h"
 #include "data/synth.h"
-#include "train/baselines_stage.h"
-#include "train/ensemble.h"
-#include "train/loop.h"
-#include "train/moe_stage.h"
-#include "train/noise_labels.h"
-#include "train/select.h"
+#include "train/pipeline/baselines_stage.h"
+#include "train/pipeline/stage_runner.h"
+#include "train/pipeline/ensemble.h"
+#include "train/engine/trainer.h"
+#include "train/engine/loaders.h"
+#include "train/engine/device.h"
+#include "train/pipeline/moe_finetuner.h"
+#include "train/pipeline/noise_labels.h"
+#include "train/select/selector.h"
 
 namespace ne::train {
 namespace {
@@ -42,61 +45,10 @@ data::SynthOptions synth_options(const nlohmann::json& j) {
   return o;
 }
 
-// Runs (or skips, or resumes) one training stage.
-nlohmann::json train_stage(const TrainConfig& cfg, bool fresh, const std::function<TrainOutcome(const RunOptions&)>& run) {
-  const auto dir = std::filesystem::path(cfg.out) / cfg.name;
-  const bool same_config = std::filesystem::exists(dir / "config.json") &&
-                           json::read_file(dir / "config.json") == cfg.to_json();
-  if (!fresh && same_config && std::filesystem::exists(dir / "result.json") && std::filesystem::exists(dir / "expert.pt")) {
-    NE_LOG_INFO("[run] stage {}: done already, skipped ({}/result.json)", cfg.name, dir.string());
-    return json::read_file(dir / "result.json");
-  }
-  RunOptions ro;
-  ro.resume = !fresh && same_config && std::filesystem::exists(dir / "state.pt");
-  ro.overwrite = !ro.resume;
-  NE_LOG_INFO("[run] stage {}: {}", cfg.name, ro.resume ? "resuming" : "starting");
-  const auto t0 = std::chrono::steady_clock::now();
-  auto out = run(ro);
-  NE_CHECK(!out.interrupted, Error, "interrupted during stage {}: rerun the same command to continue", cfg.name);
-  // this sitting's wall time of the stage (a resumed stage: the time since the resume)
-  out.result["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  json::write_file(dir / "result.json", out.result);
-  return out.result;
-}
-
 nlohmann::json row(const std::string& method, const std::string& modality, const nlohmann::json& eval,
                    const std::string& selected) {
   return {{"method", method}, {"modality", modality}, {"top1", eval.at("top1")}, {"top5", eval.at("top5")},
           {"selected", selected}};
-}
-
-// Ensemble weights chosen on the noisy validation split: every co-teaching stage wrote its
-// expert's validation logits (val_scores.npy, rows = val_index.npy).
-std::vector<double> choose_stream_weights(const std::filesystem::path& root, const std::vector<std::string>& modalities,
-                                          const data::Dataset& ds, const std::string& labels,
-                                          const std::vector<double>& prior, nlohmann::json& report) {
-  std::vector<torch::Tensor> val;
-  std::vector<std::int64_t> index;
-  for (const auto& m : modalities) {
-    const auto dir = root / ("coteach-" + m);
-    NE_CHECK(std::filesystem::exists(dir / "val_scores.npy"), ConfigError,
-             "ensemble.choose = val needs {}/val_scores.npy (a validation split: train.val_fraction > 0)", dir.string());
-    auto idx = npy::load<std::int64_t>(dir / "val_index.npy");
-    NE_CHECK(index.empty() || idx == index, DataError, "{}: validation rows differ from the other streams'", dir.string());
-    index = idx;
-    val.push_back(load_scores(dir / "val_scores.npy", static_cast<std::int64_t>(idx.size()), ds.meta().num_classes));
-  }
-  const auto noisy = labels.empty() ? ds.split("train").labels() : ds.noisy_labels(labels, "train");
-  std::vector<std::int64_t> y;
-  for (auto i : index) y.push_back(noisy.at(i));
-  double acc = 0;
-  auto w = choose_ensemble_weights(val, torch::tensor(y, torch::kLong), prior, 10, &acc);
-  report["val_samples"] = index.size();
-  report["val_acc_noisy"] = acc;
-  report["chosen"] = w;
-  NE_LOG_INFO("[run] ensemble weights chosen on the noisy validation split ({} samples): {} (val acc {:.3f})",
-              index.size(), nlohmann::json(w).dump(), acc);
-  return w;
 }
 
 }  // namespace
@@ -160,10 +112,10 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
 
   TrainConfig ce = base;
   ce.name = "ce-joint";
-  ce.method.name = "ce";
+  ce.method.name = MethodKind::ce;
   ce.modality = "joint";
   if (j.contains("baseline")) ce.merge_json(j["baseline"], what + ": baseline");
-  auto ce_res = train_stage(ce, po.fresh, [&](const RunOptions& ro) { return run_training(ce, ro); });
+  auto ce_res = run_train_stage(ce, po.fresh, [&](const RunOptions& ro) { return run_training(ce, ro); });
   summary["wall_s"] = nlohmann::json::object();
   summary["wall_s"][ce.name] = ce_res.value("wall_s", 0.0);
   summary["rows"].push_back(row("ce", "joint", ce_res["best_val"], "best-val"));
@@ -180,10 +132,10 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   for (const auto& m : modalities) {
     TrainConfig ct = base;
     ct.name = "coteach-" + m;
-    ct.method.name = "coteach";
+    ct.method.name = MethodKind::coteach;
     ct.modality = m;
     if (j.contains("coteach")) ct.merge_json(j["coteach"], what + ": coteach");
-    auto res = train_stage(ct, po.fresh, [&](const RunOptions& ro) { return run_training(ct, ro); });
+    auto res = run_train_stage(ct, po.fresh, [&](const RunOptions& ro) { return run_training(ct, ro); });
     summary["rows"].push_back(row("coteach", m, res["expert"], res["selected"]));
     summary["wall_s"][ct.name] = res.value("wall_s", 0.0);
     experts.push_back(root / ct.name / "expert.pt");
@@ -192,7 +144,7 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   }
 
   // 4. ensemble of the co-teaching experts (the weights chosen by expert_checkpoint)
-  const std::string sel_cfg_expert = base.expert_checkpoint;
+  const std::string sel_cfg_expert = to_string(base.expert_checkpoint);
   std::vector<double> weights = {0.6, 0.6, 0.4};
   std::string choose = "fixed";
   if (j.contains("ensemble")) {
@@ -238,7 +190,7 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
     sel_report = json::read_file(sc.out_dir / "select_report.json");
   } else {
     const auto t0 = std::chrono::steady_clock::now();
-    sel_report = global_select(sel_cfg, sc);
+    sel_report = Selector(sel_cfg, sc).run();
     sel_report["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     json::write_file(sc.out_dir / "select_report.json", sel_report);
   }
@@ -270,7 +222,7 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
     mc.gate_base_channels = m.value("gate_base_channels", 64);
     mc.gate_dropout = m.value("gate_dropout", 0.1);
   }
-  auto moe_res = train_stage(moe, po.fresh, [&](const RunOptions& ro) { return run_moe(moe, mc, clean, ro); });
+  auto moe_res = run_train_stage(moe, po.fresh, [&](const RunOptions& ro) { return MoeFineTuner(moe, mc, clean).run(ro); });
   summary["wall_s"]["moe"] = moe_res.value("wall_s", 0.0);
   summary["rows"].push_back(row("noiseerasar", "joint+bone+motion", moe_res["best_val"], "best-val"));
   summary["rows"].push_back(row("noiseerasar", "joint+bone+motion", moe_res["last"], "last"));
@@ -283,31 +235,6 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   fs::write_text_atomic(root / "summary.md", format_summary_md(summary));
   NE_LOG_INFO("[run] done: {}/summary.md", root.string());
   return summary;
-}
-
-std::string format_summary_md(const nlohmann::json& s) {
-  std::string out = fmt::format("# NoiseEraSAR run: {}\n\nNoise: {} {:.0f}% (labels `{}`); test split, clean labels.\n\n",
-                                s["dataset"].get<std::string>(), s["noise"]["type"].get<std::string>(),
-                                100 * s["noise"]["ratio"].get<double>(), s["noise"]["labels"].get<std::string>());
-  out += "| method | modality | top-1 (%) | top-5 (%) | model selection |\n|---|---|---:|---:|---|\n";
-  for (const auto& r : s["rows"])
-    out += fmt::format("| {} | {} | {:.2f} | {:.2f} | {} |\n", r["method"].get<std::string>(), r["modality"].get<std::string>(),
-                       100 * r["top1"].get<double>(), 100 * r["top5"].get<double>(), r["selected"].get<std::string>());
-  if (s.contains("selection"))
-    out += fmt::format("\nGlobal selection kept {} samples ({:.1f}% of the training split): precision {:.3f}, recall {:.3f} "
-                       "against the true labels.\n",
-                       s["selection"]["size"].get<std::int64_t>(), 100 * s["selection"]["fraction"].get<double>(),
-                       s["selection"]["precision"].get<double>(), s["selection"]["recall"].get<double>());
-  if (s.contains("forget_rate"))
-    out += fmt::format("Co-teaching forget rate and selection keep fraction per modality: tau = {:.3f} ({}); keep = {:.3f}.\n",
-                       s["forget_rate"]["value"].get<double>(), s["forget_rate"]["source"].get<std::string>(),
-                       s["selection"].value("keep_per_modality", 0.0));
-  if (s.contains("gate_weights_test"))
-    out += fmt::format("Mean CM-MoE gate weights on test: joint {:.3f}, bone {:.3f}, motion {:.3f}.\n",
-                       s["gate_weights_test"]["joint"].get<double>(), s["gate_weights_test"]["bone"].get<double>(),
-                       s["gate_weights_test"]["motion"].get<double>());
-  out += "\n`best-val`: the epoch with the best accuracy on the held-out (noisy) validation split; `last`: the final epoch.\n";
-  return out;
 }
 
 }  // namespace ne::train

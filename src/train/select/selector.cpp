@@ -1,6 +1,6 @@
 #include <torch/torch.h>
 
-#include "train/select.h"
+#include "train/select/selector.h"
 
 #include <algorithm>
 #include <numeric>
@@ -11,9 +11,11 @@
 #include "common/npy.h"
 #include "data/dataset.h"
 #include "models/checkpoint_io.h"
-#include "train/loop.h"
-#include "train/method.h"
-#include "train/progress.h"
+#include "train/engine/trainer.h"
+#include "train/engine/loaders.h"
+#include "train/engine/device.h"
+#include "train/methods/method.h"
+#include "train/engine/progress.h"
 
 namespace ne::train {
 
@@ -41,7 +43,9 @@ std::vector<std::int64_t> union_of_smallest(const std::vector<std::vector<float>
   return out;
 }
 
-nlohmann::json global_select(const TrainConfig& cfg, const SelectConfig& sc) {
+nlohmann::json Selector::run() {
+  const auto& cfg = cfg_;
+  const auto& sc = sc_;
   NE_CHECK(sc.experts.size() == sc.modalities.size(), ConfigError, "{} experts for {} modalities", sc.experts.size(),
            sc.modalities.size());
   const auto device = parse_device(cfg.device);

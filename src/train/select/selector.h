@@ -24,8 +24,18 @@ struct SelectConfig {
 std::vector<std::int64_t> union_of_smallest(const std::vector<std::vector<float>>& losses, double keep,
                                             std::vector<std::vector<std::int64_t>>* per_modality = nullptr);
 
-// Runs the experts and writes the outputs; returns the report. `cfg` supplies dataset, labels,
-// device, batch size and the data options (window, test crop).
-nlohmann::json global_select(const TrainConfig& cfg, const SelectConfig& sc);
+// The Selector of the design card: runs the experts over the training split and writes the union
+// clean index set. `cfg` supplies dataset, labels, device, batch size and the data options
+// (window, test crop).
+class Selector {
+ public:
+  Selector(TrainConfig cfg, SelectConfig sc) : cfg_(std::move(cfg)), sc_(std::move(sc)) {}
+  // Writes clean_indices.npy and select_report.json into sc.out_dir; returns the report.
+  nlohmann::json run();
+
+ private:
+  TrainConfig cfg_;
+  SelectConfig sc_;
+};
 
 }  // namespace ne::train

@@ -1,6 +1,6 @@
 #include <torch/torch.h>
 
-#include "train/npc_model.h"
+#include "train/baselines/npc/npc_model.h"
 
 #include "common/error.h"
 

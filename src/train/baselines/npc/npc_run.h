@@ -1,16 +1,15 @@
 #pragma once
 // NPC end to end on a trained classifier (post-hoc; the classifier is never updated):
 // predictions yhat and penultimate features on the training split, the KNN prior, the
-// generative model trained for `epochs`, the calibrated prediction on the test split.
+// generative model trained by the Trainer (NpcMethod: same resume, atomic checkpoints and outputs
+// as every method) for `epochs`, the calibrated prediction on the test split.
 //
-// Output folder:
+// Output folder (a Trainer run directory, see engine/trainer.h) plus:
 //   npc_config.json   the resolved options
-//   metrics.jsonl     one line per epoch (loss, recon, kl per sample)
-//   npc_model.pt      the generative model (feature extractor + encoder + decoder)
+//   npc_model.pt      the generative model (feature extractor + encoder + decoder) = expert.pt
 //   test_scores.npy   log p(y|x) of the calibrated posterior (N x K, test-split order;
 //                     softmax of a row gives back the posterior)
-//   confusion.csv     of the calibrated prediction
-//   result.json       top1/top5/per_class of the calibrated prediction ("best_val", "npc"),
+//   result.json       top1/top5/per_class of the calibrated prediction ("npc", "best_val", "last"),
 //                     the classifier's own ("classifier"), and the prior's training accuracy
 #include <filesystem>
 #include <string>
@@ -18,6 +17,7 @@
 #include <nlohmann/json.hpp>
 
 #include "train/config.h"
+#include "train/engine/trainer.h"
 
 namespace ne::train {
 
@@ -42,6 +42,6 @@ struct NpcConfig {
 // exists (window, feeder, crop), else the defaults.
 TrainConfig npc_base_config(const std::string& ckpt);
 
-nlohmann::json run_npc(const NpcConfig& cfg);
+nlohmann::json run_npc(const NpcConfig& cfg, const RunOptions& ro = {});
 
 }  // namespace ne::train

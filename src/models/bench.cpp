@@ -1,0 +1,88 @@
+#include <torch/torch.h>
+#if __has_include(<torch/csrc/autograd/profiler_legacy.h>)
+#include <torch/csrc/autograd/profiler_legacy.h>
+#define NE_HAVE_RECORD_PROFILE 1
+#endif
+
+#include "models/bench.h"
+
+#include <sys/resource.h>
+
+#include <chrono>
+#include <functional>
+
+#include "common/error.h"
+#include "models/topo_product.h"
+
+namespace ne::models {
+namespace {
+
+double peak_rss_mb() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return u.ru_maxrss / 1024.0;
+}
+
+}  // namespace
+
+BenchReport run_bench(const BenchOptions& o) {
+  NE_CHECK(o.batch >= 1 && o.frames >= 4 && o.steps >= 1 && o.warmup >= 0, ConfigError,
+           "--batch >= 1, --frames >= 4, --steps >= 1, --warmup >= 0 required");
+  NE_CHECK(o.mode == "infer" || o.mode == "train" || o.mode == "both", ConfigError, "--mode must be infer, train or both");
+  const auto& spec = o.spec;
+  const int batch = o.batch, frames = o.frames, steps = o.steps, warmup = o.warmup;
+  const std::string& mode = o.mode;
+  torch::Device device(o.device);
+  NE_CHECK(!device.is_cuda() || torch::cuda::is_available(), ConfigError, "--device cuda: no CUDA device in this build");
+  auto model = models::make_classifier(spec);
+  const double macs = static_cast<double>(models::macs_per_sample(*model, spec, frames));
+  model->to(device);
+  auto x = torch::randn({batch, spec.in_channels, frames, spec.layout.num_joints, spec.persons}, torch::TensorOptions().device(device));
+  auto labels = torch::randint(spec.num_classes, {batch}, torch::TensorOptions().dtype(torch::kLong).device(device));
+  auto sync = [&] {
+    if (device.is_cuda()) torch::cuda::synchronize();
+  };
+  BenchReport rep;
+  auto& results = rep.results;
+  auto timed = [&](const std::string& m, const std::function<void()>& step, double flop_factor) {
+    for (int i = 0; i < warmup; ++i) step();
+    sync();
+#ifdef NE_HAVE_RECORD_PROFILE
+    std::unique_ptr<torch::autograd::profiler::RecordProfile> prof;
+    if (!o.profile.empty()) prof = std::make_unique<torch::autograd::profiler::RecordProfile>(o.profile + "." + m + ".json");
+#else
+    std::unique_ptr<int> prof;
+    NE_CHECK(o.profile.empty(), ConfigError, "--profile: this LibTorch has no legacy RecordProfile");
+#endif
+    auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < steps; ++i) step();
+    sync();
+    double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / steps;
+    prof.reset();
+    BenchResult res{m, 1000 * s, batch / s, 2 * macs * flop_factor * batch / s / 1e9, peak_rss_mb()};
+    results.push_back(res);
+  };
+  if (mode != "train") {
+    model->eval();
+    timed("infer", [&] {
+      torch::InferenceMode g;
+      model->forward(x);
+    }, 1.0);
+  }
+  if (mode != "infer") {
+    model->train();
+    torch::optim::SGD opt(model->parameters(), torch::optim::SGDOptions(0.01).momentum(0.9).nesterov(true).weight_decay(4e-4));
+    timed("train", [&] {
+      opt.zero_grad();
+      torch::nn::functional::cross_entropy(model->forward(x), labels).backward();
+      opt.step();
+    }, 3.0);
+  }
+  rep.macs_per_sample = macs;
+  rep.threads = torch::get_num_threads();
+  rep.device = device.str();
+  rep.topo = topo_product_path();
+  return rep;
+}
+
+}  // namespace ne::models

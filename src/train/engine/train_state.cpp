@@ -1,0 +1,96 @@
+#include <torch/torch.h>
+
+#include "train/engine/train_state.h"
+
+#include "common/error.h"
+#include "common/fs.h"
+
+namespace ne::train {
+namespace {
+// 2: observers' state replaced the fixed best-val fields; method statistics moved into the method
+constexpr int kStateVersion = 2;
+}  // namespace
+
+void EpochSums::add(const StepStats& s) {
+  loss += s.loss;
+  samples += s.samples;
+  correct += s.correct;
+  ++steps;
+}
+
+nlohmann::json EpochSums::to_json() const {
+  return {{"loss", loss}, {"samples", samples}, {"correct", correct}, {"steps", steps}, {"seconds", seconds}};
+}
+
+EpochSums EpochSums::from_json(const nlohmann::json& j) {
+  EpochSums a;
+  a.loss = j.at("loss");
+  a.samples = j.at("samples");
+  a.correct = j.at("correct");
+  a.steps = j.at("steps");
+  a.seconds = j.at("seconds");
+  return a;
+}
+
+nlohmann::json resumable_config(const TrainConfig& c) {
+  auto j = c.to_json();
+  for (const char* k : {"out", "threads", "device", "log_every_steps", "checkpoint_every_steps", "description"}) j.erase(k);
+  j["data"].erase("prefetch");
+  return j;
+}
+
+void save_state(const std::filesystem::path& dir, Method& m, const LoopState& st, const TrainConfig& cfg) {
+  torch::serialize::OutputArchive ar;
+  for (int k = 0; k < m.num_nets(); ++k) {
+    torch::serialize::OutputArchive net;
+    m.net_module(k).save(net);
+    ar.write("net" + std::to_string(k), net);
+  }
+  m.save(ar);
+  nlohmann::json j = {{"format_version", kStateVersion}, {"epoch", st.epoch},    {"next_batch", st.next_batch},
+                      {"sums", st.sums.to_json()},       {"observers", st.observers}, {"config", resumable_config(cfg)}};
+  ar.write("state", c10::IValue(j.dump()));
+  const auto path = dir / "state.pt";
+  fs::write_atomic_with(path, [&](const std::filesystem::path& tmp) {
+    try {
+      ar.save_to(tmp.string());
+    } catch (const c10::Error& e) {
+      throw Error(fmt::format("{}: cannot write checkpoint: {}", path.string(), e.what_without_backtrace()));
+    }
+  });
+}
+
+LoopState load_state(const std::filesystem::path& dir, Method& m, const TrainConfig& cfg) {
+  const auto path = dir / "state.pt";
+  NE_CHECK(std::filesystem::exists(path), CheckpointError, "--resume: no checkpoint {}", path.string());
+  torch::serialize::InputArchive ar;
+  try {
+    ar.load_from(path.string());
+  } catch (const c10::Error& e) {
+    throw CheckpointError(fmt::format("{}: unreadable checkpoint: {}", path.string(), e.what_without_backtrace()));
+  }
+  c10::IValue sv;
+  NE_CHECK(ar.try_read("state", sv) && sv.isString(), CheckpointError, "{}: no training state", path.string());
+  auto j = nlohmann::json::parse(sv.toStringRef());
+  NE_CHECK(j.value("format_version", 0) == kStateVersion, CheckpointError,
+           "{}: state format_version {} (expected {}); start the run over with --overwrite", path.string(),
+           j.value("format_version", 0), kStateVersion);
+  if (j.at("config") != resumable_config(cfg))
+    throw CheckpointError(fmt::format("{}: the checkpoint was written with another configuration; refusing to resume "
+                                      "(saved: {}, now: {})",
+                                      path.string(), j.at("config").dump(), resumable_config(cfg).dump()));
+  for (int k = 0; k < m.num_nets(); ++k) {
+    torch::serialize::InputArchive net;
+    ar.read("net" + std::to_string(k), net);
+    m.net_module(k).load(net);
+  }
+  m.load(ar);
+  LoopState st;
+  st.epoch = j.at("epoch");
+  st.next_batch = j.at("next_batch");
+  st.sums = EpochSums::from_json(j.at("sums"));
+  st.observers = j.at("observers");
+  return st;
+}
+
+}  // namespace ne::train

@@ -1,0 +1,38 @@
+#pragma once
+// The resumable state of a run (state.pt): every network, the method's optimisers and
+// per-sample state, the loop position, the partial epoch's sums and the observers' state.
+// Written atomically (a unique temporary name, then rename); refused on resume when the
+// configuration differs in anything that changes the numbers.
+#include <filesystem>
+
+#include <nlohmann/json.hpp>
+
+#include "train/config.h"
+#include "train/methods/method.h"
+
+namespace ne::train {
+
+// Sums over the steps of the epoch in progress.
+struct EpochSums {
+  double loss = 0;
+  std::int64_t samples = 0, correct = 0, steps = 0;
+  double seconds = 0;
+  void add(const StepStats& s);
+  nlohmann::json to_json() const;
+  static EpochSums from_json(const nlohmann::json& j);
+};
+
+struct LoopState {
+  int epoch = 0;                // epoch in progress (or next to start)
+  std::int64_t next_batch = 0;  // first batch of `epoch` still to run
+  EpochSums sums;
+  nlohmann::json observers = nlohmann::json::object();  // observer name -> its state
+};
+
+// The configuration without the keys that do not change the numbers (paths, threads, logging).
+nlohmann::json resumable_config(const TrainConfig& c);
+
+void save_state(const std::filesystem::path& run_dir, Method& m, const LoopState& st, const TrainConfig& cfg);
+LoopState load_state(const std::filesystem::path& run_dir, Method& m, const TrainConfig& cfg);
+
+}  // namespace ne::train

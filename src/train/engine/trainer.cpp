@@ -1,0 +1,250 @@
+#include <torch/torch.h>
+
+#include "train/engine/trainer.h"
+
+#include <chrono>
+#include <csignal>
+
+#include "common/error.h"
+#include "common/fs.h"
+#include "common/json_util.h"
+#include "common/log.h"
+#include "common/rng.h"
+#include "common/seed_streams.h"
+#include "common/signal.h"
+#include "train/engine/device.h"
+#include "train/engine/evaluator.h"
+#include "train/engine/loaders.h"
+#include "train/engine/lr_schedule.h"
+#include "train/engine/observers.h"
+#include "train/engine/train_state.h"
+#include "train/engine/val_split.h"
+#include "train/methods/factory.h"
+
+namespace ne::train {
+
+// Everything one run holds between on_start and on_finish.
+struct Trainer::Run {
+  torch::Device device = torch::kCPU;
+  std::unique_ptr<data::Dataset> ds;
+  std::filesystem::path dir;
+  ValSplit vs;
+  std::vector<std::int64_t> labels, train_idx;
+  std::unique_ptr<Method> method;
+  std::unique_ptr<data::Loader> train_loader, val_loader, test_loader;
+  std::unique_ptr<TrainContext> ctx;
+  std::vector<std::shared_ptr<TrainObserver>> observers;
+  LoopState st;
+  std::int64_t steps_this_process = 0;
+  template <class F>
+  void notify(F&& f) {
+    for (auto& o : observers) f(*o);
+  }
+};
+
+Trainer::Trainer(const TrainConfig& cfg, const RunOptions& ro, TrainSetup setup)
+    : cfg_(cfg), ro_(ro), setup_(std::move(setup)) {}
+
+Trainer::~Trainer() = default;
+
+void Trainer::add_observer(std::shared_ptr<TrainObserver> o) { extra_.push_back(std::move(o)); }
+
+namespace {
+
+void warn_unused_steps(const TrainConfig& cfg) {
+  if (cfg.schedule.kind != ScheduleKind::step) return;
+  for (int step : cfg.schedule.steps)
+    if (step >= cfg.epochs)
+      NE_LOG_WARN("[train] {}: schedule step {} never fires within {} epochs (the learning rate does not decay there)",
+                  cfg.name, step, cfg.epochs);
+}
+
+// The training positions: the validation hold-out removed, restricted to `subset`, repeated.
+std::vector<std::int64_t> training_positions(const ValSplit& vs, const std::vector<std::int64_t>& subset,
+                                             std::int64_t split_size) {
+  if (subset.empty()) return vs.train;
+  std::vector<char> in(split_size, 0);
+  for (auto i : subset) in.at(i) = 1;
+  std::vector<std::int64_t> out;
+  for (auto i : vs.train)
+    if (in[i]) out.push_back(i);
+  return out;
+}
+
+}  // namespace
+
+void Trainer::prepare(Run& r) {
+  const auto& cfg = cfg_;
+  cfg.validate();
+  if (cfg.threads > 0) torch::set_num_threads(cfg.threads);  // the config's "threads" (0: the CLI's choice)
+  warn_unused_steps(cfg);
+  r.device = parse_device(cfg.device);
+  r.ds = std::make_unique<data::Dataset>(cfg.dataset);
+  const auto& meta = r.ds->meta();
+  const auto& train_split = r.ds->split("train");
+  r.labels = !setup_.train_labels.empty() ? setup_.train_labels : training_labels(*r.ds, cfg.labels);
+  r.dir = std::filesystem::path(cfg.out) / cfg.name;
+  if (!ro_.resume && !ro_.overwrite && std::filesystem::exists(r.dir / "state.pt"))
+    throw ConfigError(fmt::format("run directory {} already holds a run: use --resume to continue it or --overwrite "
+                                  "to start over",
+                                  r.dir.string()));
+  fs::ensure_dir(r.dir);
+  json::write_file(r.dir / "config.json", cfg.to_json());
+
+  const auto modalities = setup_.modalities.empty() ? std::vector<data::Modality>{data::parse_modality(cfg.modality)}
+                                                    : setup_.modalities;
+  r.vs = make_val_split(r.labels, meta.num_classes, cfg.val_fraction, cfg.seed);
+  r.train_idx = training_positions(r.vs, setup_.subset, train_split.size());
+  NE_CHECK(static_cast<int>(r.train_idx.size()) >= cfg.batch_size, ConfigError,
+           "only {} training samples for batch size {}", r.train_idx.size(), cfg.batch_size);
+
+  r.method = (setup_.factory ? setup_.factory : MethodFactory(make_method))(cfg, *r.ds, r.device);
+  auto topt = loader_options(cfg, true, modalities);
+  topt.subset = repeated(r.train_idx, cfg.data.repeat);
+  r.method->adjust_train_loader(topt);
+  r.train_loader = std::make_unique<data::Loader>(train_split, meta.layout, topt, r.labels);
+  if (!r.vs.val.empty()) {
+    auto vopt = loader_options(cfg, false, modalities);
+    vopt.subset = r.vs.val;
+    r.val_loader = std::make_unique<data::Loader>(train_split, meta.layout, vopt, r.labels);
+  }
+  r.test_loader = std::make_unique<data::Loader>(r.ds->split("test"), meta.layout, loader_options(cfg, false, modalities));
+  r.ctx.reset(new TrainContext{cfg, r.dir, *r.ds, train_split, *r.method, r.val_loader.get(), *r.test_loader,
+                               meta.num_classes, r.train_loader->batches_per_epoch()});
+
+  if (setup_.default_outputs) r.observers = default_observers();
+  r.observers.insert(r.observers.end(), extra_.begin(), extra_.end());
+  if (ro_.resume && std::filesystem::exists(r.dir / "state.pt")) {
+    r.st = load_state(r.dir, *r.method, cfg);
+    r.notify([&](TrainObserver& o) {
+      if (!o.name().empty() && r.st.observers.contains(o.name())) o.load(r.st.observers.at(o.name()));
+    });
+    NE_LOG_INFO("[train] resuming {} at epoch {} batch {}", r.dir.string(), r.st.epoch + 1, r.st.next_batch);
+  }
+  NE_LOG_INFO("[train] {}: method {} backbone {} modality {}, {} train / {} val / {} test samples, {} batches/epoch, "
+              "{} epochs, device {}, {} threads",
+              cfg.name, r.method->name(), cfg.model.backbone, cfg.modality, r.train_idx.size(), r.vs.val.size(),
+              r.ds->split("test").size(), r.ctx->batches_per_epoch, cfg.epochs, cfg.device, torch::get_num_threads());
+  r.notify([&](TrainObserver& o) { o.on_start(*r.ctx, r.st.epoch); });
+}
+
+TrainOutcome Trainer::run() {
+  const auto& cfg = cfg_;
+  Run r;
+  prepare(r);
+  TrainOutcome outcome;
+  outcome.run_dir = r.dir;
+  install_interrupt_handler();
+  for (; r.st.epoch < cfg.epochs; ++r.st.epoch) {
+    const int e = r.st.epoch;
+    if (!train_epoch(r, e)) {
+      outcome.interrupted = true;
+      return outcome;
+    }
+    auto report = evaluate_epoch(r, e);
+    r.notify([&](TrainObserver& o) { o.on_epoch_end(*r.ctx, report); });
+    r.st.epoch = e + 1;
+    r.st.next_batch = 0;
+    r.st.sums = EpochSums{};
+    checkpoint(r);
+    r.st.epoch = e;  // the for-increment moves to e + 1
+    if (interrupted()) {
+      outcome.interrupted = true;
+      return outcome;
+    }
+  }
+  r.method->set_train(false);
+  nlohmann::json result = {{"name", cfg.name}, {"method", r.method->name()}, {"modality", cfg.modality},
+                           {"backbone", cfg.model.backbone}, {"epochs", cfg.epochs}};
+  r.notify([&](TrainObserver& o) { o.on_finish(*r.ctx, result); });
+  json::write_file(r.dir / "result.json", result);
+  outcome.result = result;
+  return outcome;
+}
+
+bool Trainer::train_epoch(Run& r, int e) {
+  const auto& cfg = cfg_;
+  const auto lr = lr_at(cfg.optim, cfg.schedule, cfg.epochs, e);
+  const auto nb = r.ctx->batches_per_epoch;
+  r.method->begin_epoch(e, lr.lr, lr.beta1);
+  if (r.st.next_batch == 0) r.method->reset_epoch_stats();
+  r.method->set_train(true);
+  r.train_loader->start_epoch(e, r.st.next_batch);
+  r.notify([&](TrainObserver& o) { o.on_epoch_start(*r.ctx, e); });
+  const auto t0 = std::chrono::steady_clock::now();
+  const double secs_before = r.st.sums.seconds;
+  auto elapsed = [&] { return secs_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
+  while (auto b = r.train_loader->next()) {
+    if (per_iteration(cfg.schedule)) r.method->set_lr(lr_at(cfg.optim, cfg.schedule, cfg.epochs, e, double(b->batch_index) / nb).lr);
+    // dropout and any sampling inside a step: a function of (seed, epoch, batch), so resume is exact
+    torch::manual_seed(derive_seed(cfg.seed, (static_cast<std::uint64_t>(e) << 32) + b->batch_index));
+    auto s = r.method->train_step(*b, e);
+    NE_CHECK(std::isfinite(s.loss), Error, "epoch {} step {}: the loss is not finite ({}); lower the learning rate",
+             e + 1, b->batch_index, s.loss);
+    r.st.sums.add(s);
+    r.st.next_batch = b->batch_index + 1;
+    if (ro_.abort_after_steps > 0 && ++r.steps_this_process >= ro_.abort_after_steps) std::raise(SIGKILL);
+    const auto& sm = r.st.sums;
+    const StepReport sr{e, sm.steps, sm.samples, sm.loss / sm.samples, double(sm.correct) / sm.samples};
+    r.notify([&](TrainObserver& o) { o.on_step(*r.ctx, sr); });
+    const bool periodic = cfg.checkpoint_every_steps > 0 && r.st.next_batch % cfg.checkpoint_every_steps == 0 &&
+                          r.st.next_batch < nb;
+    if (periodic || interrupted()) {
+      r.st.sums.seconds = elapsed();
+      checkpoint(r);
+      if (interrupted()) {
+        NE_LOG_INFO("[train] interrupted at epoch {} batch {}: checkpoint written to {}; continue with --resume", e + 1,
+                    r.st.next_batch, (r.dir / "state.pt").string());
+        return false;
+      }
+    }
+  }
+  r.st.sums.seconds = elapsed();
+  return true;
+}
+
+EpochReport Trainer::evaluate_epoch(Run& r, int e) {
+  const auto& cfg = cfg_;
+  const auto& sm = r.st.sums;
+  const auto lr = lr_at(cfg.optim, cfg.schedule, cfg.epochs, e);
+  r.method->set_train(false);
+  EpochReport rep;
+  rep.epoch = e;
+  rep.line = {{"epoch", e}, {"lr", lr.lr}, {"train_loss", sm.loss / std::max<std::int64_t>(1, sm.samples)},
+              {"train_acc", double(sm.correct) / std::max<std::int64_t>(1, sm.samples)},
+              {"samples_per_s", sm.samples / std::max(1e-9, sm.seconds)}, {"epoch_s", sm.seconds}};
+  const auto info = r.method->epoch_info(e);
+  for (auto it = info.begin(); it != info.end(); ++it) rep.line[it.key()] = it.value();
+  // validation per network against the noisy labels (what a user has); true-label accuracy as a diagnostic
+  const int nets = r.method->num_nets();
+  std::vector<double> val_true(nets, 0.0);
+  rep.val_acc.assign(nets, 0.0);
+  const auto& truth = r.ctx->train_split.labels();
+  for (int k = 0; k < nets; ++k) {
+    auto predict = [&](const data::Batch& b) { return r.method->predict(b, k); };
+    if (r.val_loader) {
+      auto v = evaluate(*r.val_loader, predict, r.ctx->num_classes, false);
+      rep.val_acc[k] = v.top1;
+      std::vector<std::int64_t> t;
+      auto idx = v.index.accessor<std::int64_t, 1>();
+      for (std::int64_t i = 0; i < v.index.size(0); ++i) t.push_back(truth[idx[i]]);
+      val_true[k] = score_tensor_metrics(v.scores, torch::tensor(t, torch::kLong), r.ctx->num_classes).top1;
+    }
+    if (cfg.report_test_best) rep.test_acc.push_back(evaluate(*r.test_loader, predict, r.ctx->num_classes, true).top1);
+  }
+  rep.line["val_acc"] = rep.val_acc;
+  rep.line["val_acc_true_labels"] = val_true;
+  if (cfg.report_test_best) rep.line["test_acc"] = rep.test_acc;
+  return rep;
+}
+
+void Trainer::checkpoint(Run& r) {
+  r.notify([&](TrainObserver& o) {
+    if (!o.name().empty()) r.st.observers[o.name()] = o.save();
+  });
+  save_state(r.dir, *r.method, r.st, cfg_);
+}
+
+TrainOutcome run_training(const TrainConfig& cfg, const RunOptions& ro) { return Trainer(cfg, ro).run(); }
+
+}  // namespace ne::train

@@ -1,0 +1,82 @@
+#pragma once
+// The Trainer: the one epoch loop of every training method (ce, coteach, sop, the CM-MoE
+// fine-tuner, NPC's generative model). It names no method: a Method (methods/method.h) owns its
+// networks and optimisers and answers the hooks the loop calls; TrainObservers (observer.h) turn
+// steps and epochs into outputs. The Trainer owns data, schedule, per-epoch validation, the
+// resumable train state (train_state.h) and interruption.
+//
+// Run directory <out>/<name>/ (written by the default observers, observers.h):
+//   config.json      the fully resolved configuration
+//   metrics.jsonl    one JSON object per epoch
+//   log.txt          human-readable epoch lines
+//   state.pt         the resume checkpoint (networks, optimizers, epoch, step, observers' state)
+//   net{k}_best.pt   network k at its best validation epoch (noiseerasar classifier checkpoint)
+//   net{k}_last.pt   network k after the last epoch
+//   expert.pt        the chosen network (expert_checkpoint: best-val | last)
+//   test_scores.npy  expert's test logits (N x K, rows in test-split order), + confusion.csv
+//   val_scores.npy   expert's validation logits (rows in val_index.npy order)
+//   result.json      last / best-val (and test-best when asked) accuracies
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "data/dataset.h"
+#include "train/config.h"
+#include "train/engine/observer.h"
+#include "train/methods/method.h"
+
+namespace ne::train {
+
+struct RunOptions {
+  bool resume = false;     // continue from state.pt
+  bool overwrite = false;  // start over in an existing run directory
+  std::int64_t abort_after_steps = 0;  // testing crash recovery: SIGKILL itself after this many steps
+};
+
+using MethodFactory = std::function<std::unique_ptr<Method>(const TrainConfig&, const data::Dataset&, torch::Device)>;
+
+// What to train beyond the config: the method (default: by the config's method name), the
+// modalities each batch carries (default: the config's), a training subset (e.g. MoE's clean
+// set) and the labels the method learns from (default: the config's label file, else the truth).
+struct TrainSetup {
+  MethodFactory factory;
+  std::vector<data::Modality> modalities;
+  std::vector<std::int64_t> subset;
+  std::vector<std::int64_t> train_labels;
+  bool default_outputs = true;  // the observers of observers.h (metrics, log, checkpoints, expert)
+};
+
+struct TrainOutcome {
+  std::filesystem::path run_dir;
+  nlohmann::json result;  // contents of result.json
+  bool interrupted = false;
+};
+
+class Trainer {
+ public:
+  Trainer(const TrainConfig& cfg, const RunOptions& ro, TrainSetup setup = {});
+  ~Trainer();
+  // Observers run after the default ones, in the order added.
+  void add_observer(std::shared_ptr<TrainObserver> o);
+  TrainOutcome run();
+
+ private:
+  struct Run;
+  void prepare(Run& r);                 // dataset, split, method, loaders, observers, resume
+  bool train_epoch(Run& r, int epoch);  // false when interrupted (a checkpoint was written)
+  EpochReport evaluate_epoch(Run& r, int epoch);
+  void checkpoint(Run& r);
+
+  TrainConfig cfg_;
+  RunOptions ro_;
+  TrainSetup setup_;
+  std::vector<std::shared_ptr<TrainObserver>> extra_;
+};
+
+// Trains cfg's method on cfg's modality with the default outputs.
+TrainOutcome run_training(const TrainConfig& cfg, const RunOptions& ro);
+
+}  // namespace ne::train

@@ -1,0 +1,86 @@
+#include <torch/torch.h>
+
+#include "train/methods/coteach.h"
+
+#include "common/error.h"
+#include "train/engine/lr_schedule.h"
+
+namespace ne::train {
+
+torch::Tensor small_loss_indices(const torch::Tensor& losses, double forget_rate) {
+  const auto B = losses.size(0);
+  const auto keep = static_cast<std::int64_t>((1.0 - forget_rate) * static_cast<double>(B));
+  auto order = std::get<1>(losses.detach().sort(/*stable=*/true, /*dim=*/0, /*descending=*/false));
+  return order.narrow(0, 0, std::max<std::int64_t>(keep, 1));
+}
+
+CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2, double forget_rate) {
+  CoTeachLosses r;
+  r.keep1 = small_loss_indices(ce1, forget_rate);
+  r.keep2 = small_loss_indices(ce2, forget_rate);
+  r.loss1 = ce1.index_select(0, r.keep2).mean();
+  r.loss2 = ce2.index_select(0, r.keep1).mean();
+  return r;
+}
+
+CoTeachMethod::CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, double tau, torch::Device d)
+    : ClassifierMethod(spec, cfg, 2, d), tau_(tau), num_gradual_(cfg.method.num_gradual), exponent_(cfg.method.exponent),
+      warmup_(cfg.method.warmup_epochs) {}
+
+double CoTeachMethod::forget_rate(int epoch) const { return forget_rate_at(tau_, num_gradual_, exponent_, epoch, warmup_); }
+
+StepStats CoTeachMethod::train_step(const data::Batch& b, int epoch) {
+  auto x = b.x.at(0).to(device_);
+  auto y = b.y.to(device_);
+  auto clean = b.y.eq(b.y_true).to(device_);
+  auto l1 = nets_[0]->forward(x), l2 = nets_[1]->forward(x);
+  auto ce1 = per_sample_ce(l1, y), ce2 = per_sample_ce(l2, y);
+  auto [loss1, loss2, keep1, keep2] = coteach_losses(ce1, ce2, forget_rate(epoch));
+  opts_[0]->zero_grad();
+  opts_[1]->zero_grad();
+  (loss1 + loss2).backward();
+  opts_[0]->step();
+  opts_[1]->step();
+  StepStats s;
+  s.samples = y.size(0);
+  s.loss = loss1.item<double>() * s.samples;
+  s.correct = l1.argmax(1).eq(y).sum().item<std::int64_t>();
+  auto acc = stats_.accessor<std::int64_t, 1>();
+  acc[0] += s.samples;
+  acc[1] += keep1.size(0);
+  acc[2] += keep2.size(0);
+  acc[3] += clean.index_select(0, keep1).sum().item<std::int64_t>();
+  acc[4] += clean.index_select(0, keep2).sum().item<std::int64_t>();
+  return s;
+}
+
+void CoTeachMethod::reset_epoch_stats() { stats_.zero_(); }
+
+void CoTeachMethod::save(torch::serialize::OutputArchive& ar) {
+  ClassifierMethod::save(ar);
+  ar.write("coteach_epoch_stats", stats_, /*is_buffer=*/true);
+}
+
+void CoTeachMethod::load(torch::serialize::InputArchive& ar) {
+  ClassifierMethod::load(ar);
+  torch::Tensor t;
+  try {
+    ar.read("coteach_epoch_stats", t, /*is_buffer=*/true);
+  } catch (const c10::Error&) {
+    throw CheckpointError("coteach: the resume state has no 'coteach_epoch_stats' (not written by coteach?)");
+  }
+  NE_CHECK(t.numel() == stats_.numel(), CheckpointError, "coteach: 'coteach_epoch_stats' has {} entries, expected {}",
+           t.numel(), stats_.numel());
+  stats_ = t.to(torch::kLong).clone();
+}
+
+nlohmann::json CoTeachMethod::epoch_info(int epoch) const {
+  auto a = stats_.accessor<std::int64_t, 1>();
+  const double seen = static_cast<double>(std::max<std::int64_t>(1, a[0]));
+  return {{"forget_rate", forget_rate(epoch)},
+          {"tau", tau_},
+          {"kept_fraction", {a[1] / seen, a[2] / seen}},
+          {"kept_precision", {double(a[3]) / std::max<std::int64_t>(1, a[1]), double(a[4]) / std::max<std::int64_t>(1, a[2])}}};
+}
+
+}  // namespace ne::train

@@ -1,0 +1,46 @@
+#pragma once
+// coteach: two networks exchange their small-loss samples (Han et al. 2018; the official
+// bhanML/Co-teaching and NoiseEraSAR `final/cross/COTEACHING.py`, algorithms.md §6.1-6.2).
+// Per batch each network keeps its int((1 - R(T)) * B) smallest-loss samples and each is updated
+// on its PEER's pick (plain mean CE); R(T) ramps from 0 to tau^c over num_gradual epochs, after
+// an optional warm-up of warmup_epochs on every sample.
+#include <torch/torch.h>
+
+#include "train/methods/classifier.h"
+
+namespace ne::train {
+
+// Small-loss selection of one mini-batch: indices of the floor((1 - forget) * B) smallest losses
+// (int() as in the reference, at least 1), ascending by loss.
+torch::Tensor small_loss_indices(const torch::Tensor& losses, double forget_rate);
+
+// One co-teaching exchange: each network keeps its small-loss samples, and each network's loss is
+// the plain mean CE over the samples its PEER kept.
+struct CoTeachLosses {
+  torch::Tensor loss1, loss2, keep1, keep2;
+};
+CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2, double forget_rate);
+
+class CoTeachMethod : public ClassifierMethod {
+ public:
+  CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, double tau, torch::Device d);
+  std::string name() const override { return "coteach"; }
+  StepStats train_step(const data::Batch& b, int epoch) override;
+  void reset_epoch_stats() override;
+  void save(torch::serialize::OutputArchive& ar) override;
+  void load(torch::serialize::InputArchive& ar) override;
+  // forget_rate, tau, and per network the kept fraction and the kept samples' precision against
+  // the true labels (a diagnostic: the selection itself never sees them)
+  nlohmann::json epoch_info(int epoch) const override;
+
+ private:
+  double forget_rate(int epoch) const;
+  double tau_;
+  int num_gradual_;
+  double exponent_;
+  int warmup_;
+  // this epoch: samples seen, and per network samples kept and how many of them are clean
+  torch::Tensor stats_ = torch::zeros({5}, torch::kLong);  // seen, kept1, kept2, clean1, clean2
+};
+
+}  // namespace ne::train

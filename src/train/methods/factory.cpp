@@ -1,0 +1,52 @@
+#include <torch/torch.h>
+
+#include "train/methods/factory.h"
+
+#include "common/error.h"
+#include "common/log.h"
+#include "train/engine/loaders.h"
+#include "train/methods/ce.h"
+#include "train/methods/coteach.h"
+#include "train/methods/sop.h"
+
+namespace ne::train {
+
+models::ModelSpec model_spec(const TrainConfig& cfg, const data::DatasetMeta& meta, int in_channels) {
+  models::ModelSpec s;
+  s.backbone = cfg.model.backbone;
+  s.in_channels = in_channels;
+  s.num_classes = meta.num_classes;
+  s.persons = meta.persons;
+  s.base_channels = cfg.model.base_channels;
+  s.dropout = cfg.model.dropout;
+  s.layout = meta.layout;
+  s.hdgcn_com = cfg.model.hdgcn_com;
+  s.validate();
+  return s;
+}
+
+std::unique_ptr<Method> make_method(const TrainConfig& cfg, const data::Dataset& ds, torch::Device device) {
+  auto spec = model_spec(cfg, ds.meta(), ds.meta().channels);
+  switch (cfg.method.name) {
+    case MethodKind::ce:
+      return std::make_unique<CeMethod>(spec, cfg, device);
+    case MethodKind::coteach: {
+      const bool given = cfg.method.forget_rate >= 0;
+      const double tau = given ? cfg.method.forget_rate : label_noise_ratio(ds, cfg.labels);
+      NE_LOG_INFO("[coteach] forget rate tau = {:.3f}{}", tau, given ? "" : " (the label file's noise ratio)");
+      return std::make_unique<CoTeachMethod>(spec, cfg, tau, device);
+    }
+    case MethodKind::sop: {
+      SopOptions o;
+      o.num_samples = ds.split("train").size();
+      o.lr_u = cfg.method.lr_u;
+      o.lr_v = cfg.method.lr_v;
+      o.balance = cfg.method.sop_balance;
+      o.consistency = cfg.method.sop_consistency;
+      return std::make_unique<SopMethod>(spec, cfg, o, device);
+    }
+  }
+  throw ConfigError("unknown method");
+}
+
+}  // namespace ne::train

@@ -1,0 +1,65 @@
+#pragma once
+// A training method is a strategy of the Trainer (engine/trainer.h): it owns its networks and
+// optimisers and answers the hooks the loop calls; the loop owns data, schedule, evaluation,
+// checkpoints and outputs, and names no method.
+#include <torch/torch.h>
+
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "data/loader.h"
+#include "models/classifier.h"
+
+namespace ne::train {
+
+// What one optimisation step reports (summed over the batch; the loop averages). Anything
+// method-specific (co-teaching's kept samples, SOP's u and v) the method keeps itself and
+// reports through epoch_info().
+struct StepStats {
+  double loss = 0.0;
+  std::int64_t samples = 0;
+  std::int64_t correct = 0;  // argmax == training (noisy) label, first network
+};
+
+class Method {
+ public:
+  virtual ~Method() = default;
+  virtual std::string name() const = 0;
+  // Networks that the loop evaluates (co-teaching: 2) and checkpoints.
+  virtual int num_nets() const = 0;
+  virtual torch::nn::Module& net_module(int k) = 0;
+  // Logits (or log-probabilities) of network k for an un-augmented batch, in eval mode.
+  virtual torch::Tensor predict(const data::Batch& b, int k) = 0;
+  // What the method needs from the training loader (e.g. SOP+'s second view, NPC's last batch).
+  virtual void adjust_train_loader(data::LoaderOptions&) const {}
+  // Once per epoch before its first step (learning rate, Adam beta1, epoch-level state).
+  virtual void begin_epoch(int epoch, double lr, double beta1) = 0;
+  // When an epoch starts from its first batch (not when a run resumes inside it): clear the
+  // statistics epoch_info() reports.
+  virtual void reset_epoch_stats() {}
+  // For per-iteration schedules.
+  virtual void set_lr(double lr) = 0;
+  virtual StepStats train_step(const data::Batch& b, int epoch) = 0;
+  virtual void set_train(bool train) = 0;
+  // Optimizer states, per-sample state and the epoch's statistics, for exact resume.
+  virtual void save(torch::serialize::OutputArchive& ar) = 0;
+  virtual void load(torch::serialize::InputArchive& ar) = 0;
+  // Extra per-epoch metrics (e.g. co-teaching's forget rate and kept-set precision).
+  virtual nlohmann::json epoch_info(int /*epoch*/) const { return nlohmann::json::object(); }
+  // Writes network k as a deployable checkpoint / restores it in place from one.
+  virtual void export_net(int k, const std::filesystem::path& path) = 0;
+  virtual void restore_net(int k, const std::filesystem::path& path) = 0;
+};
+
+// Per-sample cross-entropy (no reduction).
+torch::Tensor per_sample_ce(const torch::Tensor& logits, const torch::Tensor& y);
+
+// torch::optim factories shared by the methods.
+std::unique_ptr<torch::optim::Optimizer> make_optimizer(const std::vector<torch::Tensor>& params, const struct OptimConfig& o);
+void set_optimizer_lr(torch::optim::Optimizer& opt, double lr, double beta1);
+
+}  // namespace ne::train

@@ -1,0 +1,47 @@
+#include <torch/torch.h>
+
+#include "train/pipeline/stage_runner.h"
+
+#include <chrono>
+
+#include "common/error.h"
+#include "common/json_util.h"
+#include "common/log.h"
+
+namespace ne::train {
+
+nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOutcome(const RunOptions&)>& run) {
+  const auto id_path = s.dir / s.identity_file;
+  const bool same = std::filesystem::exists(id_path) && json::read_file(id_path) == s.identity;
+  bool done = !fresh && same;
+  for (const auto& o : s.outputs) done = done && std::filesystem::exists(s.dir / o);
+  if (done)
+    for (const auto& in : s.inputs)
+      done = done && std::filesystem::last_write_time(s.dir / "result.json") >= std::filesystem::last_write_time(in);
+  if (done) {
+    NE_LOG_INFO("[run] stage {}: done already, skipped ({}/result.json)", s.name, s.dir.string());
+    return json::read_file(s.dir / "result.json");
+  }
+  RunOptions ro;
+  ro.resume = !fresh && same && std::filesystem::exists(s.dir / "state.pt");
+  ro.overwrite = !ro.resume;
+  NE_LOG_INFO("[run] stage {}: {}", s.name, ro.resume ? "resuming" : "starting");
+  const auto t0 = std::chrono::steady_clock::now();
+  auto out = run(ro);
+  NE_CHECK(!out.interrupted, Error, "interrupted during stage {}: rerun the same command to continue", s.name);
+  // this sitting's wall time of the stage (a resumed stage: the time since the resume)
+  out.result["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  json::write_file(s.dir / "result.json", out.result);
+  return out.result;
+}
+
+nlohmann::json run_train_stage(const TrainConfig& cfg, bool fresh,
+                               const std::function<TrainOutcome(const RunOptions&)>& run) {
+  Stage s;
+  s.name = cfg.name;
+  s.dir = std::filesystem::path(cfg.out) / cfg.name;
+  s.identity = cfg.to_json();
+  return run_stage(s, fresh, run);
+}
+
+}  // namespace ne::train

@@ -1,0 +1,34 @@
+#pragma once
+// One pipeline stage, run or skipped or resumed by the same rules everywhere (`run` and its
+// baselines): a stage is done when its directory holds the same identity (the resolved config it
+// was made with), every one of its outputs, and no input newer than its result; it resumes when
+// it holds the same identity and a state.pt; otherwise it starts over. Its wall time for this
+// sitting is recorded in result.json as "wall_s".
+#include <filesystem>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "train/config.h"
+#include "train/engine/trainer.h"
+
+namespace ne::train {
+
+struct Stage {
+  std::string name;
+  std::filesystem::path dir;
+  nlohmann::json identity;             // what makes two runs of the stage the same
+  std::string identity_file = "config.json";
+  std::vector<std::string> outputs = {"result.json", "expert.pt"};
+  std::vector<std::filesystem::path> inputs;  // e.g. the checkpoint NPC calibrates
+};
+
+// Returns result.json's content (read back when skipped).
+nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOutcome(const RunOptions&)>& run);
+// A training stage of `cfg` (identity: its config.json).
+nlohmann::json run_train_stage(const TrainConfig& cfg, bool fresh,
+                               const std::function<TrainOutcome(const RunOptions&)>& run);
+
+}  // namespace ne::train
