@@ -347,36 +347,33 @@ void write_torch_state_dict(const std::filesystem::path& path, const StateDict& 
   p.op('u');
   p.op('.');
 
-  auto tmp = path;
-  tmp += ".tmp-zip";
-  std::error_code ec;
-  std::filesystem::remove(tmp, ec);
-  int err = 0;
-  zip_t* z = zip_open(tmp.c_str(), ZIP_CREATE | ZIP_EXCL, &err);
-  NE_CHECK(z != nullptr, CheckpointError, "{}: cannot create zip (libzip error {})", what, err);
-  auto add = [&](const std::string& name, const void* data, size_t n) {
-    zip_source_t* src = zip_source_buffer(z, data, n, 0);
-    zip_int64_t idx = src ? zip_file_add(z, name.c_str(), src, ZIP_FL_OVERWRITE) : -1;
-    if (idx < 0) {
-      if (src) zip_source_free(src);
+  // written under a unique temporary name, fsynced and renamed into place (fs::write_atomic_with)
+  fs::write_atomic_with(path, [&](const std::filesystem::path& tmp) {
+    int err = 0;
+    zip_t* z = zip_open(tmp.c_str(), ZIP_CREATE | ZIP_EXCL, &err);
+    NE_CHECK(z != nullptr, CheckpointError, "{}: cannot create zip (libzip error {})", what, err);
+    auto add = [&](const std::string& name, const void* data, size_t n) {
+      zip_source_t* src = zip_source_buffer(z, data, n, 0);
+      zip_int64_t idx = src ? zip_file_add(z, name.c_str(), src, ZIP_FL_OVERWRITE) : -1;
+      if (idx < 0) {
+        if (src) zip_source_free(src);
+        zip_discard(z);
+        throw CheckpointError(fmt::format("{}: cannot add '{}' to the zip", what, name));
+      }
+      zip_set_file_compression(z, idx, ZIP_CM_STORE, 0);
+    };
+    static const std::string version = "3\n", byteorder = "little";
+    add("archive/data.pkl", p.out.data(), p.out.size());
+    add("archive/byteorder", byteorder.data(), byteorder.size());
+    for (size_t i = 0; i < storages.size(); ++i)
+      add("archive/data/" + std::to_string(i), storages[i].data_ptr(), storages[i].numel() * storages[i].element_size());
+    add("archive/version", version.data(), version.size());
+    if (zip_close(z) != 0) {
+      std::string msg = zip_strerror(z);
       zip_discard(z);
-      throw CheckpointError(fmt::format("{}: cannot add '{}' to the zip", what, name));
+      throw CheckpointError(fmt::format("{}: cannot write zip: {}", what, msg));
     }
-    zip_set_file_compression(z, idx, ZIP_CM_STORE, 0);
-  };
-  static const std::string version = "3\n", byteorder = "little";
-  add("archive/data.pkl", p.out.data(), p.out.size());
-  add("archive/byteorder", byteorder.data(), byteorder.size());
-  for (size_t i = 0; i < storages.size(); ++i)
-    add("archive/data/" + std::to_string(i), storages[i].data_ptr(), storages[i].numel() * storages[i].element_size());
-  add("archive/version", version.data(), version.size());
-  if (zip_close(z) != 0) {
-    std::string msg = zip_strerror(z);
-    zip_discard(z);
-    std::filesystem::remove(tmp, ec);
-    throw CheckpointError(fmt::format("{}: cannot write zip: {}", what, msg));
-  }
-  std::filesystem::rename(tmp, path);
+  });
 }
 
 }  // namespace ne::models
