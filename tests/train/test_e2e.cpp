@@ -5,6 +5,8 @@
 
 #include <torch/torch.h>
 
+#include <unistd.h>
+
 #include <fstream>
 #include <set>
 
@@ -76,8 +78,12 @@ TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights"
   auto again = test::run_cli("train" + common + " --name killed");
   REQUIRE(again.code == 2);  // refuses to clobber a run without --resume/--overwrite
   REQUIRE(again.output.find("--resume") != std::string::npos);
+  // the killed process left its lock behind: the resume takes it over (its pid is gone)
+  REQUIRE(std::filesystem::exists(workdir().path / "runs/killed/lock"));
   auto res = test::run_cli("train" + common + " --name killed --resume");
   INFO(res.output);
+  REQUIRE(res.output.find("taking over a stale lock") != std::string::npos);
+  REQUIRE_FALSE(std::filesystem::exists(workdir().path / "runs/killed/lock"));  // released at the end
   REQUIRE(res.code == 0);
   for (const char* f : {"net0_last.pt", "net1_last.pt", "expert.pt"})
     require_same_weights(workdir().path / "runs/straight" / f, workdir().path / "runs/killed" / f);
@@ -176,4 +182,28 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeli
   REQUIRE(again.code == 0);
   REQUIRE(again.output.find("stage moe: done already") != std::string::npos);
   REQUIRE(again.output.find("stage coteach-motion: done already") != std::string::npos);
+}
+
+TEST_CASE("a run directory in use by a live process is refused, naming the holder", "[smoke][lock]") {
+  const auto ds = tiny_dataset();
+  const auto dir = workdir().path / "runs-lock/busy";
+  std::filesystem::create_directories(dir);
+  char host[256] = {0};
+  ::gethostname(host, sizeof host - 1);
+  {
+    // this test process is alive: its pid in the lock makes the directory busy
+    std::ofstream(dir / "lock") << ::getpid() << " " << host << "\n";
+  }
+  const std::string args = "train --dataset " + ds + " --base-channels 8 --window 16 --batch-size 16 --epochs 1 --out " +
+                           (workdir().path / "runs-lock").string() + " --name busy";
+  auto r = test::run_cli(args);
+  INFO(r.output);
+  REQUIRE(r.code == 2);
+  REQUIRE(r.output.find("is in use by process " + std::to_string(::getpid())) != std::string::npos);
+  REQUIRE_FALSE(std::filesystem::exists(dir / "config.json"));  // nothing written beside the holder
+  std::filesystem::remove(dir / "lock");
+  auto ok = test::run_cli(args);
+  INFO(ok.output);
+  REQUIRE(ok.code == 0);
+  REQUIRE_FALSE(std::filesystem::exists(dir / "lock"));
 }

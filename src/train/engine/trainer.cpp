@@ -17,6 +17,7 @@
 #include "train/engine/loaders.h"
 #include "train/engine/lr_schedule.h"
 #include "train/engine/observers.h"
+#include "train/engine/run_lock.h"
 #include "train/engine/train_state.h"
 #include "train/engine/val_split.h"
 #include "train/methods/factory.h"
@@ -36,6 +37,7 @@ struct Trainer::Run {
   std::vector<std::shared_ptr<TrainObserver>> observers;
   LoopState st;
   std::int64_t steps_this_process = 0;
+  std::unique_ptr<RunLock> lock;
   template <class F>
   void notify(F&& f) {
     for (auto& o : observers) f(*o);
@@ -89,6 +91,7 @@ void Trainer::prepare(Run& r) {
                                   "to start over",
                                   r.dir.string()));
   fs::ensure_dir(r.dir);
+  r.lock = std::make_unique<RunLock>(r.dir);  // before anything in the directory is written
   json::write_file(r.dir / "config.json", cfg.to_json());
 
   const auto modalities = setup_.modalities.empty() ? std::vector<data::Modality>{data::parse_modality(cfg.modality)}
