@@ -3,7 +3,6 @@
 #include "train/pipeline/baselines_stage.h"
 #include "train/pipeline/stage_runner.h"
 
-#include <chrono>
 
 #include "common/error.h"
 #include "common/json_util.h"
