@@ -55,7 +55,7 @@ int run_bench(int argc, char** argv) {
   const int threads = rep.threads;
   if (r.count("json")) {
     for (auto& res : results) {
-      nlohmann::json j = {{"backbone", spec.backbone}, {"mode", res.mode},   {"batch", batch},
+      nlohmann::json j = {{"backbone", models::backbone_name(spec.backbone)}, {"mode", res.mode},   {"batch", batch},
                           {"frames", frames},          {"persons", spec.persons}, {"threads", threads},
                           {"device", device_name},    {"samples_per_s", res.samples_per_s},
                           {"ms_per_step", res.ms_per_step}, {"gflops_per_s", res.gflops_per_s},
@@ -69,7 +69,7 @@ int run_bench(int argc, char** argv) {
   }
   std::cout << fmt::format(
       "{} width {} | batch {} | T {} | M {} | {} threads | {} | {:.3f} GMAC/sample | malloc {} | topology {}\n",
-      spec.backbone, spec.base_channels, batch, frames, spec.persons, threads, device_name, macs / 1e9, malloc_mode,
+      models::backbone_name(spec.backbone), spec.base_channels, batch, frames, spec.persons, threads, device_name, macs / 1e9, malloc_mode,
       topo_path);
   std::cout << fmt::format("{:<6} {:>12} {:>12} {:>10} {:>12}\n", "mode", "samples/s", "ms/step", "GFLOP/s", "peak RSS MB");
   for (auto& res : results)

@@ -48,7 +48,7 @@ int run_eval(int argc, char** argv) {
     NE_CHECK(spec.num_classes == K, ConfigError, "{} has {} classes, the dataset {}", r["ckpt"].as<std::string>(),
              spec.num_classes, K);
     net->train(false);
-    data::Loader l(sp, ds.meta().layout, train::loader_options(cfg, false, {data::parse_modality(cfg.modality)}));
+    data::Loader l(sp, ds.meta().layout, train::loader_options(cfg, false, {cfg.modality}));
     res = train::evaluate(l, [&](const data::Batch& b) { return net->forward(b.x[0].to(device)); }, K, true);
   }
   std::cout << fmt::format("{} on {} ({} samples): top-1 {:.2f}%  top-5 {:.2f}%\n", r["ckpt"].as<std::string>(),

@@ -23,7 +23,7 @@ int run_export(int argc, char** argv) {
   auto [spec, model] = models::load_classifier(r["ckpt"].as<std::string>(), torch::kCPU);
   auto sd = models::classifier_state_dict(*model);
   models::write_torch_state_dict(r["out"].as<std::string>(), sd);
-  NE_LOG_INFO("[export] {} tensors ({}) -> {}", sd.size(), spec.backbone, r["out"].as<std::string>());
+  NE_LOG_INFO("[export] {} tensors ({}) -> {}", sd.size(), models::backbone_name(spec.backbone), r["out"].as<std::string>());
   return 0;
 }
 

@@ -30,7 +30,7 @@ int run_import(int argc, char** argv) {
   auto sd = models::read_torch_state_dict(from);
   models::load_classifier_state(*model, sd, from);
   models::save_classifier(r["out"].as<std::string>(), spec, *model);
-  NE_LOG_INFO("[import] {} tensors from {} -> {} ({})", sd.size(), from, r["out"].as<std::string>(), spec.backbone);
+  NE_LOG_INFO("[import] {} tensors from {} -> {} ({})", sd.size(), from, r["out"].as<std::string>(), models::backbone_name(spec.backbone));
   return 0;
 }
 

@@ -30,7 +30,7 @@ int model_info(const cxxopts::ParseResult& r) {
   NE_CHECK(frames >= 4, ConfigError, "--frames must be >= 4, got {}", frames);
   auto model = models::make_classifier(spec);
   const int64_t macs = models::macs_per_sample(*model, spec, frames);
-  std::cout << "backbone: " << spec.backbone << "\n"
+  std::cout << "backbone: " << models::backbone_name(spec.backbone) << "\n"
             << "graph: " << spec.layout.name << " (V=" << spec.layout.num_joints << "), persons: " << spec.persons
             << ", in_channels: " << spec.in_channels << ", classes: " << spec.num_classes
             << ", width: " << spec.base_channels << "\n"

@@ -35,7 +35,7 @@ int run_moe(int argc, char** argv) {
   mc.motion = r["motion"].as<std::string>();
   mc.unfreeze_experts = r.count("unfreeze-experts") > 0;
   mc.cache_experts = r.count("cache-experts") > 0;
-  mc.fuse = r["fuse"].as<std::string>();
+  mc.fuse = models::parse_moe_fuse(r["fuse"].as<std::string>());
   mc.gate_base_channels = r["gate-width"].as<int>();
   std::vector<std::int64_t> clean;
   if (r.count("clean")) clean = npy::load<std::int64_t>(r["clean"].as<std::string>());

@@ -49,7 +49,7 @@ int run_npc_cmd(int argc, char** argv) {
   if (r.count("dataset")) c.base.dataset = r["dataset"].as<std::string>();
   if (c.base.dataset.empty()) c.base.dataset = default_dataset();
   if (r.count("labels")) c.base.labels = r["labels"].as<std::string>();
-  if (r.count("modality")) c.base.modality = r["modality"].as<std::string>();
+  if (r.count("modality")) c.base.modality = data::parse_modality(r["modality"].as<std::string>());
   if (r.count("window")) c.base.data.window = r["window"].as<int>();
   if (r.count("batch-size")) c.base.batch_size = c.base.test_batch_size = r["batch-size"].as<int>();
   if (r.count("seed")) c.base.seed = r["seed"].as<std::uint64_t>();

@@ -27,7 +27,7 @@ int run_select(int argc, char** argv) {
   sc.modalities.clear();
   for (const char* m : {"joint", "bone", "motion"})
     if (r.count(m)) {
-      sc.modalities.push_back(m);
+      sc.modalities.push_back(data::parse_modality(m));
       sc.experts.push_back(r[m].as<std::string>());
     }
   NE_CHECK(!sc.experts.empty(), ConfigError, "give at least one expert (--joint, --bone, --motion)");

@@ -33,7 +33,8 @@ int run_train(int argc, char** argv) {
     cfg.labels = train::ensure_noisy_labels(ds, o);
   }
   if (!r.count("name") && cfg.name == "train")
-    cfg.name = fmt::format("{}-{}-{}{}", train::to_string(cfg.method.name), cfg.model.backbone, cfg.modality,
+    cfg.name = fmt::format("{}-{}-{}{}", train::to_string(cfg.method.name), models::backbone_name(cfg.model.backbone),
+                           data::modality_name(cfg.modality),
                            cfg.labels.empty() ? "-clean" : "-" + cfg.labels);
   if (r.count("dump-config")) {
     std::cout << cfg.to_json().dump(2) << std::endl;

@@ -19,7 +19,7 @@ inline void add_model_options(cxxopts::Options& o) {
 
 inline models::ModelSpec model_spec_from(const cxxopts::ParseResult& r) {
   models::ModelSpec s;
-  s.backbone = r["backbone"].as<std::string>();
+  s.backbone = models::parse_backbone(r["backbone"].as<std::string>());
   s.num_classes = r["classes"].as<int>();
   s.layout = layout_by_name(r["layout"].as<std::string>());
   s.persons = r["persons"].as<int>();

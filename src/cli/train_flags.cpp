@@ -25,7 +25,9 @@ void add_train_flags(cxxopts::Options& opts) {
       "lr", "base learning rate", cxxopts::value<double>())(
       "optimizer", "sgd | adam", cxxopts::value<std::string>())(
       "window", "frames per sample after crop + resize", cxxopts::value<int>())(
-      "forget-rate", "co-teaching tau (default: the label file's noise ratio)", cxxopts::value<double>())(
+      "forget-rate", "co-teaching tau: a number in [0, 1), true (the label file's noise ratio, the default) or auto "
+      "(estimated from the training losses after --warmup-epochs)", cxxopts::value<std::string>())(
+      "warmup-epochs", "co-teaching: epochs on every sample before the forget-rate ramp", cxxopts::value<int>())(
       "lr-u", "sop: learning rate of the per-sample u (plain SGD, constant)", cxxopts::value<double>())(
       "lr-v", "sop: learning rate of the per-sample v (plain SGD, constant)", cxxopts::value<double>())(
       "sop-balance", "sop: class-balance weight lambda_B (0 = plain SOP)", cxxopts::value<double>())(
@@ -75,16 +77,17 @@ train::TrainConfig train_config_from_flags(const cxxopts::ParseResult& r, train:
     for (const auto& kv : r["set"].as<std::vector<std::string>>()) apply_set(cfg, kv);
   if (r.count("dataset")) cfg.dataset = r["dataset"].as<std::string>();
   if (r.count("labels")) cfg.labels = r["labels"].as<std::string>();
-  if (r.count("modality")) cfg.modality = r["modality"].as<std::string>();
+  if (r.count("modality")) cfg.modality = data::parse_modality(r["modality"].as<std::string>());
   if (r.count("method")) cfg.method.name = train::parse_method_kind(r["method"].as<std::string>());
-  if (r.count("backbone")) cfg.model.backbone = r["backbone"].as<std::string>();
+  if (r.count("backbone")) cfg.model.backbone = models::parse_backbone(r["backbone"].as<std::string>());
   if (r.count("base-channels")) cfg.model.base_channels = r["base-channels"].as<int>();
   if (r.count("epochs")) cfg.epochs = r["epochs"].as<int>();
   if (r.count("batch-size")) cfg.batch_size = r["batch-size"].as<int>();
   if (r.count("lr")) cfg.optim.lr = r["lr"].as<double>();
   if (r.count("optimizer")) cfg.optim.name = train::parse_optimizer_kind(r["optimizer"].as<std::string>());
   if (r.count("window")) cfg.data.window = r["window"].as<int>();
-  if (r.count("forget-rate")) cfg.method.forget_rate = r["forget-rate"].as<double>();
+  if (r.count("forget-rate")) cfg.method.forget_rate = train::ForgetRate::parse(r["forget-rate"].as<std::string>());
+  if (r.count("warmup-epochs")) cfg.method.warmup_epochs = r["warmup-epochs"].as<int>();
   if (r.count("lr-u")) cfg.method.lr_u = r["lr-u"].as<double>();
   if (r.count("lr-v")) cfg.method.lr_v = r["lr-v"].as<double>();
   if (r.count("sop-balance")) cfg.method.sop_balance = r["sop-balance"].as<double>();

@@ -12,5 +12,6 @@ constexpr std::uint64_t kGateInit = 7;         // CM-MoE gate initialisation (ad
 constexpr std::uint64_t kLoader = 0xDA7A;      // the loaders' order and augmentation (data/loader.cpp)
 constexpr std::uint64_t kValSplit = 0x7A1;     // the validation hold-out
 constexpr std::uint64_t kNpcInit = 0x4E50;     // NPC's generative model ("NP")
+constexpr std::uint64_t kNoiseRate = 0x4E52;   // the noise-rate estimate's bootstrap resamples
 
 }  // namespace ne::seed_stream

@@ -6,24 +6,6 @@
 
 namespace ne::data {
 
-Modality parse_modality(const std::string& s) {
-  if (s == "joint" || s == "j") return Modality::joint;
-  if (s == "bone" || s == "b") return Modality::bone;
-  if (s == "motion" || s == "m" || s == "vel") return Modality::motion;
-  if (s == "bone_motion" || s == "bm" || s == "bone-motion") return Modality::bone_motion;
-  throw ConfigError(fmt::format("unknown modality '{}' (valid: joint, bone, motion, bone_motion)", s));
-}
-
-const char* modality_name(Modality m) {
-  switch (m) {
-    case Modality::joint: return "joint";
-    case Modality::bone: return "bone";
-    case Modality::motion: return "motion";
-    case Modality::bone_motion: return "bone_motion";
-  }
-  return "?";
-}
-
 torch::Tensor to_bone(const torch::Tensor& x, const SkeletonLayout& layout) {
   TORCH_CHECK(x.dim() == 5 && x.size(3) == layout.num_joints, "to_bone: expected (N, C, T, V=", layout.num_joints,
               ", M), got ", x.sizes());

@@ -14,8 +14,7 @@ Loader::Loader(const Split& split, const SkeletonLayout& layout, LoaderOptions o
   NE_CHECK(opts_.p_min > 0 && opts_.p_min <= opts_.p_max && opts_.p_max <= 1.0, ConfigError,
            "crop interval must satisfy 0 < p_min <= p_max <= 1");
   NE_CHECK(!opts_.modalities.empty(), ConfigError, "loader needs at least one modality");
-  NE_CHECK(opts_.feeder == "ntu" || opts_.feeder == "ucla", ConfigError, "unknown feeder '{}' (valid: ntu, ucla)", opts_.feeder);
-  NE_CHECK(opts_.feeder != "ucla" || split.array().shape()[1] == 3, ConfigError, "the ucla feeder needs 3 channels");
+  NE_CHECK(opts_.feeder != Feeder::ucla || split.array().shape()[1] == 3, ConfigError, "the ucla feeder needs 3 channels");
   if (labels_.empty()) labels_ = split_.labels();
   NE_CHECK(static_cast<std::int64_t>(labels_.size()) == split_.size(), DataError, "{} labels for {} samples in split {}",
            labels_.size(), split_.size(), split_.name());
@@ -52,7 +51,7 @@ Batch Loader::make_batch(const std::vector<std::int64_t>& idx, Rng& rng, std::in
   }
   auto view = [&](bool strong) {
     torch::Tensor joints;
-    if (opts_.feeder == "ucla") {
+    if (opts_.feeder == Feeder::ucla) {
       joints = torch::empty({B, shape[1], opts_.window, shape[3], shape[4]}, torch::kFloat);
       for (std::int64_t b = 0; b < B; ++b)
         ucla_transform(x[b].data_ptr<float>(), static_cast<int>(shape[2]), static_cast<int>(shape[3]),

@@ -33,7 +33,7 @@ struct LoaderOptions {
   std::uint64_t seed = 1;
   int prefetch = 2;              // batches built ahead
   std::vector<std::int64_t> subset;  // dataset indices to use (empty = all; may repeat)
-  std::string feeder = "ntu";    // ntu: CTR-GCN NTU feeder; ucla: CTR-GCN NW-UCLA feeder
+  Feeder feeder = Feeder::ntu;   // data/kinds.h
   // A second, strongly augmented view of every sample in Batch::x2 (SOP+'s consistency term).
   // There is no reference strong augmentation for skeletons; ours: an independent draw of the
   // training augmentation with twice the rotation range (ntu feeder; the ucla feeder's own

@@ -32,6 +32,14 @@ struct SynthOptions {
   std::uint64_t seed = 1;
 
   void validate() const;  // throws ConfigError
+  // the keys a run config's "synth" section sets (common/config_fields.h)
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("seed", s.seed), v("classes", s.classes), v("subjects", s.subjects), v("views", s.views), v("reps", s.reps),
+        v("frames", s.max_frames), v("min_length", s.min_length), v("max_length", s.max_length), v("jitter", s.jitter),
+        v("drop_prob", s.drop_prob), v("distractor_prob", s.distractor_prob), v("fidget", s.fidget),
+        v("benchmark", s.benchmark), v("persons", s.persons);
+  }
 };
 
 std::vector<std::string> synth_class_names();  // all 16, in class-id order

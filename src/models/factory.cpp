@@ -13,15 +13,7 @@
 
 namespace ne::models {
 
-const std::vector<std::string>& backbone_names() {
-  static const std::vector<std::string> names = {"ctrgcn", "stgcn", "hdgcn"};
-  return names;
-}
-
 void ModelSpec::validate() const {
-  bool known = false;
-  for (auto& n : backbone_names()) known = known || n == backbone;
-  NE_CHECK(known, ConfigError, "model: unknown backbone '{}' (known: ctrgcn, stgcn, hdgcn)", backbone);
   NE_CHECK(in_channels >= 1, ConfigError, "model: in_channels must be >= 1, got {}", in_channels);
   NE_CHECK(num_classes >= 1, ConfigError, "model: num_classes must be >= 1, got {}", num_classes);
   NE_CHECK(persons >= 1, ConfigError, "model: persons must be >= 1, got {}", persons);
@@ -44,7 +36,7 @@ ModelSpec ModelSpec::from_json(const nlohmann::json& j) {
                    what);
   ModelSpec s;
   try {
-    s.backbone = json::get_or<std::string>(j, "backbone", s.backbone, what);
+    if (j.contains("backbone")) s.backbone = parse_backbone(json::get<std::string>(j, "backbone", what));
     s.in_channels = json::get_or<int>(j, "in_channels", s.in_channels, what);
     s.num_classes = json::get_or<int>(j, "num_classes", s.num_classes, what);
     s.persons = json::get_or<int>(j, "persons", s.persons, what);
@@ -73,8 +65,8 @@ Classifier make_classifier(const ModelSpec& s) {
   o.persons = s.persons;
   o.base_channels = s.base_channels;
   o.dropout = s.dropout;
-  if (s.backbone == "ctrgcn") return std::make_shared<CtrGcnImpl>(o, s.layout);
-  if (s.backbone == "hdgcn") {
+  if (s.backbone == Backbone::ctrgcn) return std::make_shared<CtrGcnImpl>(o, s.layout);
+  if (s.backbone == Backbone::hdgcn) {
     o.separate_tcn_bias = true;
     return std::make_shared<HdGcnImpl>(o, s.layout, s.hdgcn_com);
   }

@@ -7,11 +7,12 @@
 
 #include "common/skeleton_layout.h"
 #include "models/classifier.h"
+#include "models/kinds.h"
 
 namespace ne::models {
 
 struct ModelSpec {
-  std::string backbone = "ctrgcn";  // ctrgcn | stgcn | hdgcn
+  Backbone backbone = Backbone::ctrgcn;
   int in_channels = 3;
   int num_classes = 60;
   int persons = 2;
@@ -26,7 +27,6 @@ struct ModelSpec {
   static ModelSpec from_json(const nlohmann::json& j);
 };
 
-const std::vector<std::string>& backbone_names();
 Classifier make_classifier(const ModelSpec& spec);
 // Number of trainable parameters (shared tensors counted once).
 int64_t count_parameters(const torch::nn::Module& m);

@@ -31,12 +31,6 @@ torch::Tensor GateImpl::forward(torch::Tensor x) {
   return torch::softmax(fc(drop_out(y)), 1);
 }
 
-MoeFuse parse_moe_fuse(const std::string& s) {
-  if (s == "logits") return MoeFuse::logits;
-  if (s == "probs") return MoeFuse::probs;
-  throw ConfigError(fmt::format("unknown MoE fuse mode '{}' (valid: logits, probs)", s));
-}
-
 MoEImpl::MoEImpl(Classifier joint, Classifier bone, Classifier motion, Gate g, MoeFuse f) : gate(std::move(g)), fuse(f) {
   experts[0] = register_module("expert_joint", std::move(joint));
   experts[1] = register_module("expert_bone", std::move(bone));

@@ -7,6 +7,7 @@
 
 #include "common/skeleton_layout.h"
 #include "models/classifier.h"
+#include "models/kinds.h"
 
 namespace ne::models {
 
@@ -33,8 +34,6 @@ struct GateImpl : torch::nn::Module {
 };
 TORCH_MODULE(Gate);
 
-enum class MoeFuse { logits, probs };
-MoeFuse parse_moe_fuse(const std::string& s);  // "logits" | "probs", ConfigError otherwise
 
 struct MoeOutput {
   torch::Tensor logits;   // (N, K); with fuse=probs: log of the mixture probabilities

@@ -21,6 +21,8 @@ namespace ne::noise {
 enum class NoiseType { symmetric, asymmetric, instance };
 NoiseType parse_noise_type(const std::string& s);  // throws ConfigError listing the valid names
 const char* noise_type_name(NoiseType t);
+void to_json(nlohmann::json& j, NoiseType t);
+void from_json(const nlohmann::json& j, NoiseType& t);
 
 struct NoiseOptions {
   NoiseType type = NoiseType::symmetric;
@@ -31,6 +33,12 @@ struct NoiseOptions {
   std::vector<int> partners;       // asymmetric partner(c); empty = cyclic next class
   double instance_sd = 0.1;        // instance: sd of the per-sample flip rate
   void validate(int num_classes) const;
+  // the keys a run config's "noise" section sets (common/config_fields.h)
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("type", s.type), v("ratio", s.ratio), v("seed", s.seed), v("variant", s.variant),
+        v("partner_prob", s.partner_prob), v("instance_sd", s.instance_sd);
+  }
 };
 
 struct NoiseResult {

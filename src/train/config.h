@@ -1,14 +1,17 @@
 #pragma once
 // The typed training configuration, parsed once from JSON (strict: unknown keys are errors that
 // suggest the nearest valid key) and overridden by command-line flags. Every key is declared
-// once, in the `fields` list of its struct: JSON output, the valid-key lists and merging are all
-// generated from it. Enumerations are parsed here, at the boundary; the rest of the code
+// once, in the `fields` list of its struct (common/config_fields.h): JSON output, the valid-key
+// lists and merging are all generated from it. Enumerations are parsed here, at the boundary; the rest of the code
 // compares enums. The fully resolved config is written to the run directory.
 #include <cstdint>
 #include <string>
 #include <vector>
 
 #include <nlohmann/json.hpp>
+
+#include "data/kinds.h"
+#include "models/kinds.h"
 
 namespace ne::train {
 
@@ -72,7 +75,7 @@ struct ScheduleConfig {
 };
 
 struct DataConfig {
-  std::string feeder = "ntu";  // ntu (CTR-GCN NTU feeder) | ucla (CTR-GCN NW-UCLA feeder)
+  data::Feeder feeder = data::Feeder::ntu;  // ntu (CTR-GCN NTU feeder) | ucla (CTR-GCN NW-UCLA feeder)
   int window = 64;
   double p_min = 0.5, p_max = 1.0, test_p = 0.95;
   int min_crop = 64;
@@ -89,9 +92,25 @@ struct DataConfig {
   }
 };
 
+// Co-teaching's forget rate tau (and the selector's keep = 1 - tau). JSON: a number in [0, 1);
+// -1 or "true" = the label file's recorded noise ratio (as the official code, which is told the
+// truth); "auto" = estimated from the training losses after the warm-up epochs, never from the
+// true labels (train/select/noise_rate.h).
+struct ForgetRate {
+  enum class Kind { true_ratio, given, estimate };
+  Kind kind = Kind::true_ratio;
+  double value = -1;  // kind == given
+  bool is_auto() const { return kind == Kind::estimate; }
+  bool is_given() const { return kind == Kind::given; }
+  bool operator==(const ForgetRate& o) const { return kind == o.kind && (kind != Kind::given || value == o.value); }
+  static ForgetRate parse(const std::string& s);  // a number, "true" or "auto"; ConfigError otherwise
+};
+void to_json(nlohmann::json& j, const ForgetRate& f);
+void from_json(const nlohmann::json& j, ForgetRate& f);
+
 struct MethodConfig {
   MethodKind name = MethodKind::ce;
-  double forget_rate = -1;     // co-teaching tau; < 0 = the label file's noise ratio
+  ForgetRate forget_rate;      // co-teaching tau (see ForgetRate)
   int num_gradual = 10;        // T_k
   int warmup_epochs = 0;       // co-teaching: epochs on every sample (forget rate 0) before the ramp
   double exponent = 1.0;       // c
@@ -105,7 +124,7 @@ struct MethodConfig {
 };
 
 struct ModelConfig {
-  std::string backbone = "ctrgcn";
+  models::Backbone backbone = models::Backbone::ctrgcn;
   int base_channels = 64;
   double dropout = 0.0;
   int hdgcn_com = 0;
@@ -120,7 +139,7 @@ struct TrainConfig {
   std::string name = "train";
   std::string dataset;          // dataset folder
   std::string labels;           // noisy label name (labels/<name>.npy); empty = clean labels
-  std::string modality = "joint";
+  data::Modality modality = data::Modality::joint;
   std::string out = "runs";     // runs directory; the run lives in <out>/<name>
   int epochs = 65;
   int batch_size = 64;

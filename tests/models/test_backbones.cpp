@@ -21,7 +21,7 @@ SkeletonLayout generic7() {
 }
 ModelSpec spec(const std::string& b, SkeletonLayout l, int persons, int width, int classes = 5) {
   ModelSpec s;
-  s.backbone = b;
+  s.backbone = parse_backbone(b);
   s.layout = std::move(l);
   s.persons = persons;
   s.base_channels = width;
@@ -33,7 +33,7 @@ ModelSpec spec(const std::string& b, SkeletonLayout l, int persons, int width, i
 TEST_CASE("parameter counts equal the official models on NTU-60", "[unit][models]") {
   auto count = [](const std::string& b, int k) {
     ModelSpec s;
-    s.backbone = b;
+    s.backbone = parse_backbone(b);
     s.num_classes = k;
     return count_parameters(*make_classifier(s));
   };

@@ -25,7 +25,7 @@ std::string read(const std::string& p) {
 TEST_CASE("state-dict names, shapes and order equal the official Python modules", "[unit][models][keys]") {
   auto b = GENERATE(as<std::string>{}, "ctrgcn", "stgcn", "hdgcn");
   ModelSpec s;
-  s.backbone = b;
+  s.backbone = parse_backbone(b);
   auto m = make_classifier(s);
   const std::string expected = read(std::string(NE_TEST_DATA) + "/models/" + b + "_ntu60_keys.txt");
   REQUIRE(!expected.empty());
@@ -36,7 +36,7 @@ TEST_CASE("save/load round trip gives identical logits and keeps the spec", "[un
   auto b = GENERATE(as<std::string>{}, "ctrgcn", "stgcn", "hdgcn");
   test::TempDir dir("ne-ckpt");
   ModelSpec s;
-  s.backbone = b;
+  s.backbone = parse_backbone(b);
   s.base_channels = 8;
   s.num_classes = 6;
   s.layout = ucla20_layout();
@@ -93,7 +93,7 @@ TEST_CASE("loading a state dict with wrong names or shapes names the keys", "[un
 
 TEST_CASE("ModelSpec JSON is strict and round-trips", "[unit][models]") {
   ModelSpec s;
-  s.backbone = "hdgcn";
+  s.backbone = Backbone::hdgcn;
   s.base_channels = 16;
   s.hdgcn_com = 2;
   auto j = s.to_json();

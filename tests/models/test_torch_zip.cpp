@@ -27,7 +27,7 @@ TEST_CASE("reads a torch.save zip written by Python's pickler (views, offsets, i
 TEST_CASE("export then import reproduces every tensor and the logits", "[unit][torchzip]") {
   test::TempDir dir("ne-tz");
   ModelSpec s;
-  s.backbone = GENERATE(as<std::string>{}, "ctrgcn", "hdgcn");
+  s.backbone = GENERATE(Backbone::ctrgcn, Backbone::hdgcn);
   s.base_channels = 8;
   torch::manual_seed(9);
   auto m = make_classifier(s);

@@ -165,7 +165,7 @@ TEST_CASE("NPC's feature extractor: every backbone on NTU-25 and NW-UCLA-20 gets
   const auto backbone = GENERATE(as<std::string>{}, "ctrgcn", "stgcn", "hdgcn");
   const bool ucla = GENERATE(false, true);
   models::ModelSpec spec;
-  spec.backbone = backbone;
+  spec.backbone = models::parse_backbone(backbone);
   spec.base_channels = 8;
   spec.num_classes = 5;
   spec.persons = ucla ? 1 : 2;

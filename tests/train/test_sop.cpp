@@ -242,7 +242,7 @@ TEST_CASE("SOP trains every backbone: one step moves u of the batch rows only", 
   INFO(backbone);
   data::Dataset ds(sop_dataset());
   auto cfg = tiny_cfg();
-  cfg.model.backbone = backbone;
+  cfg.model.backbone = models::parse_backbone(backbone);
   auto m = make_method(cfg, ds, torch::kCPU);
   auto* sop = dynamic_cast<SopMethod*>(m.get());
   REQUIRE(sop != nullptr);

@@ -27,6 +27,9 @@ struct TrainContext {
   data::Loader& test_loader;
   int num_classes;
   std::int64_t batches_per_epoch;
+  const std::vector<std::int64_t>& train_positions;  // training-split rows trained on (no val, no repeats)
+  const std::vector<std::int64_t>& train_labels;     // per training-split row: the labels learned from
+  const std::vector<data::Modality>& modalities;     // what each batch carries
 };
 
 struct StepReport {

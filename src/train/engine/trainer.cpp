@@ -17,6 +17,7 @@
 #include "train/engine/loaders.h"
 #include "train/engine/lr_schedule.h"
 #include "train/engine/observers.h"
+#include "train/engine/noise_rate_observer.h"
 #include "train/engine/run_lock.h"
 #include "train/engine/train_state.h"
 #include "train/engine/val_split.h"
@@ -31,6 +32,7 @@ struct Trainer::Run {
   std::filesystem::path dir;
   ValSplit vs;
   std::vector<std::int64_t> labels, train_idx;
+  std::vector<data::Modality> modalities;
   std::unique_ptr<Method> method;
   std::unique_ptr<data::Loader> train_loader, val_loader, test_loader;
   std::unique_ptr<TrainContext> ctx;
@@ -94,8 +96,8 @@ void Trainer::prepare(Run& r) {
   r.lock = std::make_unique<RunLock>(r.dir);  // before anything in the directory is written
   json::write_file(r.dir / "config.json", cfg.to_json());
 
-  const auto modalities = setup_.modalities.empty() ? std::vector<data::Modality>{data::parse_modality(cfg.modality)}
-                                                    : setup_.modalities;
+  r.modalities = setup_.modalities.empty() ? std::vector<data::Modality>{cfg.modality} : setup_.modalities;
+  const auto& modalities = r.modalities;
   r.vs = make_val_split(r.labels, meta.num_classes, cfg.val_fraction, cfg.seed);
   r.train_idx = training_positions(r.vs, setup_.subset, train_split.size());
   NE_CHECK(static_cast<int>(r.train_idx.size()) >= cfg.batch_size, ConfigError,
@@ -113,9 +115,13 @@ void Trainer::prepare(Run& r) {
   }
   r.test_loader = std::make_unique<data::Loader>(r.ds->split("test"), meta.layout, loader_options(cfg, false, modalities));
   r.ctx.reset(new TrainContext{cfg, r.dir, *r.ds, train_split, *r.method, r.val_loader.get(), *r.test_loader,
-                               meta.num_classes, r.train_loader->batches_per_epoch()});
+                               meta.num_classes, r.train_loader->batches_per_epoch(), r.train_idx, r.labels,
+                               r.modalities});
 
   if (setup_.default_outputs) r.observers = default_observers();
+  // method.forget_rate "auto": the noise rate estimated after the warm-up, for methods that use one
+  if (cfg.method.forget_rate.is_auto() && r.method->uses_noise_rate())
+    r.observers.push_back(std::make_shared<NoiseRateObserver>());
   r.observers.insert(r.observers.end(), extra_.begin(), extra_.end());
   if (ro_.resume && std::filesystem::exists(r.dir / "state.pt")) {
     r.st = load_state(r.dir, *r.method, cfg);
@@ -126,7 +132,7 @@ void Trainer::prepare(Run& r) {
   }
   NE_LOG_INFO("[train] {}: method {} backbone {} modality {}, {} train / {} val / {} test samples, {} batches/epoch, "
               "{} epochs, device {}, {} threads",
-              cfg.name, r.method->name(), cfg.model.backbone, cfg.modality, r.train_idx.size(), r.vs.val.size(),
+              cfg.name, r.method->name(), models::backbone_name(cfg.model.backbone), data::modality_name(cfg.modality), r.train_idx.size(), r.vs.val.size(),
               r.ds->split("test").size(), r.ctx->batches_per_epoch, cfg.epochs, cfg.device, torch::get_num_threads());
   r.notify([&](TrainObserver& o) { o.on_start(*r.ctx, r.st.epoch); });
 }

@@ -32,6 +32,8 @@ class CoTeachMethod : public ClassifierMethod {
   // forget_rate, tau, and per network the kept fraction and the kept samples' precision against
   // the true labels (a diagnostic: the selection itself never sees them)
   nlohmann::json epoch_info(int epoch) const override;
+  bool uses_noise_rate() const override { return true; }
+  void set_noise_rate(double tau) override { tau_ = tau; }
 
  private:
   double forget_rate(int epoch) const;

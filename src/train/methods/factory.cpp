@@ -31,9 +31,14 @@ std::unique_ptr<Method> make_method(const TrainConfig& cfg, const data::Dataset&
     case MethodKind::ce:
       return std::make_unique<CeMethod>(spec, cfg, device);
     case MethodKind::coteach: {
-      const bool given = cfg.method.forget_rate >= 0;
-      const double tau = given ? cfg.method.forget_rate : label_noise_ratio(ds, cfg.labels);
-      NE_LOG_INFO("[coteach] forget rate tau = {:.3f}{}", tau, given ? "" : " (the label file's noise ratio)");
+      const auto& fr = cfg.method.forget_rate;
+      if (fr.is_auto()) {
+        NE_LOG_INFO("[coteach] forget rate tau: estimated from the training losses after {} warm-up epoch(s)",
+                    cfg.method.warmup_epochs);
+        return std::make_unique<CoTeachMethod>(spec, cfg, 0.0, device);
+      }
+      const double tau = fr.is_given() ? fr.value : label_noise_ratio(ds, cfg.labels);
+      NE_LOG_INFO("[coteach] forget rate tau = {:.3f}{}", tau, fr.is_given() ? "" : " (the label file's noise ratio)");
       return std::make_unique<CoTeachMethod>(spec, cfg, tau, device);
     }
     case MethodKind::sop: {

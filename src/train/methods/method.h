@@ -48,6 +48,10 @@ class Method {
   // Optimizer states, per-sample state and the epoch's statistics, for exact resume.
   virtual void save(torch::serialize::OutputArchive& ar) = 0;
   virtual void load(torch::serialize::InputArchive& ar) = 0;
+  // Whether the method needs the training labels' noise rate (co-teaching's tau), and the
+  // estimate it is then given (method.forget_rate "auto": engine/noise_rate_observer.h).
+  virtual bool uses_noise_rate() const { return false; }
+  virtual void set_noise_rate(double) {}
   // Extra per-epoch metrics (e.g. co-teaching's forget rate and kept-set precision).
   virtual nlohmann::json epoch_info(int /*epoch*/) const { return nlohmann::json::object(); }
   // Writes network k as a deployable checkpoint / restores it in place from one.

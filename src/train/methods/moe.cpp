@@ -25,7 +25,7 @@ MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const Skeleton
   go.base_channels = mc.gate_base_channels;
   go.dropout = mc.gate_dropout;
   torch::manual_seed(cfg.seed + seed_stream::kGateInit);
-  moe_ = models::MoE(ex[0], ex[1], ex[2], models::Gate(go, layout), models::parse_moe_fuse(mc.fuse));
+  moe_ = models::MoE(ex[0], ex[1], ex[2], models::Gate(go, layout), mc.fuse);
   moe_->set_experts_frozen(!mc.unfreeze_experts);
   moe_->to(d);
   std::vector<torch::Tensor> params;

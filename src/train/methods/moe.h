@@ -17,9 +17,15 @@ struct MoeConfig {
   std::filesystem::path joint, bone, motion;  // expert checkpoints (noiseerasar classifier .pt)
   bool unfreeze_experts = false;               // the reference code trains the experts too
   bool cache_experts = false;                  // frozen experts: logits computed once, un-augmented
-  std::string fuse = "logits";                 // logits (reference code) | probs (paper Eq. 2)
+  models::MoeFuse fuse = models::MoeFuse::logits;  // logits (reference code) | probs (paper Eq. 2)
   int gate_base_channels = 64;
   double gate_dropout = 0.1;
+  // the options a run config sets (the run's "moe" section; the expert paths are wiring)
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("unfreeze_experts", s.unfreeze_experts), v("cache_experts", s.cache_experts), v("fuse", s.fuse),
+        v("gate_base_channels", s.gate_base_channels), v("gate_dropout", s.gate_dropout);
+  }
 };
 
 class MoeMethod : public Method {

@@ -5,7 +5,6 @@
 
 
 #include "common/error.h"
-#include "common/json_util.h"
 #include "common/log.h"
 #include "train/engine/trainer.h"
 #include "train/engine/loaders.h"
@@ -20,33 +19,23 @@ nlohmann::json row(const std::string& method, const nlohmann::json& eval, const 
           {"selected", selected}};
 }
 
-nlohmann::json sop_stage(const nlohmann::json& sec, const TrainConfig& base, bool fresh, const std::string& what) {
+nlohmann::json sop_stage(const BaselinesSection& sec, const TrainConfig& base, bool fresh, const std::string& what) {
   TrainConfig c = base;
   c.name = "sop-joint";
   c.method.name = MethodKind::sop;
-  c.modality = "joint";
-  if (sec.contains("sop")) c.merge_json(sec["sop"], what + ": baselines.sop");
+  c.modality = data::Modality::joint;
+  c.merge_json(sec.sop, what + ": baselines.sop");
   return run_train_stage(c, fresh, [&](const RunOptions& ro) { return run_training(c, ro); });
 }
 
-nlohmann::json npc_stage(const nlohmann::json& sec, const TrainConfig& base, const std::filesystem::path& ce_expert,
-                         bool fresh, const std::string& what) {
-  NpcConfig c;
+nlohmann::json npc_stage(const BaselinesSection& sec, const TrainConfig& base, const std::filesystem::path& ce_expert,
+                         bool fresh) {
+  NpcConfig c = sec.npc.npc;
   c.ckpt = ce_expert.string();
   c.base = base;
-  c.base.modality = "joint";
+  c.base.modality = data::Modality::joint;
   c.out = std::filesystem::path(base.out) / "npc-joint";
-  if (sec.contains("npc")) {
-    const auto& n = sec["npc"];
-    json::check_keys(n, {"epochs", "min_steps", "lr", "prior_norm", "beta", "knn", "batch_size"}, what + ": baselines.npc");
-    c.epochs = n.value("epochs", c.epochs);
-    c.lr = n.value("lr", c.lr);
-    c.min_steps = n.value("min_steps", c.min_steps);
-    c.prior_norm = n.value("prior_norm", c.prior_norm);
-    c.beta = n.value("beta", c.beta);
-    c.knn = n.value("knn", c.knn);
-    if (n.contains("batch_size")) c.base.batch_size = c.base.test_batch_size = n["batch_size"].get<int>();
-  }
+  if (sec.npc.batch_size > 0) c.base.batch_size = c.base.test_batch_size = sec.npc.batch_size;
   Stage st;
   st.name = "npc-joint";
   st.dir = c.out;
@@ -63,22 +52,18 @@ nlohmann::json npc_stage(const nlohmann::json& sec, const TrainConfig& base, con
 
 }  // namespace
 
-nlohmann::json run_baselines_stage(const nlohmann::json& sec, const TrainConfig& base,
+nlohmann::json run_baselines_stage(const BaselinesSection& sec, const TrainConfig& base,
                                    const std::filesystem::path& ce_expert, bool fresh, const std::string& what) {
-  json::check_keys(sec, {"methods", "sop", "npc"}, what + ": baselines");
-  const auto methods = sec.value("methods", std::vector<std::string>{"sop", "npc"});
   auto rows = nlohmann::json::array();
-  for (const auto& m : methods) {
-    if (m == "sop") {
+  for (const auto m : sec.methods) {
+    if (m == BaselineKind::sop) {
       auto r = sop_stage(sec, base, fresh, what);
       rows.push_back(row("sop", r["best_val"], "best-val"));
       rows.back()["wall_s"] = r.value("wall_s", 0.0);
       rows.push_back(row("sop", r["last"], "last"));
-    } else if (m == "npc") {
-      auto r = npc_stage(sec, base, ce_expert, fresh, what);
-      rows.push_back(row("npc", r["npc"], "ce-joint best-val + npc"));
     } else {
-      throw ConfigError(fmt::format("{}: baselines.methods: unknown method '{}' (valid: sop, npc)", what, m));
+      auto r = npc_stage(sec, base, ce_expert, fresh);
+      rows.push_back(row("npc", r["npc"], "ce-joint best-val + npc"));
     }
   }
   return rows;

@@ -54,8 +54,7 @@ nlohmann::json Selector::run() {
   const auto noisy = cfg.labels.empty() ? split.labels() : ds.noisy_labels(cfg.labels, "train");
   const double keep = sc.keep >= 0 ? sc.keep : 1.0 - label_noise_ratio(ds, cfg.labels);
   NE_CHECK(keep > 0 && keep <= 1, ConfigError, "keep fraction must be in (0, 1], got {}", keep);
-  std::vector<data::Modality> mods;
-  for (auto& m : sc.modalities) mods.push_back(data::parse_modality(m));
+  const std::vector<data::Modality>& mods = sc.modalities;
   std::vector<models::Classifier> nets;
   for (auto& p : sc.experts) {
     auto net = models::load_classifier(p, device).second;
@@ -104,7 +103,7 @@ nlohmann::json Selector::run() {
   for (std::size_t m = 0; m < mods.size(); ++m) {
     auto s = stats(per[m]);
     s["expert"] = sc.experts[m].string();
-    report["per_modality"][sc.modalities[m]] = s;
+    report["per_modality"][data::modality_name(mods[m])] = s;
   }
   // pairwise overlaps
   nlohmann::json overlap = nlohmann::json::object();
@@ -112,7 +111,7 @@ nlohmann::json Selector::run() {
     for (std::size_t b = a + 1; b < mods.size(); ++b) {
       std::vector<std::int64_t> inter;
       std::set_intersection(per[a].begin(), per[a].end(), per[b].begin(), per[b].end(), std::back_inserter(inter));
-      overlap[sc.modalities[a] + "&" + sc.modalities[b]] = inter.size();
+      overlap[std::string(data::modality_name(mods[a])) + "&" + data::modality_name(mods[b])] = inter.size();
     }
   report["overlap"] = overlap;
   fs::ensure_dir(sc.out_dir);

@@ -14,7 +14,7 @@
 namespace ne::train {
 
 struct SelectConfig {
-  std::vector<std::string> modalities = {"joint", "bone", "motion"};
+  std::vector<data::Modality> modalities = {data::Modality::joint, data::Modality::bone, data::Modality::motion};
   std::vector<std::filesystem::path> experts;  // one checkpoint per modality
   double keep = -1;                            // fraction per modality; < 0 = 1 - noise ratio
   std::filesystem::path out_dir;

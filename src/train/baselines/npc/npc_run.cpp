@@ -57,7 +57,7 @@ struct TrainPass {
 TrainPass classifier_pass(models::ClassifierImpl& net, const data::Split& sp, const data::Dataset& ds,
                           const NpcConfig& cfg, torch::Device dev) {
   const int K = ds.meta().num_classes;
-  auto lo = loader_options(cfg.base, false, {data::parse_modality(cfg.base.modality)});
+  auto lo = loader_options(cfg.base, false, {cfg.base.modality});
   lo.shuffle = true;  // the representatives depend on the batch composition, as in the reference
   data::Loader loader(sp, ds.meta().layout, lo);
   const auto N = sp.size();
@@ -103,7 +103,7 @@ nlohmann::json run_npc(const NpcConfig& cfg, const RunOptions& ro) {
   auto [spec, net] = models::load_classifier(cfg.ckpt, dev);
   NE_CHECK(spec.num_classes == K, ConfigError, "npc: {} has {} classes, the dataset {} has {}", cfg.ckpt,
            spec.num_classes, cfg.base.dataset, K);
-  const auto mod = data::parse_modality(cfg.base.modality);
+  const auto mod = cfg.base.modality;
   const auto& train_split = ds.split("train");
   fs::ensure_dir(cfg.out);
   json::write_file(cfg.out / "npc_config.json", cfg.to_json());

@@ -35,6 +35,12 @@ struct NpcConfig {
   double beta = 1.0;         // KL weight
   int knn = 10;              // neighbours
   void validate() const;     // throws ConfigError
+  // the knobs a run config's "baselines.npc" section sets (common/config_fields.h)
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("epochs", s.epochs), v("min_steps", s.min_steps), v("lr", s.lr), v("prior_norm", s.prior_norm), v("beta", s.beta),
+        v("knn", s.knn);
+  }
   nlohmann::json to_json() const;
 };
 

@@ -1,0 +1,44 @@
+#include "train/pipeline/pipeline_config.h"
+
+#include "common/config_fields.h"
+#include "common/error.h"
+
+namespace ne::config {
+template <>
+struct EnumNames<train::BaselineKind> {
+  static constexpr const char* what = "baseline method";
+  static constexpr std::pair<train::BaselineKind, const char*> all[] = {{train::BaselineKind::sop, "sop"},
+                                                                       {train::BaselineKind::npc, "npc"}};
+};
+template <>
+struct EnumNames<train::EnsembleChoice> {
+  static constexpr const char* what = "ensemble.choose";
+  static constexpr std::pair<train::EnsembleChoice, const char*> all[] = {{train::EnsembleChoice::fixed, "fixed"},
+                                                                         {train::EnsembleChoice::val, "val"}};
+};
+}  // namespace ne::config
+
+namespace ne::train {
+
+void to_json(nlohmann::json& j, BaselineKind k) { j = config::enum_name(k); }
+void from_json(const nlohmann::json& j, BaselineKind& k) { k = config::enum_parse<BaselineKind>(j.get<std::string>()); }
+void to_json(nlohmann::json& j, EnsembleChoice k) { j = config::enum_name(k); }
+void from_json(const nlohmann::json& j, EnsembleChoice& k) { k = config::enum_parse<EnsembleChoice>(j.get<std::string>()); }
+std::string to_string(BaselineKind k) { return config::enum_name(k); }
+
+PipelineConfig PipelineConfig::from_json(const nlohmann::json& j, const std::string& what) {
+  PipelineConfig c;
+  config::merge_section(c, j, what);
+  if (c.synth && !(j["synth"].contains("max_length")))  // default: the whole stored length
+    c.synth->max_length = std::min(c.synth->max_length, c.synth->max_frames);
+  NE_CHECK(c.modalities == std::vector<data::Modality>({data::Modality::joint, data::Modality::bone, data::Modality::motion}),
+           ConfigError, "{}: modalities must be [joint, bone, motion] (the CM-MoE gate fuses exactly those three)", what);
+  NE_CHECK(c.ensemble.weights.size() == c.modalities.size(), ConfigError,
+           "{}: ensemble.weights needs one weight per modality ({}), got {}", what, c.modalities.size(),
+           c.ensemble.weights.size());
+  return c;
+}
+
+nlohmann::json PipelineConfig::to_json() const { return config::section_to_json(*this); }
+
+}  // namespace ne::train

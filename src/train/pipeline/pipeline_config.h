@@ -1,0 +1,103 @@
+#pragma once
+// The run config of `noiseerasar run` (configs/*.json), every key declared once in a `fields`
+// list (common/config_fields.h) and parsed strictly: unknown keys and wrong types are
+// ConfigErrors naming the file and suggesting the nearest key. The training sections (train,
+// baseline, coteach, moe.train, baselines.sop) stay JSON here: they are TrainConfig overrides,
+// checked key by key when merged onto the base config of their stage.
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "data/kinds.h"
+#include "data/synth.h"
+#include "noise/noise.h"
+#include "train/baselines/npc/npc_run.h"
+#include "train/methods/moe.h"
+
+namespace ne::train {
+
+enum class BaselineKind { sop, npc };
+enum class EnsembleChoice { fixed, val };  // the given weights only | also weights chosen on validation
+void to_json(nlohmann::json& j, BaselineKind k);
+void from_json(const nlohmann::json& j, BaselineKind& k);
+void to_json(nlohmann::json& j, EnsembleChoice k);
+void from_json(const nlohmann::json& j, EnsembleChoice& k);
+std::string to_string(BaselineKind k);
+
+struct NpcSection {
+  NpcConfig npc;       // epochs, min_steps, lr, prior_norm, beta, knn
+  int batch_size = 0;  // > 0: train and test batch size of the NPC stage
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    NpcConfig::fields(s.npc, v), v("batch_size", s.batch_size);
+  }
+};
+
+struct BaselinesSection {
+  std::vector<BaselineKind> methods = {BaselineKind::sop, BaselineKind::npc};
+  nlohmann::json sop = nlohmann::json::object();  // TrainConfig overrides of the SOP stage
+  NpcSection npc;
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("methods", s.methods), v("sop", s.sop), v("npc", s.npc);
+  }
+};
+
+struct SelectSection {
+  double keep = -1;  // fraction per modality; < 0 = 1 - the label file's noise ratio
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("keep", s.keep);
+  }
+};
+
+struct MoeSection {
+  nlohmann::json train = nlohmann::json::object();  // TrainConfig overrides of the MoE stage
+  MoeConfig options;                                // unfreeze_experts, cache_experts, fuse, gate_*
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("train", s.train), MoeConfig::fields(s.options, v);
+  }
+};
+
+struct EnsembleSection {
+  std::vector<double> weights = {0.6, 0.6, 0.4};  // per modality (the reference's fixed weights)
+  EnsembleChoice choose = EnsembleChoice::fixed;
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("weights", s.weights), v("choose", s.choose);
+  }
+};
+
+struct PipelineConfig {
+  std::string description;  // free text
+  std::string name = "run";
+  std::string out = "runs";
+  std::string dataset = "data/synth";
+  std::optional<data::SynthOptions> synth;   // generate the dataset when it is missing
+  std::optional<noise::NoiseOptions> noise;  // absent: clean labels
+  nlohmann::json train = nlohmann::json::object();
+  nlohmann::json baseline = nlohmann::json::object();  // the ce stage's overrides
+  std::optional<BaselinesSection> baselines;           // absent: no SOP/NPC stages
+  nlohmann::json coteach = nlohmann::json::object();   // the co-teaching stages' (and selection's) overrides
+  std::vector<data::Modality> modalities = {data::Modality::joint, data::Modality::bone, data::Modality::motion};
+  SelectSection select;
+  MoeSection moe;
+  EnsembleSection ensemble;
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("description", s.description), v("name", s.name), v("out", s.out), v("dataset", s.dataset), v("synth", s.synth),
+        v("noise", s.noise), v("train", s.train), v("baseline", s.baseline), v("baselines", s.baselines),
+        v("coteach", s.coteach), v("modalities", s.modalities), v("select", s.select), v("moe", s.moe),
+        v("ensemble", s.ensemble);
+  }
+
+  // Strict parse of a run config file's content; `what` (the file) prefixes every error.
+  static PipelineConfig from_json(const nlohmann::json& j, const std::string& what);
+  nlohmann::json to_json() const;
+};
+
+}  // namespace ne::train

@@ -1,0 +1,99 @@
+// The run config (pipeline_config.h): every shipped config parses, round-trips through its one
+// declaration, and bad keys/values are errors naming the file, the section and the valid choices.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+
+#include "common/json_util.h"
+#include "train/pipeline/pipeline_config.h"
+
+using namespace ne;
+using namespace ne::train;
+
+namespace {
+const std::filesystem::path kConfigs = std::filesystem::path(NE_TEST_DATA) / ".." / ".." / "configs";
+}
+
+TEST_CASE("every shipped run config parses and round-trips", "[unit][config]") {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator(kConfigs)) {
+    if (e.path().extension() != ".json") continue;
+    const auto j = json::read_file(e.path());
+    if (!j.contains("modalities") && !j.contains("coteach") && !j.contains("moe")) continue;  // a TrainConfig file
+    INFO(e.path().string());
+    auto pc = PipelineConfig::from_json(j, e.path().string());
+    auto again = PipelineConfig::from_json(pc.to_json(), "round trip");
+    CHECK(again.to_json() == pc.to_json());
+    ++n;
+  }
+  CHECK(n >= 4);  // demo, demo-baselines, the NW-UCLA ones
+}
+
+TEST_CASE("run config sections are typed: values land in the structs, defaults stay", "[unit][config]") {
+  const nlohmann::json j = {{"name", "x"},
+                            {"noise", {{"type", "asymmetric"}, {"ratio", 0.4}}},
+                            {"synth", {{"frames", 40}, {"classes", 4}}},
+                            {"baselines", {{"methods", {"npc"}}, {"npc", {{"knn", 7}, {"batch_size", 8}}}}},
+                            {"moe", {{"fuse", "probs"}, {"gate_base_channels", 16}, {"train", {{"epochs", 3}}}}},
+                            {"ensemble", {{"choose", "val"}}}};
+  auto pc = PipelineConfig::from_json(j, "c.json");
+  REQUIRE(pc.noise);
+  CHECK(pc.noise->type == noise::NoiseType::asymmetric);
+  CHECK(pc.noise->ratio == 0.4);
+  CHECK(pc.noise->seed == 1);  // default kept
+  REQUIRE(pc.synth);
+  CHECK(pc.synth->max_frames == 40);
+  CHECK(pc.synth->max_length == 40);  // defaults to the stored length
+  CHECK(pc.synth->classes == 4);
+  REQUIRE(pc.baselines);
+  CHECK((pc.baselines->methods == std::vector<BaselineKind>{BaselineKind::npc}));
+  CHECK(pc.baselines->npc.npc.knn == 7);
+  CHECK(pc.baselines->npc.npc.epochs == NpcConfig{}.epochs);
+  CHECK(pc.baselines->npc.batch_size == 8);
+  CHECK(pc.moe.options.fuse == models::MoeFuse::probs);
+  CHECK(pc.moe.options.gate_base_channels == 16);
+  CHECK(pc.moe.options.cache_experts == false);
+  CHECK(pc.moe.train.at("epochs") == 3);
+  CHECK(pc.ensemble.choose == EnsembleChoice::val);
+  CHECK(pc.ensemble.weights == std::vector<double>{0.6, 0.6, 0.4});
+  CHECK(pc.modalities.size() == 3);
+  // absent optional sections stay absent
+  auto bare = PipelineConfig::from_json({{"name", "y"}}, "c.json");
+  CHECK(!bare.noise);
+  CHECK(!bare.synth);
+  CHECK(!bare.baselines);
+}
+
+TEST_CASE("run config errors name the file, the section, the key and the valid values", "[unit][config]") {
+  auto err = [](const nlohmann::json& j) {
+    try {
+      PipelineConfig::from_json(j, "c.json");
+    } catch (const ConfigError& e) {
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  CHECK_THAT(err({{"moe", {{"gate_base_channel", 16}}}}),
+             Catch::Contains("c.json: moe: unknown key 'gate_base_channel'") && Catch::Contains("did you mean 'gate_base_channels'?"));
+  CHECK_THAT(err({{"moe", {{"fuse", "mean"}}}}), Catch::Contains("c.json: moe: key 'fuse'") && Catch::Contains("valid: logits, probs"));
+  CHECK_THAT(err({{"ensemble", {{"choose", "best"}}}}), Catch::Contains("valid: fixed, val"));
+  CHECK_THAT(err({{"baselines", {{"methods", {"sop", "mixup"}}}}}), Catch::Contains("valid: sop, npc"));
+  CHECK_THAT(err({{"noise", {{"type", "pairflip"}}}}), Catch::Contains("c.json: noise: key 'type'"));
+  CHECK_THAT(err({{"noise", {{"ratio", "half"}}}}), Catch::Contains("wrong type"));
+  CHECK_THAT(err({{"synth", {{"frame", 40}}}}), Catch::Contains("did you mean 'frames'?"));
+  CHECK_THAT(err({{"modalities", {"joint", "bone"}}}), Catch::Contains("modalities must be [joint, bone, motion]"));
+  CHECK_THAT(err({{"modalities", {"joint", "bone", "depth"}}}), Catch::Contains("unknown modality 'depth'"));
+  CHECK_THAT(err({{"ensemble", {{"weights", {0.5, 0.5}}}}}), Catch::Contains("one weight per modality"));
+  CHECK_THAT(err({{"nmae", "x"}}), Catch::Contains("did you mean 'name'?"));
+  // the training sections are TrainConfig overrides: their enums are typed too
+  TrainConfig c;
+  CHECK_THROWS_WITH(c.merge_json({{"data", {{"feeder", "kinetics"}}}}, "c.json: train"),
+                    Catch::Contains("c.json: train: data: key 'feeder'") && Catch::Contains("valid: ntu, ucla"));
+  CHECK_THROWS_WITH(c.merge_json({{"model", {{"backbone", "resnet"}}}}, "c.json: train"),
+                    Catch::Contains("valid: ctrgcn, stgcn, hdgcn"));
+  c.merge_json({{"modality", "bone"}, {"data", {{"feeder", "ucla"}}}, {"model", {{"backbone", "hdgcn"}}}}, "t");
+  CHECK(c.modality == data::Modality::bone);
+  CHECK(c.data.feeder == data::Feeder::ucla);
+  CHECK(c.model.backbone == models::Backbone::hdgcn);
+  CHECK(c.to_json()["data"]["feeder"] == "ucla");
+}
