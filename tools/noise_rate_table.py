@@ -18,7 +18,11 @@ def main():
         cfg = json.load(open(os.path.join(run, "config.json")))
         lab = json.load(open(os.path.join(cfg["dataset"], "labels", cfg["labels"] + ".json")))
         true = lab.get("realised_rate", lab.get("ratio"))
-        e = res["noise_rate_estimate"]
+        e = res.get("noise_rate_estimate")
+        if e is None:  # a run told the forget rate (e.g. the true ratio), for comparison
+            rows.append("| %s | %s | %.3f | - (tau given) | - | - | %.2f |" % (
+                os.path.basename(run.rstrip("/")), cfg["labels"], true, 100 * res["last"]["top1"]))
+            continue
         mix = e.get("loss_mixture", {}).get("value")
         trained = cfg["epochs"] > e["epoch"] + 1
         top1 = "%.2f" % (100 * res["last"]["top1"]) if trained else "(estimate only)"
