@@ -2,6 +2,7 @@
 
 #include "train/baselines/npc/npc_run.h"
 
+#include "common/config_fields.h"
 #include "common/error.h"
 #include "common/fs.h"
 #include "common/json_util.h"
@@ -31,8 +32,11 @@ void NpcConfig::validate() const {
 }
 
 nlohmann::json NpcConfig::to_json() const {
-  return {{"ckpt", ckpt}, {"out", out.string()}, {"epochs", epochs}, {"lr", lr}, {"prior_norm", prior_norm},
-          {"beta", beta}, {"knn", knn}, {"min_steps", min_steps}, {"base", base.to_json()}};
+  auto j = config::section_to_json(*this);  // the knobs, declared once in NpcConfig::fields
+  j["ckpt"] = ckpt;
+  j["out"] = out.string();
+  j["base"] = base.to_json();
+  return j;
 }
 
 TrainConfig npc_base_config(const std::string& ckpt) {
