@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <random>
+#include <tuple>
+#include <utility>
 
 #include "common/error.h"
 
@@ -135,7 +137,24 @@ double calibrated_off_diagonal(const std::vector<float>& probs, const std::vecto
     if (c[j] > 0) noisy += n[j] * off[j] / c[j];
   return noisy / std::max<std::size_t>(1, given.size());
 }
+// The 2.5-97.5% range of stat(rows) over `bootstrap` resamples of n rows drawn with replacement
+// (one seeded stream: the interval is a function of the seed); {value, value} without resamples.
+template <class Stat>
+std::pair<double, double> bootstrap_interval(std::size_t n, std::uint64_t seed, int bootstrap, double value, Stat&& stat) {
+  std::mt19937_64 rng(seed);
+  std::uniform_int_distribution<std::size_t> pick(0, n - 1);
+  std::vector<std::size_t> rows(n);
+  std::vector<double> boot;
+  for (int b = 0; b < bootstrap; ++b) {
+    for (auto& r : rows) r = pick(rng);
+    boot.push_back(stat(rows));
+  }
+  if (boot.empty()) return {value, value};
+  return {quantile(boot, 0.025), quantile(boot, 0.975)};
+}
+
 }  // namespace
+
 
 NoiseRateEstimate estimate_noise_rate_confident(const std::vector<float>& probs, const std::vector<std::int64_t>& given,
                                                 int K, std::uint64_t seed, int bootstrap) {
@@ -147,21 +166,15 @@ NoiseRateEstimate estimate_noise_rate_confident(const std::vector<float>& probs,
              "(cleanlab estimate_joint); bootstrap 95% interval";
   e.samples = static_cast<std::int64_t>(given.size());
   e.value = calibrated_off_diagonal(probs, given, K);
-  std::mt19937_64 rng(seed);
-  std::uniform_int_distribution<std::size_t> pick(0, given.size() - 1);
-  std::vector<double> boot;
   std::vector<float> bp(probs.size());
   std::vector<std::int64_t> bg(given.size());
-  for (int b = 0; b < bootstrap; ++b) {
-    for (std::size_t i = 0; i < given.size(); ++i) {
-      const auto r = pick(rng);
-      bg[i] = given[r];
-      std::copy(probs.begin() + r * K, probs.begin() + (r + 1) * K, bp.begin() + i * K);
+  std::tie(e.low, e.high) = bootstrap_interval(given.size(), seed, bootstrap, e.value, [&](const auto& rows) {
+    for (std::size_t i = 0; i < rows.size(); ++i) {
+      bg[i] = given[rows[i]];
+      std::copy(probs.begin() + rows[i] * K, probs.begin() + (rows[i] + 1) * K, bp.begin() + i * K);
     }
-    boot.push_back(calibrated_off_diagonal(bp, bg, K));
-  }
-  e.low = boot.empty() ? e.value : quantile(boot, 0.025);
-  e.high = boot.empty() ? e.value : quantile(boot, 0.975);
+    return calibrated_off_diagonal(bp, bg, K);
+  });
   return e;
 }
 
@@ -175,16 +188,11 @@ NoiseRateEstimate estimate_noise_rate(const std::vector<double>& losses, std::ui
   e.has_mixture = true;
   e.mixture = fit_two_gaussians(x);
   e.value = e.mixture.weight[1];
-  std::vector<double> boot;
-  std::mt19937_64 rng(seed);
-  std::uniform_int_distribution<std::size_t> pick(0, x.size() - 1);
   std::vector<double> s(x.size());
-  for (int b = 0; b < bootstrap; ++b) {
-    for (auto& v : s) v = x[pick(rng)];
-    boot.push_back(fit_two_gaussians(s).weight[1]);
-  }
-  e.low = boot.empty() ? e.value : quantile(boot, 0.025);
-  e.high = boot.empty() ? e.value : quantile(boot, 0.975);
+  std::tie(e.low, e.high) = bootstrap_interval(x.size(), seed, bootstrap, e.value, [&](const auto& rows) {
+    for (std::size_t i = 0; i < rows.size(); ++i) s[i] = x[rows[i]];
+    return fit_two_gaussians(s).weight[1];
+  });
   return e;
 }
 
