@@ -23,6 +23,7 @@ add_subdirectory(src/noise)
 add_subdirectory(src/data)
 add_subdirectory(src/models)
 add_subdirectory(src/train)
+add_subdirectory(src/experiments)
 add_subdirectory(src/cli)
 
 if(NE_BUILD_TESTS)

@@ -6,23 +6,24 @@
 #include "cli/command.h"
 #include "common/error.h"
 #include "common/log.h"
+#include "common/python_tool.h"
 #include "train/select/suspects.h"
 
 namespace ne::cli {
 namespace {
 
-// tools/draw_suspects.py draws the keyframe strips with matplotlib when python3 has it.
+// tools/draw_suspects.py draws the keyframe strips with matplotlib when a python3 has it.
 void draw(const std::filesystem::path& run_dir) {
-  const char* env = std::getenv("NE_TOOLS_DIR");
-  const std::filesystem::path script = std::filesystem::path(env ? env : NE_TOOLS_DIR) / "draw_suspects.py";
+  const auto script = tool_script("draw_suspects.py", NE_TOOLS_DIR);
   if (!std::filesystem::exists(script)) {
     NE_LOG_WARN("[suspects] {} not found (set NE_TOOLS_DIR): suspects.html has no keyframe images", script.string());
     return;
   }
-  const std::string cmd = "python3 '" + script.string() + "' '" + run_dir.string() + "'";
-  if (std::system(cmd.c_str()) != 0)
-    NE_LOG_WARN("[suspects] drawing the keyframes failed (python3 with matplotlib needed: apt-get install "
-                "python3-matplotlib); suspects.csv and suspects.html are written without images");
+  const std::string py = find_python_with("matplotlib");
+  if (py.empty() || run_python_script(py, script, {run_dir.string()}) != 0)
+    NE_LOG_WARN("[suspects] {} (python3 with matplotlib needed: apt-get install python3-matplotlib, or set NE_PYTHON); "
+                "suspects.csv and suspects.html are written without images",
+                py.empty() ? "no python3 with matplotlib found" : "drawing the keyframes failed");
 }
 
 int run_suspects(int argc, char** argv) {

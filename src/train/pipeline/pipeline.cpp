@@ -2,6 +2,7 @@
 
 #include "train/pipeline/pipeline.h"
 
+#include <algorithm>
 #include <chrono>
 
 #include "common/error.h"
@@ -10,6 +11,7 @@
 #include "common/log.h"
 #include "common/npy.h"
 #include "data/synth.h"
+#include "models/kinds.h"
 #include "train/pipeline/baselines_stage.h"
 #include "train/pipeline/stage_runner.h"
 #include "train/pipeline/ensemble.h"
@@ -28,6 +30,13 @@ nlohmann::json row(const std::string& method, const std::string& modality, const
                    const std::string& selected) {
   return {{"method", method}, {"modality", modality}, {"top1", eval.at("top1")}, {"top5", eval.at("top5")},
           {"selected", selected}};
+}
+
+nlohmann::json finish(const std::filesystem::path& root, const nlohmann::json& summary) {
+  json::write_file(root / "summary.json", summary);
+  fs::write_text_atomic(root / "summary.md", format_summary_md(summary));
+  NE_LOG_INFO("[run] done: {}/summary.md", root.string());
+  return summary;
 }
 
 }  // namespace
@@ -81,22 +90,35 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
                                        {"labels", labels}}},
                             {"rows", nlohmann::json::array()}};
 
+  summary["wall_s"] = nlohmann::json::object();
+  summary["coords"] = {{"dataset", ds.meta().name}, {"backbone", models::backbone_name(base.model.backbone)},
+                       {"seed", base.seed}, {"noise_type", summary["noise"]["type"]}, {"ratio", summary["noise"]["ratio"]},
+                       {"methods", nlohmann::json::array()}};
+  // the groups asked for (a ce stage that runs only because NPC needs it is not among them)
+  for (auto m : {RunMethod::ce, RunMethod::sop, RunMethod::npc, RunMethod::noiseerasar})
+    if (pc.methods.empty() ? pc.runs(m) : std::find(pc.methods.begin(), pc.methods.end(), m) != pc.methods.end())
+      summary["coords"]["methods"].push_back(m);
+
   TrainConfig ce = base;
   ce.name = "ce-joint";
   ce.method.name = MethodKind::ce;
   ce.modality = data::Modality::joint;
   ce.merge_json(pc.baseline, what + ": baseline");
-  auto ce_res = run_train_stage(ce, po.fresh, [&](const RunOptions& ro) { return run_training(ce, ro); });
-  summary["wall_s"] = nlohmann::json::object();
-  summary["wall_s"][ce.name] = ce_res.value("wall_s", 0.0);
-  summary["rows"].push_back(row("ce", "joint", ce_res["best_val"], "best-val"));
-  summary["rows"].push_back(row("ce", "joint", ce_res["last"], "last"));
-  if (pc.baselines)  // SOP / NPC (issue 6), see baselines_stage.h
-    for (auto& r : run_baselines_stage(*pc.baselines, base, root / ce.name / "expert.pt", po.fresh, what)) {
+  if (pc.runs(RunMethod::ce)) {
+    auto ce_res = run_train_stage(ce, po.fresh, [&](const RunOptions& ro) { return run_training(ce, ro); });
+    summary["wall_s"][ce.name] = ce_res.value("wall_s", 0.0);
+    summary["rows"].push_back(row("ce", "joint", ce_res["best_val"], "best-val"));
+    summary["rows"].push_back(row("ce", "joint", ce_res["last"], "last"));
+  }
+  BaselinesSection bl = pc.baselines.value_or(BaselinesSection{});
+  bl.methods = pc.baseline_methods();
+  if (!bl.methods.empty())  // SOP / NPC (issue 6), see baselines_stage.h
+    for (auto& r : run_baselines_stage(bl, base, root / ce.name / "expert.pt", po.fresh, what)) {
       if (r.contains("wall_s")) summary["wall_s"][r["method"].get<std::string>() + "-joint"] = r["wall_s"];
       r.erase("wall_s");
       summary["rows"].push_back(r);
     }
+  if (!pc.runs(RunMethod::noiseerasar)) return finish(root, summary);
 
   std::vector<std::filesystem::path> experts;
   std::vector<torch::Tensor> stream_scores;
@@ -197,10 +219,7 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
                                   {"bone", moe_res["gate_weights_test"]["bone"]},
                                   {"motion", moe_res["gate_weights_test"]["motion"]}};
 
-  json::write_file(root / "summary.json", summary);
-  fs::write_text_atomic(root / "summary.md", format_summary_md(summary));
-  NE_LOG_INFO("[run] done: {}/summary.md", root.string());
-  return summary;
+  return finish(root, summary);
 }
 
 }  // namespace ne::train

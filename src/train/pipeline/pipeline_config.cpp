@@ -3,6 +3,8 @@
 #include "common/config_fields.h"
 #include "common/error.h"
 
+#include <algorithm>
+
 namespace ne::config {
 template <>
 struct EnumNames<train::BaselineKind> {
@@ -16,6 +18,14 @@ struct EnumNames<train::EnsembleChoice> {
   static constexpr std::pair<train::EnsembleChoice, const char*> all[] = {{train::EnsembleChoice::fixed, "fixed"},
                                                                          {train::EnsembleChoice::val, "val"}};
 };
+template <>
+struct EnumNames<train::RunMethod> {
+  static constexpr const char* what = "run method";
+  static constexpr std::pair<train::RunMethod, const char*> all[] = {{train::RunMethod::ce, "ce"},
+                                                                    {train::RunMethod::sop, "sop"},
+                                                                    {train::RunMethod::npc, "npc"},
+                                                                    {train::RunMethod::noiseerasar, "noiseerasar"}};
+};
 }  // namespace ne::config
 
 namespace ne::train {
@@ -25,6 +35,27 @@ void from_json(const nlohmann::json& j, BaselineKind& k) { k = config::enum_pars
 void to_json(nlohmann::json& j, EnsembleChoice k) { j = config::enum_name(k); }
 void from_json(const nlohmann::json& j, EnsembleChoice& k) { k = config::enum_parse<EnsembleChoice>(j.get<std::string>()); }
 std::string to_string(BaselineKind k) { return config::enum_name(k); }
+void to_json(nlohmann::json& j, RunMethod k) { j = config::enum_name(k); }
+void from_json(const nlohmann::json& j, RunMethod& k) { k = config::enum_parse<RunMethod>(j.get<std::string>()); }
+
+bool PipelineConfig::runs(RunMethod m) const {
+  if (methods.empty()) {
+    if (m == RunMethod::ce || m == RunMethod::noiseerasar) return true;
+    const auto b = baseline_methods();
+    return std::find(b.begin(), b.end(), m == RunMethod::sop ? BaselineKind::sop : BaselineKind::npc) != b.end();
+  }
+  if (m == RunMethod::ce && runs(RunMethod::npc)) return true;  // NPC calibrates the ce classifier
+  return std::find(methods.begin(), methods.end(), m) != methods.end();
+}
+
+std::vector<BaselineKind> PipelineConfig::baseline_methods() const {
+  if (methods.empty()) return baselines ? baselines->methods : std::vector<BaselineKind>{};
+  std::vector<BaselineKind> out;
+  for (auto m : methods)
+    if (m == RunMethod::sop) out.push_back(BaselineKind::sop);
+    else if (m == RunMethod::npc) out.push_back(BaselineKind::npc);
+  return out;
+}
 
 PipelineConfig PipelineConfig::from_json(const nlohmann::json& j, const std::string& what) {
   PipelineConfig c;

@@ -21,11 +21,16 @@ namespace ne::train {
 
 enum class BaselineKind { sop, npc };
 enum class EnsembleChoice { fixed, val };  // the given weights only | also weights chosen on validation
+// The method groups a run trains (a grid cell runs one): ce (the ce-joint stage), sop, npc (ce-joint
+// + its NPC calibration), noiseerasar (co-teaching per modality, ensemble, selection, CM-MoE).
+enum class RunMethod { ce, sop, npc, noiseerasar };
 void to_json(nlohmann::json& j, BaselineKind k);
 void from_json(const nlohmann::json& j, BaselineKind& k);
 void to_json(nlohmann::json& j, EnsembleChoice k);
 void from_json(const nlohmann::json& j, EnsembleChoice& k);
 std::string to_string(BaselineKind k);
+void to_json(nlohmann::json& j, RunMethod k);
+void from_json(const nlohmann::json& j, RunMethod& k);
 
 struct NpcSection {
   NpcConfig npc;       // epochs, min_steps, lr, prior_norm, beta, knn
@@ -84,6 +89,9 @@ struct PipelineConfig {
   std::optional<BaselinesSection> baselines;           // absent: no SOP/NPC stages
   nlohmann::json coteach = nlohmann::json::object();   // the co-teaching stages' (and selection's) overrides
   std::vector<data::Modality> modalities = {data::Modality::joint, data::Modality::bone, data::Modality::motion};
+  // empty: ce, the baselines listed in `baselines` (when present) and noiseerasar; otherwise
+  // exactly these groups (sop/npc take their settings from `baselines` or its defaults)
+  std::vector<RunMethod> methods;
   SelectSection select;
   MoeSection moe;
   EnsembleSection ensemble;
@@ -91,13 +99,16 @@ struct PipelineConfig {
   static void fields(S& s, V&& v) {
     v("description", s.description), v("name", s.name), v("out", s.out), v("dataset", s.dataset), v("synth", s.synth),
         v("noise", s.noise), v("train", s.train), v("baseline", s.baseline), v("baselines", s.baselines),
-        v("coteach", s.coteach), v("modalities", s.modalities), v("select", s.select), v("moe", s.moe),
+        v("coteach", s.coteach), v("modalities", s.modalities), v("methods", s.methods), v("select", s.select), v("moe", s.moe),
         v("ensemble", s.ensemble);
   }
 
   // Strict parse of a run config file's content; `what` (the file) prefixes every error.
   static PipelineConfig from_json(const nlohmann::json& j, const std::string& what);
   nlohmann::json to_json() const;
+
+  bool runs(RunMethod m) const;                // this run trains method group m
+  std::vector<BaselineKind> baseline_methods() const;  // the SOP/NPC stages this run trains
 };
 
 }  // namespace ne::train

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "common/error.h"
+#include "common/text_escape.h"
 #include "common/fs.h"
 #include "common/json_util.h"
 #include "common/log.h"
@@ -49,19 +50,6 @@ std::vector<Expert> find_experts(const std::filesystem::path& dir) {
     NE_CHECK(e.cfg.dataset == out[0].cfg.dataset && e.cfg.labels == out[0].cfg.labels, DataError,
              "{}: the experts were trained on different datasets or label files", dir.string());
   return out;
-}
-
-std::string csv_field(const std::string& s) {
-  if (s.find_first_of(",\"\n") == std::string::npos) return s;
-  std::string q = "\"";
-  for (char c : s) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
-}
-
-std::string html_escape(const std::string& s) {
-  std::string o;
-  for (char c : s) o += c == '<' ? "&lt;" : c == '>' ? "&gt;" : c == '&' ? "&amp;" : std::string(1, c);
-  return o;
 }
 
 // Up to 6 evenly spaced valid frames of person 1, joints (x, y), for suspects_keyframes.json.
@@ -151,10 +139,10 @@ nlohmann::json find_suspects(const SuspectsOptions& o) {
     csv << "rank,index,name,given_label,proposed_label,confidence,p_proposed,flagged,given_class,proposed_class\n";
     for (std::size_t r = 0; r < rk.order.size(); ++r) {
       const auto i = rk.order[r];
-      csv << r + 1 << ',' << i << ',' << csv_field(names.empty() ? "" : names[i]) << ',' << given[i] << ','
+      csv << r + 1 << ',' << i << ',' << text::csv_field(names.empty() ? "" : names[i]) << ',' << given[i] << ','
           << rk.proposed[i] << ',' << fmt::format("{:.4f}", 1.0 - probs[i * K + given[i]]) << ','
           << fmt::format("{:.4f}", probs[i * K + rk.proposed[i]]) << ',' << (rk.flagged[i] ? 1 : 0) << ','
-          << csv_field(cname(given[i])) << ',' << csv_field(cname(rk.proposed[i])) << '\n';
+          << text::csv_field(cname(given[i])) << ',' << text::csv_field(cname(rk.proposed[i])) << '\n';
     }
     fs::write_text_atomic(o.run_dir / "suspects.csv", csv.str());
   }
@@ -240,13 +228,13 @@ nlohmann::json find_suspects(const SuspectsOptions& o) {
     h << "<!doctype html><html><head><meta charset=\"utf-8\"><title>noiseerasar suspects</title>"
          "<style>body{font-family:sans-serif;margin:2em}td,th{padding:4px 8px;border-bottom:1px solid #ddd}"
          "img{height:90px}</style></head><body><h1>Training samples whose label is most likely wrong</h1><p>"
-      << html_escape(o.run_dir.string()) << ": " << flagged << " of " << N
+      << text::html_escape(o.run_dir.string()) << ": " << flagged << " of " << N
       << " training samples flagged. The full ranking is in suspects.csv.</p><table><tr><th>rank</th><th>index</th>"
          "<th>name</th><th>given</th><th>proposed</th><th>1 - p(given)</th><th>keyframes</th></tr>";
     for (const auto& k : kf)
       h << "<tr><td>" << k["rank"].get<int>() << "</td><td>" << k["index"].get<std::int64_t>() << "</td><td>"
-        << html_escape(k["name"].get<std::string>()) << "</td><td>" << html_escape(k["given"].get<std::string>())
-        << "</td><td><b>" << html_escape(k["proposed"].get<std::string>()) << "</b></td><td>"
+        << text::html_escape(k["name"].get<std::string>()) << "</td><td>" << text::html_escape(k["given"].get<std::string>())
+        << "</td><td><b>" << text::html_escape(k["proposed"].get<std::string>()) << "</b></td><td>"
         << fmt::format("{:.3f}", k["confidence"].get<double>()) << "</td><td><img src=\""
         << k["image"].get<std::string>() << "\" alt=\"(drawn by tools/draw_suspects.py)\"></td></tr>";
     h << "</table></body></html>\n";

@@ -1,0 +1,261 @@
+#include "experiments/grid.h"
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <chrono>
+#include <csignal>
+#include <ctime>
+#include <deque>
+#include <fstream>
+#include <map>
+#include <thread>
+
+#include <fmt/format.h>
+
+#include "common/error.h"
+#include "common/fs.h"
+#include "common/json_util.h"
+#include "common/log.h"
+#include "common/signal.h"
+#include "common/threads.h"
+
+extern char** environ;
+
+namespace ne::experiments {
+namespace {
+
+namespace sfs = std::filesystem;
+using nlohmann::json;
+
+sfs::path cell_dir(const GridCell& c, const sfs::path& out) { return out / c.name; }
+sfs::path status_path(const GridCell& c, const sfs::path& out) { return cell_dir(c, out) / "grid_cell.json"; }
+sfs::path config_path(const GridCell& c, const sfs::path& out) { return out / "grid" / (c.name + ".json"); }
+
+std::string now_iso() {
+  std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", std::localtime(&t));
+  return buf;
+}
+
+// The line that says why a cell failed: the last line of its log naming an error, else the last line.
+std::string last_error_line(const sfs::path& log) {
+  std::ifstream f(log);
+  std::string line, last, last_error;
+  while (std::getline(f, line)) {
+    if (line.empty()) continue;
+    last = line;
+    if (line.find("error") != std::string::npos || line.find("Error") != std::string::npos) last_error = line;
+  }
+  std::string s = last_error.empty() ? last : last_error;
+  if (s.size() > 400) s = s.substr(0, 400) + "...";
+  return s;
+}
+
+void write_status(const GridCell& c, const sfs::path& out, const json& j) {
+  fs::ensure_dir(cell_dir(c, out));
+  ne::json::write_file(status_path(c, out), j);
+}
+
+pid_t spawn_cell(const GridCell& c, const GridRunOptions& o, int threads) {
+  const auto dir = cell_dir(c, o.out);
+  fs::ensure_dir(dir);
+  const std::string log = (dir / "grid.log").string();
+  std::vector<std::string> args = {o.executable.string(), "run", "--config", config_path(c, o.out).string(), "--threads",
+                                   std::to_string(threads)};
+  for (const auto& a : o.extra_args) args.push_back(a);
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+  posix_spawnattr_t attr;
+  posix_spawnattr_init(&attr);
+  // its own process group: a Ctrl-C reaches only the grid, which forwards exactly one SIGINT
+  // (a second one would make the cell exit without its checkpoint)
+  posix_spawnattr_setpgroup(&attr, 0);
+  sigset_t def;
+  sigemptyset(&def);
+  sigaddset(&def, SIGINT);
+  sigaddset(&def, SIGTERM);
+  posix_spawnattr_setsigdefault(&attr, &def);
+  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGDEF);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, argv[0], &fa, &attr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  posix_spawnattr_destroy(&attr);
+  NE_CHECK(rc == 0, Error, "grid: could not start {} for cell {}: {}", args[0], c.name, std::strerror(rc));
+  return pid;
+}
+
+std::string format_minutes(double s) { return s > 0 ? fmt::format("{:.1f} min", s / 60) : "-"; }
+
+}  // namespace
+
+void write_cell_configs(const GridConfig& g, const sfs::path& out) {
+  fs::ensure_dir(out / "grid");
+  json all = {{"name", g.name}, {"description", g.description}, {"methods", g.methods}, {"cells", json::array()}};
+  for (const auto& c : g.cells) {
+    all["cells"].push_back({{"index", c.index}, {"name", c.name}, {"coords", c.coords()}});
+    const auto p = config_path(c, out);
+    // rewrite only on change: an unchanged config keeps its file (and the cell stays done)
+    if (!sfs::exists(p) || ne::json::read_file(p) != c.config) ne::json::write_file(p, c.config);
+  }
+  ne::json::write_file(out / "grid" / "grid.json", all);
+}
+
+CellStatus read_cell_status(const GridCell& c, const sfs::path& out) {
+  CellStatus s;
+  const auto p = status_path(c, out);
+  if (!sfs::exists(p)) return s;
+  const auto j = ne::json::read_file(p);
+  s.state = j.value("state", std::string("pending"));
+  s.wall_s = j.value("wall_s", 0.0);
+  s.exit_code = j.value("exit_code", 0);
+  s.error = j.value("error", std::string());
+  return s;
+}
+
+bool cell_done(const GridCell& c, const sfs::path& out) {
+  const auto p = status_path(c, out);
+  if (!sfs::exists(p) || !sfs::exists(cell_dir(c, out) / "summary.json")) return false;
+  const auto j = ne::json::read_file(p);
+  return j.value("state", std::string()) == "done" && j.contains("config") && j["config"] == c.config;
+}
+
+std::string format_cell_list(const GridConfig& g, const sfs::path& out) {
+  std::string s = fmt::format("grid {}: {} cells in {}\n{:>5}  {:<56} {:<12} {:>9}  {}\n", g.name, g.cells.size(),
+                              out.string(), "cell", "name", "state", "wall", "note");
+  for (const auto& c : g.cells) {
+    auto st = read_cell_status(c, out);
+    if (st.state == "done" && !cell_done(c, out)) st.state = "stale";  // config changed or summary removed
+    s += fmt::format("{:>5}  {:<56} {:<12} {:>9}  {}\n", c.index, c.name, st.state, format_minutes(st.wall_s), st.error);
+  }
+  return s;
+}
+
+json write_grid_status(const GridConfig& g, const sfs::path& out) {
+  json j = {{"grid", g.name}, {"updated", now_iso()}, {"cells", json::array()}};
+  std::map<std::string, int> counts;
+  for (const auto& c : g.cells) {
+    auto st = read_cell_status(c, out);
+    if (st.state == "done" && !cell_done(c, out)) st.state = "stale";
+    ++counts[st.state];
+    json e = {{"index", c.index}, {"cell", c.name}, {"state", st.state}, {"wall_s", st.wall_s}};
+    if (!st.error.empty()) {
+      e["error"] = st.error;
+      e["exit_code"] = st.exit_code;
+    }
+    j["cells"].push_back(e);
+  }
+  j["counts"] = counts;
+  fs::ensure_dir(out);
+  ne::json::write_file(out / "grid_status.json", j);
+  return j;
+}
+
+GridRunResult run_grid(const GridConfig& g, const GridRunOptions& o, const std::vector<std::size_t>& only) {
+  install_interrupt_handler();
+  write_cell_configs(g, o.out);
+  GridRunResult res;
+  std::deque<std::size_t> queue;
+  for (const auto& c : g.cells) {
+    if (!only.empty() && std::find(only.begin(), only.end(), c.index) == only.end()) continue;
+    if (!o.fresh && cell_done(c, o.out)) {
+      ++res.skipped;
+      NE_LOG_INFO("[grid] cell {} {}: done already, skipped", c.index, c.name);
+      continue;
+    }
+    queue.push_back(c.index);
+  }
+  const int jobs = std::max(1, o.jobs);
+  const int threads = std::max(1, resolve_threads(o.threads) / jobs);
+  const std::size_t total = queue.size();
+  NE_LOG_INFO("[grid] {}: {} cells to run ({} skipped), {} at once, {} thread(s) each; status: {}", g.name, total,
+              res.skipped, jobs, threads, (o.out / "grid_status.json").string());
+
+  struct Running {
+    std::size_t index;
+    std::chrono::steady_clock::time_point t0;
+    json status;
+  };
+  std::map<pid_t, Running> running;
+  bool forwarded = false;
+  write_grid_status(g, o.out);
+  while (!queue.empty() || !running.empty()) {
+    if (interrupted() && !forwarded) {
+      NE_LOG_WARN("[grid] interrupted: stopping {} running cell(s) at their next checkpoint; {} not started", running.size(),
+                  queue.size());
+      for (auto& [pid, r] : running) ::kill(pid, SIGINT);
+      forwarded = true;
+      queue.clear();
+    }
+    while (!forwarded && static_cast<int>(running.size()) < jobs && !queue.empty()) {
+      const auto& c = g.cells[queue.front()];
+      queue.pop_front();
+      json st = {{"cell", c.name}, {"index", c.index}, {"state", "running"}, {"started", now_iso()}, {"threads", threads},
+                 {"coords", c.coords()}, {"config", c.config}, {"log", (cell_dir(c, o.out) / "grid.log").string()}};
+      write_status(c, o.out, st);
+      const pid_t pid = spawn_cell(c, o, threads);
+      st["pid"] = pid;
+      write_status(c, o.out, st);
+      running[pid] = {c.index, std::chrono::steady_clock::now(), st};
+      NE_LOG_INFO("[grid] cell {} {}: started ({} thread(s), log {})", c.index, c.name, threads,
+                  (cell_dir(c, o.out) / "grid.log").string());
+      write_grid_status(g, o.out);
+    }
+    int wst = 0;
+    const pid_t pid = ::waitpid(-1, &wst, WNOHANG);
+    if (pid == 0 || (pid < 0 && errno == EINTR)) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      continue;
+    }
+    if (pid < 0) break;  // no children left
+    auto it = running.find(pid);
+    if (it == running.end()) continue;
+    auto r = std::move(it->second);
+    running.erase(it);
+    const auto& c = g.cells[r.index];
+    json st = r.status;
+    st.erase("pid");
+    st["finished"] = now_iso();
+    st["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - r.t0).count();
+    const int code = WIFEXITED(wst) ? WEXITSTATUS(wst) : 128 + WTERMSIG(wst);
+    st["exit_code"] = code;
+    const bool summary = sfs::exists(cell_dir(c, o.out) / "summary.json");
+    if (code == 0 && summary) {
+      st["state"] = "done";
+      ++res.done;
+      NE_LOG_INFO("[grid] cell {} {}: done in {}", c.index, c.name, format_minutes(st["wall_s"]));
+    } else if (forwarded) {
+      st["state"] = "interrupted";
+      st["error"] = "interrupted (rerun the grid to resume)";
+      ++res.interrupted;
+      NE_LOG_WARN("[grid] cell {} {}: interrupted", c.index, c.name);
+    } else {
+      st["state"] = "failed";
+      st["error"] = code == 0 ? std::string("exited 0 without writing summary.json")
+                    : WIFSIGNALED(wst) ? fmt::format("killed by signal {}", WTERMSIG(wst))
+                                       : last_error_line(cell_dir(c, o.out) / "grid.log");
+      ++res.failed;
+      NE_LOG_WARN("[grid] cell {} {}: FAILED (exit {}): {} (log {})", c.index, c.name, code, st["error"].get<std::string>(),
+                  (cell_dir(c, o.out) / "grid.log").string());
+    }
+    write_status(c, o.out, st);
+    write_grid_status(g, o.out);
+    NE_LOG_INFO("[grid] {}/{} finished: {} done, {} failed, {} running", res.done + res.failed + res.interrupted, total,
+                res.done, res.failed, running.size());
+  }
+  return res;
+}
+
+}  // namespace ne::experiments

@@ -1,0 +1,193 @@
+#include "experiments/grid_config.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <set>
+
+#include <fmt/format.h>
+
+#include "common/error.h"
+#include "common/json_util.h"
+
+namespace ne::experiments {
+namespace {
+
+using nlohmann::json;
+
+bool safe_name(const std::string& s) {
+  return !s.empty() && std::all_of(s.begin(), s.end(), [](char c) {
+    return std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.';
+  });
+}
+
+template <class T>
+std::vector<T> list_of(const json& j, const char* key, const std::string& what, std::vector<T> fallback) {
+  if (!j.contains(key)) return fallback;
+  NE_CHECK(j[key].is_array() && !j[key].empty(), ConfigError, "{}: \"{}\" must be a non-empty list", what, key);
+  std::vector<T> out;
+  for (const auto& x : j[key]) {
+    try {
+      out.push_back(x.get<T>());
+    } catch (const json::exception&) {
+      throw ConfigError(fmt::format("{}: \"{}\" has a wrong entry {}", what, key, x.dump()));
+    }
+  }
+  return out;
+}
+
+struct DatasetEntry {
+  std::string name;
+  json patch;
+};
+struct NoiseEntry {
+  std::string type;
+  double ratio = 0;
+  json patch;  // further noise keys (variant, partner_prob, ...)
+};
+
+}  // namespace
+
+std::string method_group(const std::string& m) {
+  if (m == "ce" || m == "sop" || m == "npc" || m == "noiseerasar") return m;
+  if (m == "coteach" || m == "ensemble") return "noiseerasar";
+  throw ConfigError(fmt::format("unknown grid method '{}' (valid: ce, sop, npc, coteach, ensemble, noiseerasar)", m));
+}
+
+std::string noise_tag(const std::string& type, double ratio) {
+  if (type == "clean" || ratio <= 0) return "clean";
+  return fmt::format("{}{}", type, static_cast<int>(std::lround(100 * ratio)));
+}
+
+json GridCell::coords() const {
+  return {{"dataset", dataset}, {"backbone", backbone}, {"noise_type", noise_type}, {"ratio", ratio},
+          {"method", method},   {"seed", seed}};
+}
+
+GridConfig GridConfig::load(const std::filesystem::path& file, const std::filesystem::path& out) {
+  NE_CHECK(std::filesystem::exists(file), ConfigError, "grid config {} does not exist", file.string());
+  return from_json(ne::json::read_file(file), file.string(), out);
+}
+
+GridConfig GridConfig::from_json(const json& j, const std::string& what, const std::filesystem::path& out) {
+  NE_CHECK(j.is_object(), ConfigError, "{}: a grid config is a JSON object", what);
+  ne::json::check_keys(j, {"description", "name", "base", "run", "datasets", "backbones", "methods", "noise", "seeds"}, what);
+  GridConfig g;
+  g.name = ne::json::get_or<std::string>(j, "name", g.name, what);
+  g.description = ne::json::get_or<std::string>(j, "description", "", what);
+
+  json base = json::object();
+  if (j.contains("base")) {
+    const auto path = ne::json::get<std::string>(j, "base", what);
+    NE_CHECK(std::filesystem::exists(path), ConfigError, "{}: base run config {} does not exist", what, path);
+    base = ne::json::read_file(path);
+    NE_CHECK(base.is_object(), ConfigError, "{}: base run config {} is not a JSON object", what, path);
+  }
+  if (j.contains("run")) {
+    NE_CHECK(j["run"].is_object(), ConfigError, "{}: \"run\" must be an object (a patch of the base run config)", what);
+    base.merge_patch(j["run"]);
+  }
+
+  std::vector<DatasetEntry> datasets;
+  if (j.contains("datasets")) {
+    NE_CHECK(j["datasets"].is_array() && !j["datasets"].empty(), ConfigError, "{}: \"datasets\" must be a non-empty list",
+             what);
+    for (const auto& d : j["datasets"]) {
+      NE_CHECK(d.is_object() && d.contains("name") && d["name"].is_string(), ConfigError,
+               "{}: each dataset needs a \"name\" (and run-config keys such as \"dataset\"): {}", what, d.dump());
+      DatasetEntry e{d["name"].get<std::string>(), d};
+      e.patch.erase("name");
+      datasets.push_back(e);
+    }
+  } else {
+    const std::string dir = base.value("dataset", std::string("data/synth"));
+    datasets.push_back({std::filesystem::path(dir).filename().string(), json::object()});
+  }
+  std::set<std::string> seen;
+  for (const auto& d : datasets) {
+    NE_CHECK(safe_name(d.name), ConfigError, "{}: dataset name '{}' must use only letters, digits, '-', '_', '.'", what,
+             d.name);
+    NE_CHECK(seen.insert(d.name).second, ConfigError, "{}: dataset name '{}' appears twice", what, d.name);
+  }
+
+  std::string base_backbone = "ctrgcn";
+  if (base.contains("train") && base["train"].contains("model") && base["train"]["model"].contains("backbone"))
+    base_backbone = base["train"]["model"]["backbone"].get<std::string>();
+  const auto backbones = list_of<std::string>(j, "backbones", what, {base_backbone});
+  for (const auto& b : backbones)
+    NE_CHECK(safe_name(b), ConfigError, "{}: backbone '{}' is not a valid name", what, b);
+
+  g.methods = list_of<std::string>(j, "methods", what, {"ce", "noiseerasar"});
+  std::vector<std::string> groups;  // in the canonical order
+  for (const auto& m : g.methods) {
+    std::string grp;
+    try {
+      grp = method_group(m);
+    } catch (const ConfigError& e) {
+      throw ConfigError(what + ": " + e.what());
+    }
+    if (std::find(groups.begin(), groups.end(), grp) == groups.end()) groups.push_back(grp);
+  }
+  const std::vector<std::string> order = {"ce", "sop", "npc", "noiseerasar"};
+  std::sort(groups.begin(), groups.end(), [&](auto& a, auto& b) {
+    return std::find(order.begin(), order.end(), a) < std::find(order.begin(), order.end(), b);
+  });
+
+  std::vector<NoiseEntry> noises;
+  NE_CHECK(j.contains("noise") && j["noise"].is_array() && !j["noise"].empty(), ConfigError,
+           "{}: \"noise\" must be a non-empty list of {{\"type\", \"ratio\"}} settings", what);
+  for (const auto& n : j["noise"]) {
+    NE_CHECK(n.is_object() && n.contains("type") && n["type"].is_string(), ConfigError,
+             "{}: each noise setting needs a \"type\" (symmetric, asymmetric, instance or clean): {}", what, n.dump());
+    NoiseEntry e{n["type"].get<std::string>(), 0.0, n};
+    if (e.type != "clean") {
+      NE_CHECK(n.contains("ratio") && n["ratio"].is_number(), ConfigError, "{}: noise setting {} needs a numeric \"ratio\"",
+               what, n.dump());
+      e.ratio = n["ratio"].get<double>();
+      NE_CHECK(e.ratio >= 0 && e.ratio < 1, ConfigError, "{}: noise ratio {} must be in [0, 1)", what, e.ratio);
+    }
+    if (e.ratio == 0) e.type = "clean";
+    noises.push_back(e);
+  }
+  const auto seeds = list_of<std::uint64_t>(j, "seeds", what, {1});
+  for (auto s : seeds) NE_CHECK(s >= 1, ConfigError, "{}: seeds must be >= 1", what);
+
+  std::set<std::string> names;
+  for (const auto& d : datasets)
+    for (const auto& b : backbones)
+      for (const auto& n : noises)
+        for (auto s : seeds)
+          for (const auto& m : groups) {
+            GridCell c;
+            c.index = g.cells.size();
+            c.dataset = d.name;
+            c.backbone = b;
+            c.noise_type = n.type;
+            c.ratio = n.ratio;
+            c.method = m;
+            c.seed = s;
+            c.name = fmt::format("{}-{}-{}-{}-seed{}", d.name, b, noise_tag(n.type, n.ratio), m, s);
+            json cfg = base;
+            cfg.merge_patch(d.patch);
+            cfg["name"] = c.name;
+            cfg["out"] = out.string();
+            cfg["description"] = fmt::format("grid {} cell {}: {}", g.name, c.index, c.name);
+            cfg["train"]["seed"] = s;
+            cfg["train"]["model"]["backbone"] = b;
+            if (n.type == "clean") {
+              cfg.erase("noise");
+            } else {
+              json noise = cfg.contains("noise") && cfg["noise"].is_object() ? cfg["noise"] : json::object();
+              noise.merge_patch(n.patch);
+              noise["seed"] = s;
+              cfg["noise"] = noise;
+            }
+            cfg["methods"] = json::array({m});
+            c.config = cfg;
+            NE_CHECK(names.insert(c.name).second, ConfigError, "{}: two cells are both named {}", what, c.name);
+            g.cells.push_back(std::move(c));
+          }
+  return g;
+}
+
+}  // namespace ne::experiments

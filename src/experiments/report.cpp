@@ -1,0 +1,127 @@
+#include "experiments/report.h"
+
+#include <algorithm>
+
+#include <fmt/format.h>
+
+#include "common/error.h"
+#include "common/fs.h"
+#include "common/log.h"
+#include "common/python_tool.h"
+#include "experiments/report_collect.h"
+#include "experiments/report_figures.h"
+#include "experiments/report_tables.h"
+
+namespace ne::experiments {
+namespace {
+
+namespace sfs = std::filesystem;
+
+std::string runs_csv(const std::vector<RunInfo>& runs) {
+  std::string s = "run,dataset,backbone,noise_type,ratio,seed,method,selected,top1,top5\n";
+  for (const auto& r : runs)
+    for (const auto& x : r.records)
+      s += fmt::format("{},{},{},{},{},{},{},\"{}\",{:.6f},{:.6f}\n", x.run, x.dataset, x.backbone, x.noise_type, x.ratio,
+                       x.seed, x.method, x.selected, x.top1, x.top5);
+  return s;
+}
+
+double run_wall_s(const RunInfo& r) {
+  double w = 0;
+  if (r.summary.contains("wall_s"))
+    for (const auto& [k, v] : r.summary["wall_s"].items()) w += v.get<double>();
+  return w;
+}
+
+std::string runs_markdown(const std::vector<RunInfo>& runs) {
+  std::string s = "### Runs\n\n| run | dataset | backbone | noise | seed | methods | wall time |\n|---|---|---|---|---:|---|---:|\n";
+  for (const auto& r : runs) {
+    std::string m;
+    for (const auto& x : r.methods) m += (m.empty() ? "" : ", ") + x;
+    s += fmt::format("| {} | {} | {} | {} | {} | {} | {:.1f} min |\n", r.rel, r.dataset, r.backbone,
+                     noise_label(r.noise_type, r.ratio), r.seed, m.empty() ? "all in the run" : m, run_wall_s(r) / 60);
+  }
+  return s + "\nWall time: the sum of the stages' times in the sitting that ran each (summary.json `wall_s`).\n";
+}
+
+std::vector<std::string> list_pngs(const sfs::path& dir) {
+  std::vector<std::string> out;
+  std::error_code ec;
+  for (const auto& e : sfs::directory_iterator(dir, ec))
+    if (e.path().extension() == ".png") out.push_back(e.path().filename().string());
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+}  // namespace
+
+ReportResult write_report(const ReportOptions& o) {
+  NE_CHECK(o.select == "best-val" || o.select == "last", ConfigError, "--select must be best-val or last, not '{}'",
+           o.select);
+  const auto runs = collect_runs(o.runs);
+  NE_CHECK(!runs.empty(), DataError, "report: no run under {} (a run is a folder with a summary.json)", o.runs.string());
+  const auto tables = build_tables(runs, o.select);
+  const auto acc = accuracy_points(runs, o.select);
+  ReportResult res;
+  res.runs = static_cast<int>(runs.size());
+  res.tables = static_cast<int>(tables.size());
+  fs::ensure_dir(o.out / "tables");
+
+  std::string tex;
+  for (const auto& t : tables) {
+    fs::write_text_atomic(o.out / "tables" / (t.id + ".csv"), table_csv(t));
+    tex += table_latex(t) + "\n";
+  }
+  fs::write_text_atomic(o.out / "tables.tex", tex);
+  fs::write_text_atomic(o.out / "sources.csv", sources_csv(tables));
+  fs::write_text_atomic(o.out / "runs.csv", runs_csv(runs));
+
+  const auto fd = write_figure_data(runs, acc, o.out / "figures");
+  if (o.draw) {
+    const auto script = tool_script("plot_report.py", o.tools_dir);
+    const std::string py = find_python_with("matplotlib");
+    if (!sfs::exists(script))
+      res.draw_note = fmt::format("figures not drawn: {} not found (set NE_TOOLS_DIR)", script.string());
+    else if (py.empty())
+      res.draw_note = "figures not drawn: no python3 with matplotlib (apt-get install python3-matplotlib, or set NE_PYTHON); "
+                      "their data is in figures/";
+    else if (int rc = run_python_script(py, script, {o.out.string()}); rc != 0)
+      res.draw_note = fmt::format("figures: {} exited with {} (see its message above)", script.string(), rc);
+    else
+      res.draw_note = fmt::format("figures drawn by {} ({}, matplotlib)", script.filename().string(), py);
+  } else {
+    res.draw_note = "figures not drawn (--no-draw); their data is in figures/";
+  }
+  res.pngs = list_pngs(o.out / "figures");
+
+  const std::string title = o.title.empty() ? fmt::format("NoiseEraSAR report: {}", o.runs.string()) : o.title;
+  std::string md = fmt::format("# {}\n\n{} run(s) under `{}`. Test top-1 (%) on the clean test labels; where a method "
+                               "has several checkpoints the `{}` one is used (column \"model selection\"). Every number's "
+                               "seeds and run folders: `sources.csv`.\n\n",
+                               title, runs.size(), o.runs.string(), o.select);
+  for (const auto& t : tables) md += table_markdown(t) + "\n";
+  md += runs_markdown(runs) + "\n### Figures\n\n" + res.draw_note + ".\n\n";
+  for (const auto& p : res.pngs) md += fmt::format("![{}](figures/{})\n", p, p);
+  for (const auto& n : fd.notes) md += "- " + n + "\n";
+  fs::write_text_atomic(o.out / "report.md", md);
+
+  std::string html = "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>" + title +
+                     "</title>\n<style>body{font-family:sans-serif;max-width:1200px;margin:2em auto;padding:0 1em}"
+                     "table{border-collapse:collapse;margin:1em 0}td,th{border:1px solid #bbb;padding:4px 8px;text-align:right}"
+                     "td:first-child,td:nth-child(2),th{text-align:left}th{background:#eee}.note{color:#555}"
+                     "img{max-width:100%;border:1px solid #ddd;margin:0.5em 0}</style></head><body>\n<h1>" +
+                     title + "</h1>\n" +
+                     fmt::format("<p>{} run(s) under <code>{}</code>. Test top-1 (%) on the clean test labels; mean ± std "
+                                 "over seeds; bold: best per column; hover a number for its run folders "
+                                 "(all in <code>sources.csv</code>).</p>\n",
+                                 runs.size(), o.runs.string());
+  for (const auto& t : tables) html += table_html(t);
+  html += "<h2>Figures</h2>\n<p class=\"note\">" + res.draw_note + ".</p>\n";
+  for (const auto& p : res.pngs) html += fmt::format("<div><img src=\"figures/{0}\" alt=\"{0}\"></div>\n", p);
+  for (const auto& n : fd.notes) html += "<p class=\"note\">" + n + "</p>\n";
+  html += "</body></html>\n";
+  fs::write_text_atomic(o.out / "index.html", html);
+  return res;
+}
+
+}  // namespace ne::experiments
