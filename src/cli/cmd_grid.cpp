@@ -30,6 +30,7 @@ int run_grid_cmd(int argc, char** argv) {
   opts.add_options()("config", "grid config (configs/grid-*.json)", cxxopts::value<std::string>())(
       "out", "grid folder (default: runs/<grid name>)", cxxopts::value<std::string>())(
       "list", "print every cell with its state and wall time, run nothing")(
+      "count", "print the number of cells, run nothing (for --array=0-$((N-1)))")(
       "cell", "run only cell N (0-based, as --list numbers them; for job arrays)", cxxopts::value<std::size_t>())(
       "jobs", "cells at once; the --threads are split between them", cxxopts::value<int>()->default_value("1"))(
       "fresh", "rerun finished cells too");
@@ -44,6 +45,10 @@ int run_grid_cmd(int argc, char** argv) {
                                                    : std::filesystem::path("runs") / name;
   const auto g = experiments::GridConfig::load(file, out);
   validate(g, file);
+  if (r.count("count")) {
+    std::cout << g.cells.size() << "\n";
+    return 0;
+  }
   if (r.count("list")) {
     experiments::write_cell_configs(g, out);
     std::cout << experiments::format_cell_list(g, out);
