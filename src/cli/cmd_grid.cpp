@@ -32,7 +32,9 @@ int run_grid_cmd(int argc, char** argv) {
       "list", "print every cell with its state and wall time, run nothing")(
       "count", "print the number of cells, run nothing (for --array=0-$((N-1)))")(
       "cell", "run only cell N (0-based, as --list numbers them; for job arrays)", cxxopts::value<std::size_t>())(
-      "jobs", "cells at once; the --threads are split between them", cxxopts::value<int>()->default_value("1"))(
+      "jobs", "cells at once, the --threads split between them (0: one 1-thread cell per core on CPU, one at a "
+              "time on CUDA)",
+      cxxopts::value<int>()->default_value("0"))(
       "fresh", "rerun finished cells too");
   add_common(opts);
   cxxopts::ParseResult r;
@@ -61,7 +63,7 @@ int run_grid_cmd(int argc, char** argv) {
   o.executable = std::filesystem::read_symlink("/proc/self/exe", ec);
   if (ec) o.executable = std::filesystem::absolute(argv[0]);
   o.jobs = r["jobs"].as<int>();
-  NE_CHECK(o.jobs >= 1, ConfigError, "--jobs must be >= 1, got {}", o.jobs);
+  NE_CHECK(o.jobs >= 0, ConfigError, "--jobs must be >= 0, got {}", o.jobs);
   o.threads = r["threads"].as<int>();
   o.fresh = r.count("fresh") > 0;
   if (r.count("quiet")) o.extra_args.push_back("--quiet");

@@ -17,7 +17,10 @@ int run_report(int argc, char** argv) {
       "out", "report folder (default: RUNS_DIR/report)", cxxopts::value<std::string>())(
       "select", "model selection where a method has several: best-val | last",
       cxxopts::value<std::string>()->default_value("best-val"))(
-      "title", "page title", cxxopts::value<std::string>())("no-draw", "write the figure data only");
+      "title", "page title", cxxopts::value<std::string>())("no-draw", "write the figure data only")(
+      "preface", "Markdown file put before the tables", cxxopts::value<std::string>())(
+      "notes", "Markdown file put after the tables and figures", cxxopts::value<std::string>())(
+      "markdown", "also write the report's Markdown to this file (links relative to it)", cxxopts::value<std::string>());
   opts.parse_positional({"runs-dir"});
   opts.positional_help("RUNS_DIR");
   add_common(opts);
@@ -31,6 +34,9 @@ int run_report(int argc, char** argv) {
   o.draw = r.count("no-draw") == 0;
   o.tools_dir = NE_TOOLS_DIR;
   if (r.count("title")) o.title = r["title"].as<std::string>();
+  if (r.count("preface")) o.preface = r["preface"].as<std::string>();
+  if (r.count("notes")) o.notes = r["notes"].as<std::string>();
+  if (r.count("markdown")) o.markdown = r["markdown"].as<std::string>();
   const auto res = experiments::write_report(o);
   std::cout << fmt::format("report: {} run(s), {} table(s) -> {}/report.md, {}/index.html; {}; {} PNG figure(s)\n", res.runs,
                            res.tables, o.out.string(), o.out.string(), res.draw_note, res.pngs.size());

@@ -163,6 +163,14 @@ json write_grid_status(const GridConfig& g, const sfs::path& out) {
   return j;
 }
 
+int default_jobs(const GridConfig& g, int threads) {
+  for (const auto& c : g.cells) {
+    const auto& t = c.config.contains("train") ? c.config["train"] : json::object();
+    if (t.contains("device") && t["device"].is_string() && t["device"].get<std::string>().rfind("cuda", 0) == 0) return 1;
+  }
+  return std::max(1, resolve_threads(threads));
+}
+
 GridRunResult run_grid(const GridConfig& g, const GridRunOptions& o, const std::vector<std::size_t>& only) {
   install_interrupt_handler();
   write_cell_configs(g, o.out);
@@ -177,7 +185,7 @@ GridRunResult run_grid(const GridConfig& g, const GridRunOptions& o, const std::
     }
     queue.push_back(c.index);
   }
-  const int jobs = std::max(1, o.jobs);
+  const int jobs = o.jobs > 0 ? o.jobs : default_jobs(g, o.threads);
   const int threads = std::max(1, resolve_threads(o.threads) / jobs);
   const std::size_t total = queue.size();
   NE_LOG_INFO("[grid] {}: {} cells to run ({} skipped), {} at once, {} thread(s) each; status: {}", g.name, total,

@@ -25,7 +25,7 @@ namespace ne::experiments {
 struct GridRunOptions {
   std::filesystem::path out;         // the grid's folder
   std::filesystem::path executable;  // the noiseerasar binary the cells run
-  int jobs = 1;                      // cells at once
+  int jobs = 0;                      // cells at once (0: default_jobs)
   int threads = 0;                   // intra-op threads in all (0: every core); each cell gets threads / jobs
   bool fresh = false;                // rerun done cells too
   std::vector<std::string> extra_args;  // appended to every cell's `run` command line (e.g. --quiet)
@@ -46,6 +46,11 @@ bool cell_done(const GridCell& c, const std::filesystem::path& out);
 std::string format_cell_list(const GridConfig& g, const std::filesystem::path& out);
 // Rebuilds OUT/grid_status.json from the cells' files; returns its content.
 nlohmann::json write_grid_status(const GridConfig& g, const std::filesystem::path& out);
+
+// --jobs 0: one 1-thread cell per core on CPU (on 2 cores, two 1-thread cells finished the smoke
+// grid in 151 s against 234 s for one 2-thread cell at a time), one cell at a time when any cell
+// trains on CUDA (cells would share the GPU).
+int default_jobs(const GridConfig& g, int threads);
 
 struct GridRunResult {
   int done = 0, failed = 0, skipped = 0, interrupted = 0;

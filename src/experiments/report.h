@@ -19,6 +19,9 @@ struct ReportOptions {
   bool draw = true;
   std::string tools_dir;            // where plot_report.py is (NE_TOOLS_DIR overrides)
   std::string title;                // page title (default: from RUNS_DIR)
+  std::filesystem::path preface;    // hand-written Markdown put before the tables (optional)
+  std::filesystem::path notes;      // hand-written Markdown put after the tables and figures (optional)
+  std::filesystem::path markdown;   // also write report.md here, its links made relative to it (optional)
 };
 
 struct ReportResult {
