@@ -9,6 +9,7 @@
 #include "common/log.h"
 #include "common/python_tool.h"
 #include "experiments/report_collect.h"
+#include "experiments/report_detail.h"
 #include "experiments/report_figures.h"
 #include "experiments/report_tables.h"
 
@@ -103,7 +104,7 @@ ReportResult write_report(const ReportOptions& o) {
                                "seeds and run folders: `sources.csv`.\n\n",
                                runs.size(), o.runs.string(), o.select);
   for (const auto& t : tables) md += table_markdown(t) + "\n";
-  md += runs_markdown(runs) + "\n### Figures\n\n" + res.draw_note + ".\n\n";
+  md += detail_markdown(runs) + runs_markdown(runs) + "\n### Figures\n\n" + res.draw_note + ".\n\n";
   for (const auto& p : res.pngs) md += fmt::format("![{}](figures/{})\n", p, p);
   for (const auto& n : fd.notes) md += "- " + n + "\n";
   md += notes.empty() ? "" : "\n" + notes;

@@ -174,7 +174,8 @@ FigureData write_figure_data(const std::vector<RunInfo>& runs, const std::vector
     seen.insert(key);
     conf.push_back({{"title", fmt::format("CM-MoE test confusion, {} (row-normalised)", r.rel)},
                     {"name", safe(r.rel)},
-                    {"csv", sfs::absolute(csv).string()}});
+                    // relative to the report folder (what plot_report.py resolves against): the report can move
+                    {"csv", sfs::relative(sfs::absolute(csv), sfs::absolute(dir).parent_path()).generic_string()}});
   }
   if (!conf.empty()) {
     ne::json::write_file(dir / "confusion.json", conf);
