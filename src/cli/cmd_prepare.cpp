@@ -89,14 +89,22 @@ int run_generic(int argc, char** argv) {
                         "JSON manifest + one CSV per sequence -> dataset (format: docs/importers.md)");
   opts.add_options()("manifest", "manifest .json", cxxopts::value<std::string>())(
       "out", "dataset folder to write", cxxopts::value<std::string>())(
-      "skip-bad", "log and skip unreadable sequence files instead of stopping");
+      "skip-bad", "log and skip unreadable sequence files instead of stopping")(
+      "strict", "fail when a sample's split_by id matches no split (default: leave it out and report it)")(
+      "dry-run", "read and check everything, print what would be imported, write nothing (--out optional)");
   add_common(opts);
   cxxopts::ParseResult r;
   if (!parse(opts, argc, argv, r)) return 0;
   imp::GenericOptions o;
   o.manifest = req(r, "manifest");
-  o.out = req(r, "out");
+  const bool dry = r.count("dry-run") > 0;
+  if (!dry || r.count("out")) o.out = req(r, "out");
   o.skip_bad = r.count("skip-bad") > 0;
+  o.strict = r.count("strict") > 0;
+  if (dry) {
+    std::cout << imp::dry_run_generic(o);
+    return 0;
+  }
   return finish(imp::import_generic(o));
 }
 
@@ -106,7 +114,7 @@ const char* kUsage =
     "  ntu       --raw SKELETON_DIR --stats STATISTICS_DIR --out DIR [--benchmarks xsub,xview] [--skip-bad]\n"
     "  ntu-npz   --npz FILE --out DIR [--benchmark NAME]\n"
     "  nw-ucla   --raw ALL_SQE_DIR --out DIR\n"
-    "  generic   --manifest FILE --out DIR\n";
+    "  generic   --manifest FILE --out DIR [--skip-bad] [--strict] [--dry-run]\n";
 
 int run_prepare(int argc, char** argv) {
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {

@@ -71,11 +71,24 @@ torch::Tensor rotation_matrix(double ax, double ay, double az) {
   return rz.matmul(ry).matmul(rx);
 }
 
+// 2-D skeletons (C = 2): the rotation in the x-y plane, one angle a ~ U(-theta, theta) per sample
+// (one draw), R = [[cos a, sin a], [-sin a, cos a]]: the x-y block of the reference's Rz. The 3-D
+// rotation about x or y has no 2-D counterpart (it would need the missing depth).
 torch::Tensor random_rotate(const torch::Tensor& x, double theta, Rng& rng) {
-  TORCH_CHECK(x.dim() == 5 && x.size(1) == 3, "random_rotate: expected (N, 3, T, V, M), got ", x.sizes());
+  TORCH_CHECK(x.dim() == 5 && (x.size(1) == 3 || x.size(1) == 2), "random_rotate: expected (N, 3, T, V, M) or (N, 2, T, V, M), got ",
+              x.sizes());
   const auto N = x.size(0);
   std::vector<torch::Tensor> rs;
   rs.reserve(N);
+  if (x.size(1) == 2) {
+    for (std::int64_t n = 0; n < N; ++n) {
+      const double a = rng.uniform(-theta, theta);
+      const float c = static_cast<float>(std::cos(a)), s = static_cast<float>(std::sin(a));
+      rs.push_back(torch::tensor({c, s, -s, c}).view({2, 2}));
+    }
+    auto R = torch::stack(rs).to(x.device());  // (N, 2, 2)
+    return torch::bmm(R, x.reshape({N, 2, -1})).view(x.sizes());
+  }
   for (std::int64_t n = 0; n < N; ++n) {
     double a[3];
     for (auto& v : a) v = rng.uniform(-theta, theta);

@@ -3,6 +3,7 @@
 #include "data/loader.h"
 
 #include "common/error.h"
+#include "common/log.h"
 #include "data/ucla_feeder.h"
 
 namespace ne::data {
@@ -14,7 +15,15 @@ Loader::Loader(const Split& split, const SkeletonLayout& layout, LoaderOptions o
   NE_CHECK(opts_.p_min > 0 && opts_.p_min <= opts_.p_max && opts_.p_max <= 1.0, ConfigError,
            "crop interval must satisfy 0 < p_min <= p_max <= 1");
   NE_CHECK(!opts_.modalities.empty(), ConfigError, "loader needs at least one modality");
-  NE_CHECK(opts_.feeder != Feeder::ucla || split.array().shape()[1] == 3, ConfigError, "the ucla feeder needs 3 channels");
+  const auto C = split.array().shape()[1];
+  // The NW-UCLA feeder rotates about x and y in 3-D and normalises x, y, z: no 2-D version.
+  NE_CHECK(opts_.feeder != Feeder::ucla || C == 3, ConfigError,
+           "data.feeder \"ucla\" (the CTR-GCN NW-UCLA feeder: 3-D view rotation, x/y/z normalisation) needs 3 "
+           "channels; split {} has {}: use data.feeder \"ntu\"{}",
+           split.name(), C, C == 2 ? " (its data.random_rot rotates 2-D skeletons in the x-y plane)" : "");
+  if (opts_.augment && opts_.random_rot && opts_.feeder == Feeder::ntu && C != 2 && C != 3)
+    NE_LOG_WARN("data.random_rot is skipped: split {} has {} channels (it rotates 2 or 3 coordinate channels)",
+                split.name(), C);
   if (labels_.empty()) labels_ = split_.labels();
   NE_CHECK(static_cast<std::int64_t>(labels_.size()) == split_.size(), DataError, "{} labels for {} samples in split {}",
            labels_.size(), split_.size(), split_.name());
@@ -60,7 +69,7 @@ Batch Loader::make_batch(const std::vector<std::int64_t>& idx, Rng& rng, std::in
     } else {
       auto plan = plan_crop(valid, opts_.augment || strong, opts_.p_min, opts_.p_max, opts_.test_p, opts_.min_crop, rng);
       joints = crop_resize(x, plan, opts_.window);
-      if ((opts_.augment || strong) && opts_.random_rot && joints.size(1) == 3)
+      if ((opts_.augment || strong) && opts_.random_rot && (joints.size(1) == 3 || joints.size(1) == 2))
         joints = random_rotate(joints, (strong ? 2.0 : 1.0) * opts_.rot_theta, rng);
     }
     if (strong && opts_.strong_joint_drop > 0) joints = drop_joints(joints, opts_.strong_joint_drop, rng);

@@ -36,14 +36,15 @@ TEST_CASE("generic format: the committed example imports with its graph, splits 
   const auto& te = ds.split("test");
   REQUIRE(tr.size() == 2);
   REQUIRE(te.size() == 1);
-  REQUIRE(tr.names() == std::vector<std::string>{"s1_wave", "s1_clap"});
-  REQUIRE(tr.labels() == std::vector<std::int64_t>{0, 1});
-  REQUIRE(tr.frames() == std::vector<std::int32_t>{3, 2});
+  // sorted by name within the split, whatever the manifest order
+  REQUIRE(tr.names() == std::vector<std::string>{"s1_clap", "s1_wave"});
+  REQUIRE(tr.labels() == std::vector<std::int64_t>{1, 0});
+  REQUIRE(tr.frames() == std::vector<std::int32_t>{2, 3});
   const int T = 4, V = 5;
   auto at = [&](const float* s, int c, int t, int v) { return s[(c * T + t) * V + v]; };
-  REQUIRE(at(tr.sample(0), 1, 2, 4) == 1.9f);   // right hand y, frame 3, s1_wave
-  REQUIRE(at(tr.sample(1), 0, 1, 3) == -0.05f);  // blank-separated file
-  REQUIRE(at(tr.sample(1), 0, 2, 3) == 0.f);     // padding
+  REQUIRE(at(tr.sample(1), 1, 2, 4) == 1.9f);   // right hand y, frame 3, s1_wave
+  REQUIRE(at(tr.sample(0), 0, 1, 3) == -0.05f);  // blank-separated file
+  REQUIRE(at(tr.sample(0), 0, 2, 3) == 0.f);     // padding
   REQUIRE(at(te.sample(0), 2, 3, 0) == 2.5f);
   REQUIRE(sfs::exists(d / "toy" / "train_samples.tsv"));
 }
@@ -58,7 +59,7 @@ TEST_CASE("generic format: explicit splits, bad values and bad manifests are err
       "skeleton": {"num_joints": 1, "center": 0, "index_base": 0, "inward_edges": []}, "samples": [)" << samples << "]}";
   };
   manifest(R"({"file": "seq/a.csv", "label": 1, "split": "val"})");
-  imp::GenericOptions o{d / "m.json", d / "out", false};
+  imp::GenericOptions o{d / "m.json", d / "out", false, false};
   imp::import_generic(o);
   data::Dataset ds(d / "out");
   REQUIRE(ds.split("val").size() == 1);

@@ -26,12 +26,21 @@ std::string Report::summary() const {
                      join({excluded.begin(), excluded.begin() + static_cast<std::ptrdiff_t>(shown)}),
                      shown < excluded.size() ? ", ..." : "");
   }
+  if (!unmatched.empty()) {
+    const std::size_t shown = std::min<std::size_t>(unmatched.size(), 10);
+    s += fmt::format("samples in no split ({}): {}{}\n", unmatched.size(),
+                     join({unmatched.begin(), unmatched.begin() + static_cast<std::ptrdiff_t>(shown)}),
+                     shown < unmatched.size() ? ", ..." : "");
+  } else if (split_rule) {
+    s += "samples in no split: none\n";
+  }
   if (skipped.empty()) {
     s += "skipped files: none\n";
   } else {
     s += fmt::format("skipped files ({}):\n", skipped.size());
     for (const auto& k : skipped) s += "  " + k + "\n";
   }
+  for (const auto& w : warnings) s += "warning: " + w + "\n";
   return s;
 }
 

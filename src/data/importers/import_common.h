@@ -19,7 +19,14 @@ struct Report {
   std::vector<Written> datasets;
   std::vector<std::string> skipped;
   std::vector<std::string> excluded;  // sample names left out by the missing-skeleton list (NTU)
-  std::string summary() const;  // human-readable, one line per dataset, the excluded names, the skipped files
+  // Samples a split rule assigned to no split ("name (subject 7)"; generic split_by), and whether
+  // the import had such a rule (then the summary says "samples in no split: none" when empty).
+  std::vector<std::string> unmatched;
+  bool split_rule = false;
+  std::vector<std::string> warnings;  // things the import accepted but later stages may refuse
+  // human-readable: one line per dataset, the excluded names, the samples in no split, the skipped
+  // files, the warnings
+  std::string summary() const;
 };
 
 // A dataset folder written under the temporary sibling "<dir>.tmp-<pid>" and renamed to <dir> by
