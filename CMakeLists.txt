@@ -12,9 +12,14 @@ endif()
 option(NE_BUILD_TESTS "Build the Catch2 test suite" ON)
 option(NE_SANITIZE "Build with ASan+UBSan" OFF)
 option(NE_USE_PCH "Precompile the LibTorch headers" ON)
+option(NE_FUZZ "Build only the torch-free parsers, libFuzzer targets and sanitized unit tests (clang; no LibTorch)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 include(warnings)
+if(NE_FUZZ)
+  include(fuzz)  # tests/fuzz: a separate, torch-free build (tools/fuzz.sh, tools/sanitize.sh)
+  return()
+endif()
 include(deps)
 
 # Libraries, one per source folder; layering: common <- {noise, data, models} <- train <- cli

@@ -7,11 +7,40 @@
 
 namespace ne::json {
 
+namespace {
+// The deepest nesting read_file accepts. nlohmann parses iteratively, but copying, comparing and
+// dumping a value recurse once per level: a file of 100,000 '[' would overflow the stack there.
+constexpr int kMaxDepth = 512;
+
+// The nesting depth of JSON text, skipping strings; stops counting at the first level past limit.
+int nesting_depth(const std::string& text, int limit) {
+  int depth = 0, deepest = 0;
+  bool in_string = false;
+  for (std::size_t i = 0; i < text.size() && deepest <= limit; ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      deepest = std::max(deepest, ++depth);
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+  return deepest;
+}
+}  // namespace
+
 Json read_file(const std::filesystem::path& path) {
   std::string text = fs::read_text(path);
+  NE_CHECK(nesting_depth(text, kMaxDepth) <= kMaxDepth, DataError, "{}: invalid JSON: nested deeper than {} levels",
+           path.string(), kMaxDepth);
   try {
     return Json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {
+    // parse_error, and out_of_range for a number beyond double ("1e999": fuzz_meta, fuzz_nw_ucla)
     throw DataError(fmt::format("{}: invalid JSON: {}", path.string(), e.what()));
   }
 }

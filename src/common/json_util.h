@@ -1,9 +1,13 @@
 #pragma once
 // Strict JSON reading: files are parsed with errors that name the file, and typed getters name the
 // key and expected type. Unknown keys can be rejected with check_keys().
+#include <cmath>
+#include <cstdint>
 #include <filesystem>
 #include <initializer_list>
+#include <limits>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -20,9 +24,33 @@ void write_file(const std::filesystem::path& path, const Json& j);     // atomic
 void check_keys(const Json& j, std::initializer_list<const char*> allowed, const std::string& what);
 void check_keys(const Json& j, const std::vector<std::string>& allowed, const std::string& what);
 
+// Whether number v fits integer type T (a float only when it is integral): nlohmann's get<int>
+// of 1e300 or of 2^40 would convert out of range (undefined for a float).
+template <class T>
+bool fits_integer(const Json& v) {
+  static_assert(std::is_integral_v<T>);
+  if (v.is_number_unsigned()) return v.get<std::uint64_t>() <= static_cast<std::uint64_t>(std::numeric_limits<T>::max());
+  if (v.is_number_integer()) {
+    const auto x = v.get<std::int64_t>();
+    return x >= 0 ? static_cast<std::uint64_t>(x) <= static_cast<std::uint64_t>(std::numeric_limits<T>::max())
+                  : std::is_signed_v<T> && x >= static_cast<std::int64_t>(std::numeric_limits<T>::min());
+  }
+  if (v.is_number_float()) {
+    const double x = v.get<double>();
+    // the bounds are exact powers of two in double; NaN fails both comparisons
+    return x == std::floor(x) && x >= static_cast<double>(std::numeric_limits<T>::min()) &&
+           x < 2.0 * static_cast<double>(std::numeric_limits<T>::max() / 2 + 1);
+  }
+  return true;  // not a number: get<T> reports the wrong type
+}
+
 template <class T>
 T get(const Json& j, const char* key, const std::string& what) {
   if (!j.is_object() || !j.contains(key)) throw DataError(what + ": missing key '" + key + "'");
+  if constexpr (std::is_integral_v<T> && !std::is_same_v<T, bool>) {
+    if (!fits_integer<T>(j.at(key)))
+      throw DataError(what + ": key '" + key + "' is not an integer in range (" + j.at(key).dump() + ")");
+  }
   try {
     return j.at(key).get<T>();
   } catch (const nlohmann::json::exception&) {

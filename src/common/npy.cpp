@@ -5,7 +5,9 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cctype>
+#include <charconv>
 #include <cerrno>
 #include <cstring>
 #include <fstream>
@@ -16,6 +18,11 @@ namespace ne::npy {
 namespace {
 
 constexpr char kMagic[] = "\x93NUMPY";
+// Sane maxima for what a header declares, checked before any size arithmetic: numpy's own
+// limit of 64 dimensions, and at most 2^50 bytes (1 PiB) of array data.
+constexpr std::size_t kMaxDims = 64;
+constexpr std::int64_t kMaxDim = std::int64_t{1} << 50;
+constexpr std::uint64_t kMaxDataBytes = std::uint64_t{1} << 50;
 
 struct DTypeInfo {
   DType d;
@@ -75,7 +82,11 @@ struct DictParser {
       std::size_t start = i;
       while (i < s.size() && std::isdigit(static_cast<unsigned char>(s[i]))) ++i;
       if (start == i) fail("expected a dimension");
-      v.push_back(std::stoll(s.substr(start, i - start)));
+      std::int64_t d = 0;
+      auto [end, ec] = std::from_chars(s.data() + start, s.data() + i, d);
+      if (ec != std::errc() || end != s.data() + i || d > kMaxDim) fail("dimension out of range");
+      if (v.size() >= kMaxDims) fail(fmt::format("more than {} dimensions", kMaxDims));
+      v.push_back(d);
       ws();
       if (i < s.size() && s[i] == ',') ++i;
     }
@@ -150,6 +161,13 @@ Header parse_header(const std::uint8_t* bytes, std::size_t available, const std:
            what, descr);
   NE_CHECK(!h.fortran_order, DataError, "{}: fortran_order arrays are not supported (save C-order)", what);
   for (auto d : h.shape) NE_CHECK(d >= 0, DataError, "{}: negative dimension", what);
+  // numel(), row sizes and every byte count derived from the shape stay far from overflow from
+  // here on: the product of the dimensions (a 0 counted as 1) times the item size is bounded.
+  std::uint64_t data_bytes = info(h.dtype).size;
+  for (auto d : h.shape)
+    NE_CHECK(!__builtin_mul_overflow(data_bytes, static_cast<std::uint64_t>(std::max<std::int64_t>(d, 1)), &data_bytes) &&
+                 data_bytes <= kMaxDataBytes,
+             DataError, "{}: shape {} is absurdly large (more than 2^50 bytes)", what, h.shape_str());
   h.data_offset = pre + hlen;
   return h;
 }

@@ -1,13 +1,16 @@
 #include "common/skeleton_layout.h"
 
+#include <cstdlib>
 #include <set>
 
 #include "common/error.h"
+#include "common/json_util.h"
 
 namespace ne {
 
 void SkeletonLayout::validate(const std::string& what) const {
-  NE_CHECK(num_joints > 0 && num_joints <= 1000, DataError, "{}: joints must be in 1..1000, got {}", what, num_joints);
+  NE_CHECK(num_joints > 0 && num_joints <= kMaxJoints, DataError, "{}: joints must be in 1..{}, got {}", what, kMaxJoints,
+           num_joints);
   NE_CHECK(center >= 0 && center < num_joints, DataError, "{}: centre joint {} out of range 0..{}", what, center,
            num_joints - 1);
   std::set<int> children;
@@ -45,14 +48,31 @@ SkeletonLayout SkeletonLayout::from_json(const nlohmann::json& j, const std::str
   try {
     NE_CHECK(j.contains("index_base"), DataError,
              "{}: index_base missing: say whether joint indices are 0-based (0) or 1-based (1)", what);
-    const int base = j.at("index_base").get<int>();
+    // every index is checked to be a small integer before any arithmetic or allocation with it
+    auto index = [&](const nlohmann::json& v, const char* field) {
+      // (no std::abs: abs(INT_MIN) overflows and passed the bound)
+      NE_CHECK(v.is_number_integer() && json::fits_integer<int>(v) && v.get<int>() >= -1000000 && v.get<int>() <= 1000000,
+               DataError,
+               "{}: {} must be an integer index, got {}", what, field, v.dump());
+      return v.get<int>();
+    };
+    const int base = index(j.at("index_base"), "index_base");
     NE_CHECK(base == 0 || base == 1, DataError, "{}: index_base must be 0 or 1, got {}", what, base);
     l.name = j.value("name", std::string("custom"));
-    l.num_joints = j.at("num_joints").get<int>();
-    l.center = j.at("center").get<int>() - base;
-    for (auto& e : j.at("inward_edges")) l.inward.emplace_back(e.at(0).get<int>() - base, e.at(1).get<int>() - base);
+    l.num_joints = index(j.at("num_joints"), "num_joints");
+    NE_CHECK(l.num_joints > 0 && l.num_joints <= kMaxJoints, DataError, "{}: joints must be in 1..{}, got {}", what,
+             kMaxJoints, l.num_joints);
+    l.center = index(j.at("center"), "center") - base;
+    auto pairs = [&](const nlohmann::json& list, const char* field, std::vector<std::pair<int, int>>& out) {
+      NE_CHECK(list.is_array(), DataError, "{}: {} must be a list of [a, b] pairs", what, field);
+      for (auto& e : list) {
+        NE_CHECK(e.is_array() && e.size() == 2, DataError, "{}: {} entry {} is not an [a, b] pair", what, field, e.dump());
+        out.emplace_back(index(e[0], field) - base, index(e[1], field) - base);
+      }
+    };
+    pairs(j.at("inward_edges"), "inward_edges", l.inward);
     if (j.contains("bone_pairs")) {
-      for (auto& e : j.at("bone_pairs")) l.bone_pairs.emplace_back(e.at(0).get<int>() - base, e.at(1).get<int>() - base);
+      pairs(j.at("bone_pairs"), "bone_pairs", l.bone_pairs);
     } else {
       l.bone_pairs = bones_from_edges(l.num_joints, l.center, l.inward);
     }
@@ -65,9 +85,11 @@ SkeletonLayout SkeletonLayout::from_json(const nlohmann::json& j, const std::str
 
 std::vector<std::pair<int, int>> SkeletonLayout::bones_from_edges(int num_joints, int center,
                                                                    const std::vector<std::pair<int, int>>& inward) {
+  NE_CHECK(num_joints > 0 && num_joints <= kMaxJoints, DataError, "joints must be in 1..{}, got {}", kMaxJoints,
+           num_joints);
   std::vector<int> parent(num_joints, -1);
   for (auto [c, p] : inward)
-    if (parent[c] < 0) parent[c] = p;
+    if (c >= 0 && c < num_joints && parent[c] < 0) parent[c] = p;  // out-of-range edges: validate() names them
   std::vector<std::pair<int, int>> bones;
   for (int v = 0; v < num_joints; ++v) bones.emplace_back(v, v == center || parent[v] < 0 ? v : parent[v]);
   return bones;

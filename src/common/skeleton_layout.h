@@ -11,6 +11,7 @@ namespace ne {
 
 struct SkeletonLayout {
   std::string name;                               // "ntu25", "ucla20", or a dataset's own
+  static constexpr int kMaxJoints = 1000;
   int num_joints = 0;
   int center = 0;                                 // centre joint (graph root)
   std::vector<std::pair<int, int>> inward;        // (child, parent) edges: child sends to parent

@@ -4,6 +4,8 @@
 #include <cstring>
 #include <fstream>
 
+#include <fmt/ranges.h>
+
 #include "common/error.h"
 #include "common/fs.h"
 #include "common/json_util.h"
@@ -84,8 +86,9 @@ std::vector<std::int64_t> Dataset::noisy_labels(const std::string& label_name, c
   std::vector<std::int64_t> shape;
   auto y = npy::load<std::int64_t>(p, &shape);
   const auto& sp = split(split_name);
-  NE_CHECK(shape.size() == 1 && shape[0] == sp.size(), DataError, "{}: {} labels but split '{}' has {} samples",
-           p.string(), y.size(), split_name, sp.size());
+  NE_CHECK(shape.size() == 1 && shape[0] == sp.size(), DataError,
+           "{}: shape ({}) holds {} labels but split '{}' has {} samples (need shape ({},))", p.string(),
+           fmt::join(shape, ", "), y.size(), split_name, sp.size(), sp.size());
   for (std::size_t i = 0; i < y.size(); ++i)
     NE_CHECK(y[i] >= 0 && y[i] < meta_.num_classes, DataError, "{}: label {} at {} not in 0..{}", p.string(), y[i], i,
              meta_.num_classes - 1);
@@ -93,7 +96,8 @@ std::vector<std::int64_t> Dataset::noisy_labels(const std::string& label_name, c
   if (std::filesystem::exists(report)) {
     auto j = json::read_file(report);
     if (j.contains("true_labels_fingerprint")) {
-      const auto want = j["true_labels_fingerprint"].get<std::string>(), have = labels_fingerprint(sp.labels());
+      const auto want = json::get<std::string>(j, "true_labels_fingerprint", report.string()),
+                 have = labels_fingerprint(sp.labels());
       NE_CHECK(want == have, DataError,
                "{}: made from other true labels than split '{}' now has (fingerprint {} vs {}): the dataset was "
                "rewritten after the noise was injected; run `noiseerasar noise --name {}` again",

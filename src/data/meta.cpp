@@ -25,11 +25,19 @@ void DatasetMeta::validate(const std::string& what) const {
   NE_CHECK(class_names.empty() || static_cast<int>(class_names.size()) == num_classes, DataError,
            "{}: {} class names for {} classes", what, class_names.size(), num_classes);
   NE_CHECK(channels >= 1 && channels <= 16, DataError, "{}: channels must be 1..16, got {}", what, channels);
-  NE_CHECK(max_frames >= 1, DataError, "{}: max_frames must be >= 1", what);
+  NE_CHECK(num_classes <= kMaxClasses, DataError, "{}: num_classes {} is absurd (limit {})", what, num_classes,
+           kMaxClasses);
+  NE_CHECK(max_frames >= 1 && max_frames <= kMaxFrames, DataError, "{}: max_frames must be 1..{}, got {}", what,
+           kMaxFrames, max_frames);
   NE_CHECK(persons >= 1 && persons <= 8, DataError, "{}: persons must be 1..8, got {}", what, persons);
   NE_CHECK(!splits.empty(), DataError, "{}: no splits", what);
   for (const auto& s : splits) NE_CHECK(s.count >= 0, DataError, "{}: split {} has a negative count", what, s.name);
   layout.validate(what);
+  // one sample (C x T x V x M float32) must stay a sane allocation: at most 2^28 floats (1 GiB)
+  const std::int64_t sample = std::int64_t{channels} * max_frames * layout.num_joints * persons;
+  NE_CHECK(sample <= (std::int64_t{1} << 28), DataError,
+           "{}: one sample of C={} x T={} x V={} x M={} floats is absurdly large", what, channels, max_frames,
+           layout.num_joints, persons);
 }
 
 nlohmann::json DatasetMeta::to_json() const {

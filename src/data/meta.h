@@ -23,6 +23,8 @@ struct SplitMeta {
 
 struct DatasetMeta {
   static constexpr int kFormatVersion = 1;
+  static constexpr int kMaxClasses = 100000;  // sane maxima that validate() enforces
+  static constexpr int kMaxFrames = 100000;
   std::string name;
   int num_classes = 0;
   std::vector<std::string> class_names;

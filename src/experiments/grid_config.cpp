@@ -4,6 +4,7 @@
 #include <cctype>
 #include <cmath>
 #include <set>
+#include <type_traits>
 
 #include <fmt/format.h>
 
@@ -27,6 +28,9 @@ std::vector<T> list_of(const json& j, const char* key, const std::string& what, 
   NE_CHECK(j[key].is_array() && !j[key].empty(), ConfigError, "{}: \"{}\" must be a non-empty list", what, key);
   std::vector<T> out;
   for (const auto& x : j[key]) {
+    if constexpr (std::is_integral_v<T>)  // 1e84 as a seed: out of range, not a wrapped number
+      NE_CHECK(x.is_number() && ne::json::fits_integer<T>(x), ConfigError, "{}: \"{}\" has a wrong entry {} (an integer in range)",
+               what, key, x.dump());
     try {
       out.push_back(x.get<T>());
     } catch (const json::exception&) {
@@ -152,6 +156,11 @@ GridConfig GridConfig::from_json(const json& j, const std::string& what, const s
   const auto seeds = list_of<std::uint64_t>(j, "seeds", what, {1});
   for (auto s : seeds) NE_CHECK(s >= 1, ConfigError, "{}: seeds must be >= 1", what);
 
+  // a 4 KB config can name a million cells: refuse before expanding (each cell is a whole run)
+  const std::size_t total = datasets.size() * backbones.size() * noises.size() * seeds.size() * groups.size();
+  NE_CHECK(total <= kMaxCells, ConfigError, "{}: the grid has {} cells ({} datasets x {} backbones x {} noise settings x {} seeds "
+           "x {} method groups); at most {} are allowed", what, total, datasets.size(), backbones.size(), noises.size(),
+           seeds.size(), groups.size(), kMaxCells);
   std::set<std::string> names;
   for (const auto& d : datasets)
     for (const auto& b : backbones)

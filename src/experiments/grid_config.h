@@ -25,6 +25,8 @@
 
 namespace ne::experiments {
 
+inline constexpr std::size_t kMaxCells = 100000;  // a grid larger than this is refused
+
 struct GridCell {
   std::size_t index = 0;  // 0-based, the order of `--list` and of `--cell N`
   std::string name;       // <dataset>-<backbone>-<noise>-<method>-seed<S>

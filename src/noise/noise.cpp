@@ -29,7 +29,7 @@ void to_json(nlohmann::json& j, NoiseType t) { j = noise_type_name(t); }
 void from_json(const nlohmann::json& j, NoiseType& t) { t = parse_noise_type(j.get<std::string>()); }
 
 void NoiseOptions::validate(int K) const {
-  NE_CHECK(ratio >= 0.0 && ratio <= 1.0, ConfigError, "noise ratio must be in [0, 1], got {}", ratio);
+  NE_CHECK(ratio >= 0.0 && ratio < 1.0, ConfigError, "noise ratio must be in [0, 1), got {}", ratio);
   NE_CHECK(K >= 2, ConfigError, "noise needs at least 2 classes");
   NE_CHECK(variant == "exact" || variant == "uniform-all", ConfigError,
            "unknown symmetric variant '{}' (valid: exact, uniform-all)", variant);

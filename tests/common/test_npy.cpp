@@ -98,3 +98,71 @@ TEST_CASE("npy stream writer: open row count is patched, failure leaves no file"
   for (auto& e : std::filesystem::directory_iterator(d.path))
     REQUIRE(e.path().filename().string().find(".tmp-") == std::string::npos);
 }
+
+// Hostile headers (tests/fuzz/fuzz_npy findings and crafted inputs): every one is a DataError
+// naming the file, before any allocation or row access sized by the header.
+namespace {
+std::string npy_with_shape(const std::string& shape, const std::string& descr = "<f4", std::size_t body = 0) {
+  std::string dict = "{'descr': '" + descr + "', 'fortran_order': False, 'shape': " + shape + ", }";
+  dict += std::string((64 - (10 + dict.size() + 1) % 64) % 64, ' ') + "\n";
+  std::string out("\x93NUMPY\x01\x00", 8);
+  out += static_cast<char>(dict.size() & 0xff);
+  out += static_cast<char>(dict.size() >> 8);
+  return out + dict + std::string(body, '\0');
+}
+void require_data_error(const std::filesystem::path& p, const std::string& part) {
+  try {
+    npy::MappedArray m(p);
+    FAIL("no error for " << p.string());
+  } catch (const DataError& e) {
+    INFO(e.what());
+    CHECK(std::string(e.what()).find(p.string()) != std::string::npos);
+    CHECK(std::string(e.what()).find(part) != std::string::npos);
+  }
+}
+}  // namespace
+
+TEST_CASE("npy hostile: a dimension beyond int64 is a DataError, not std::out_of_range", "[unit][npy][hostile]") {
+  test::TempDir d("ne-npy-hostile");
+  write_raw(d / "big.npy", npy_with_shape("(99999999999999999999999,)"));
+  require_data_error(d / "big.npy", "dimension out of range");
+  auto bytes = npy_with_shape("(99999999999999999999999,)");
+  CHECK_THROWS_AS(npy::parse_header(reinterpret_cast<const std::uint8_t*>(bytes.data()), bytes.size(), "x.npy"),
+                  DataError);
+}
+
+TEST_CASE("npy hostile: a shape whose byte count wraps around is rejected, not mapped", "[unit][npy][hostile]") {
+  // 2^50 x 2^50 x 2^14 elements = 2^114, 0 modulo 2^64: the old numel() overflowed (undefined) to
+  // 0, the size check accepted the empty body, and rows() = 2^50 rows were handed out.
+  test::TempDir d("ne-npy-hostile");
+  write_raw(d / "wrap.npy", npy_with_shape("(1125899906842624, 1125899906842624, 16384)"));
+  require_data_error(d / "wrap.npy", "absurdly large");
+  write_raw(d / "wrap0.npy", npy_with_shape("(0, 1125899906842624, 1125899906842624)"));
+  require_data_error(d / "wrap0.npy", "absurdly large");
+  CHECK_THROWS_AS(npy::load<float>(d / "wrap.npy"), DataError);
+  // one dimension past 2^50 is out of range on its own
+  write_raw(d / "dim.npy", npy_with_shape("(4611686018427387904, 4)"));
+  require_data_error(d / "dim.npy", "dimension out of range");
+}
+
+TEST_CASE("npy hostile: too many dimensions, truncated header and body, huge v2 header length", "[unit][npy][hostile]") {
+  test::TempDir d("ne-npy-hostile");
+  std::string many = "(";
+  for (int k = 0; k < 65; ++k) many += "1, ";
+  write_raw(d / "dims.npy", npy_with_shape(many + ")"));
+  require_data_error(d / "dims.npy", "more than 64 dimensions");
+  write_raw(d / "body.npy", npy_with_shape("(1000000, 3)", "<f4", 12));
+  require_data_error(d / "body.npy", "truncated");
+  const std::string v2 = std::string("\x93NUMPY\x02\x00\xff\xff\xff\xff", 12) + "{'descr': '<f4'";
+  write_raw(d / "v2.npy", v2);
+  require_data_error(d / "v2.npy", "truncated .npy header");
+  write_raw(d / "head.npy", npy_with_shape("(3,)").substr(0, 30));
+  require_data_error(d / "head.npy", "truncated .npy header");
+}
+
+TEST_CASE("npy hostile: a non-UTF-8 file name is named as it is", "[unit][npy][hostile]") {
+  test::TempDir d("ne-npy-hostile");
+  const auto p = d / std::string("bad-\xff\xfe-name.npy");
+  write_raw(p, "not an npy file at all");
+  require_data_error(p, "bad magic");
+}

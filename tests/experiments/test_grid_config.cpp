@@ -73,6 +73,14 @@ TEST_CASE("grid config: mistakes are errors naming the file and the key", "[unit
   REQUIRE_THAT(bad([](Json& j) { j["datasets"][1]["name"] = "a"; }), Catch::Contains("'a' appears twice"));
   REQUIRE_THAT(bad([](Json& j) { j["datasets"][0]["name"] = "a/b"; }), Catch::Contains("must use only letters"));
   REQUIRE_THAT(bad([](Json& j) { j["base"] = "/nonexistent/run.json"; }), Catch::Contains("does not exist"));
+  // hostile numbers and sizes (found by fuzzing): an out-of-range seed, a million cells
+  REQUIRE_THAT(bad([](Json& j) { j["seeds"] = {1.1e84}; }), Catch::Contains("\"seeds\" has a wrong entry"));
+  REQUIRE_THAT(bad([](Json& j) { j["seeds"] = {-3}; }), Catch::Contains("\"seeds\" has a wrong entry"));
+  REQUIRE_THAT(bad([](Json& j) {
+                 j["seeds"] = Json::array();
+                 for (int s = 1; s <= 20000; ++s) j["seeds"].push_back(s);
+               }),
+               Catch::Contains("the grid has 320000 cells") && Catch::Contains("at most 100000"));
 }
 
 namespace {

@@ -47,7 +47,7 @@ sfs::path write_grid(const std::string& name, const std::string& methods, const 
   std::ofstream(p) << R"({"name": ")" << name << R"(",
     "run": {"train": {"epochs": )" << epochs << R"(, "batch_size": 16, "model": {"base_channels": 8},
                       "data": {"window": 16, "min_crop": 16},
-                      "schedule": {"kind": "step", "warmup_epochs": 1, "steps": [100]}},
+                      "schedule": {"kind": "constant", "warmup_epochs": 1}},
             "coteach": {"method": {"num_gradual": 1}},
             "moe": {"train": {"epochs": 1, "batch_size": 16}, "cache_experts": true, "gate_base_channels": 8}},
     "datasets": [{"name": "tiny", "dataset": ")" << tiny_dataset() << R"("},
@@ -160,7 +160,7 @@ TEST_CASE("grid: SIGINT stops a running cell at a checkpoint, the rerun resumes 
   REQUIRE(lines() == 40);  // every epoch once: the resume continued, it did not restart
 }
 
-TEST_CASE("report: the grid's tables equal the runs' result files; figures when matplotlib is there", "[smoke][report]") {
+TEST_CASE("report: the grid's tables equal the runs' result files, and figures are PNGs when matplotlib is there", "[smoke][report]") {
   const auto cfg = write_grid("g3", R"(["ce", "noiseerasar"])", R"([{"type": "symmetric", "ratio": 0.5}])", 2);
   const auto out = workdir() / "g3-out";
   auto g = test::run_cli("grid --config " + cfg.string() + " --out " + out.string() + " --threads 1 --jobs 2");

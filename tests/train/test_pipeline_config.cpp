@@ -85,6 +85,13 @@ TEST_CASE("run config errors name the file, the section, the key and the valid v
   CHECK_THAT(err({{"modalities", {"joint", "bone", "depth"}}}), Catch::Contains("unknown modality 'depth'"));
   CHECK_THAT(err({{"ensemble", {{"weights", {0.5, 0.5}}}}}), Catch::Contains("one weight per modality"));
   CHECK_THAT(err({{"nmae", "x"}}), Catch::Contains("did you mean 'name'?"));
+  // ranges (issue 14): keep fraction in (0, 1], noise ratio in [0, 1), run methods by name
+  CHECK_THAT(err({{"select", {{"keep", 0.0}}}}), Catch::Contains("c.json: select.keep must be in (0, 1]"));
+  CHECK_THAT(err({{"select", {{"keep", 1.5}}}}), Catch::Contains("select.keep must be in (0, 1]"));
+  CHECK(err({{"select", {{"keep", 1.0}}}}) == "no error");
+  CHECK_THAT(err({{"noise", {{"type", "symmetric"}, {"ratio", 1.0}}}}), Catch::Contains("c.json: noise.ratio must be in [0, 1)"));
+  CHECK_THAT(err({{"methods", {"ce", "mixup"}}}), Catch::Contains("unknown run method 'mixup'") &&
+                                                      Catch::Contains("valid: ce, sop, npc, noiseerasar"));
   // the training sections are TrainConfig overrides: their enums are typed too
   TrainConfig c;
   CHECK_THROWS_WITH(c.merge_json({{"data", {{"feeder", "kinetics"}}}}, "c.json: train"),
@@ -96,4 +103,42 @@ TEST_CASE("run config errors name the file, the section, the key and the valid v
   CHECK(c.data.feeder == data::Feeder::ucla);
   CHECK(c.model.backbone == models::Backbone::hdgcn);
   CHECK(c.to_json()["data"]["feeder"] == "ucla");
+}
+
+TEST_CASE("train config ranges: lr steps positive and increasing, gamma, warm-up", "[unit][config]") {
+  TrainConfig c;
+  c.dataset = "d";
+  c.epochs = 30;
+  c.schedule.steps = {23};
+  CHECK_NOTHROW(c.validate());
+  c.schedule.steps = {40};  // never fires: a warning, not an error (the official MoE recipe does it)
+  CHECK_NOTHROW(c.validate());
+  c.schedule.steps = {20, 10};
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("schedule.steps must be positive and increasing") && Catch::Contains("20, 10"));
+  c.schedule.steps = {0};
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("schedule.steps must be positive"));
+  c.schedule.steps = {23};
+  c.schedule.gamma = 0;
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("schedule.gamma must be in (0, 1]"));
+  c.schedule.gamma = 0.1;
+  c.schedule.warmup_epochs = -1;
+  CHECK_THROWS_WITH(c.validate(), Catch::Contains("schedule.warmup_epochs must be >= 0"));
+}
+
+TEST_CASE("run config methods: the groups a run trains", "[unit][config]") {
+  auto pc = PipelineConfig::from_json(nlohmann::json::object(), "c.json");
+  CHECK(pc.runs(RunMethod::ce));
+  CHECK(pc.runs(RunMethod::noiseerasar));
+  CHECK_FALSE(pc.runs(RunMethod::sop));  // no baselines section
+  pc = PipelineConfig::from_json({{"baselines", {{"methods", {"sop"}}}}}, "c.json");
+  CHECK(pc.runs(RunMethod::sop));
+  CHECK_FALSE(pc.runs(RunMethod::npc));
+  pc = PipelineConfig::from_json({{"methods", {"npc"}}}, "c.json");
+  CHECK(pc.runs(RunMethod::npc));
+  CHECK(pc.runs(RunMethod::ce));  // NPC calibrates the ce classifier, so ce trains too
+  CHECK_FALSE(pc.runs(RunMethod::noiseerasar));
+  CHECK((pc.baseline_methods() == std::vector<BaselineKind>{BaselineKind::npc}));
+  pc = PipelineConfig::from_json({{"methods", {"noiseerasar"}}, {"baselines", {{"methods", {"sop", "npc"}}}}}, "c.json");
+  CHECK_FALSE(pc.runs(RunMethod::ce));
+  CHECK(pc.baseline_methods().empty());  // an explicit list wins over baselines.methods
 }

@@ -61,6 +61,9 @@ void NpzMember::read_rows(void* dst, std::int64_t n) {
 }
 
 NpzReader::NpzReader(const std::filesystem::path& path) : path_(path.string()) {
+  std::error_code ec;
+  archive_bytes_ = std::filesystem::file_size(path, ec);
+  NE_CHECK(!ec, DataError, "{}: cannot open: {}", path_, ec.message());
   int err = 0;
   za_ = zip_open(path_.c_str(), ZIP_RDONLY, &err);
   if (!za_) {
@@ -80,7 +83,9 @@ std::vector<std::string> NpzReader::keys() const {
   std::vector<std::string> k;
   zip_int64_t n = zip_get_num_entries(za_, 0);
   for (zip_int64_t i = 0; i < n; ++i) {
-    std::string name = zip_get_name(za_, static_cast<zip_uint64_t>(i), 0);
+    const char* raw = zip_get_name(za_, static_cast<zip_uint64_t>(i), 0);
+    NE_CHECK(raw, DataError, "{}: cannot read the name of zip entry {}: {}", path_, i, zip_strerror(za_));
+    std::string name = raw;
     if (name.size() > 4 && name.compare(name.size() - 4, 4, ".npy") == 0) name.resize(name.size() - 4);
     k.push_back(name);
   }
@@ -103,6 +108,17 @@ std::unique_ptr<NpzMember> NpzReader::open(const std::string& key) const {
   NE_CHECK(zip_stat_index(za_, static_cast<zip_uint64_t>(idx), 0, &st) == 0, DataError, "{}: cannot stat", what);
   NE_CHECK(st.comp_method == ZIP_CM_STORE || st.comp_method == ZIP_CM_DEFLATE, DataError,
            "{}: compression method {} is not supported (stored or deflated only)", what, st.comp_method);
+  // The sizes come from the archive's directory: a member cannot hold more than the archive's
+  // bytes (stored) or than deflate's maximal ratio of 1032:1 of them, whatever it declares.
+  NE_CHECK((st.valid & ZIP_STAT_SIZE) && (st.valid & ZIP_STAT_COMP_SIZE), DataError, "{}: member sizes unknown",
+           what);
+  NE_CHECK(st.comp_size <= archive_bytes_, DataError,
+           "{}: member declares {} compressed bytes but the archive has only {} (corrupt zip)", what, st.comp_size,
+           archive_bytes_);
+  const std::uint64_t max_size = st.comp_method == ZIP_CM_STORE ? st.comp_size : st.comp_size * 1032 + 64;
+  NE_CHECK(st.size <= max_size, DataError,
+           "{}: member declares {} bytes from {} compressed bytes (impossible; corrupt zip)", what, st.size,
+           st.comp_size);
   zip_file* f = zip_fopen_index(za_, static_cast<zip_uint64_t>(idx), 0);
   NE_CHECK(f, DataError, "{}: cannot open member: {}", what, zip_strerror(za_));
   return std::make_unique<NpzMember>(f, what, st.size);

@@ -52,6 +52,7 @@ class NpzReader {
 
  private:
   std::string path_;
+  std::uint64_t archive_bytes_ = 0;
   zip* za_ = nullptr;
 };
 

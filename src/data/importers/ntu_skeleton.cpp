@@ -1,5 +1,6 @@
 #include "data/importers/ntu_skeleton.h"
 
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -9,6 +10,9 @@
 
 namespace ne::data::import {
 namespace {
+
+// The shortest joint line: 12 one-character numbers, 11 blanks and '\n'.
+constexpr std::uint64_t kMinJointLineBytes = 24;
 
 // Walks the text line by line, keeping the 1-based line number for messages.
 class Lines {
@@ -139,7 +143,12 @@ NtuSequence parse_ntu_skeleton(std::string_view text, const std::string& name, c
       if (!body) {
         s.bodies.push_back({id, {}, valid, 0});
         body = &s.bodies.back();
-        body->joints.reserve(static_cast<std::size_t>(F) * kNtuJoints * 3);
+        // Room for the frames this body can still have: the rest of the frame count, and no more
+        // than the bytes left can hold (a body frame is >= 25 joint lines of >= 24 bytes), so a
+        // file of many short-lived bodyIDs and a large frame count does not reserve F frames each.
+        const auto room = std::min<std::uint64_t>(static_cast<std::uint64_t>(F - f),
+                                                  in.bytes_left() / (kNtuJoints * kMinJointLineBytes) + 1);
+        body->joints.reserve(static_cast<std::size_t>(room) * kNtuJoints * 3);
       }
       for (int j = 0; j < kNtuJoints; ++j) {
         auto l = in.next("a joint line");
@@ -163,7 +172,7 @@ NtuSequence parse_ntu_skeleton(std::string_view text, const std::string& name, c
   s.valid_frames = valid + 1;
   if (s.valid_frames == 0) throw DataError(fmt::format("{}: all {} frames have no body", what, F));
   // A bodyID appears at most once per valid frame (checked above), so every interval ends
-  // within the valid frames and the joints fit the reserved F x 25 x 3.
+  // within the valid frames.
   if (s.bodies.size() > 1)
     for (auto& b : s.bodies) b.motion = ntu_motion(b, nullptr);
   return s;

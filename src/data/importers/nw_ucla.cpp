@@ -19,17 +19,13 @@ namespace {
 
 constexpr int kJoints = 20;
 
-struct UclaSeq {
-  std::string name;
-  UclaName id;
-  int label = 0;  // 0-based
-  int frames = 0;
-  std::vector<float> tvc;  // frames x 20 x 3
-};
+bool contains(const std::vector<int>& v, int x) { return std::find(v.begin(), v.end(), x) != v.end(); }
 
-UclaSeq read_sequence(const fs::path& file) {
+}  // namespace
+
+UclaSequence read_ucla_sequence(const fs::path& file) {
   const std::string what = file.string();
-  UclaSeq s;
+  UclaSequence s;
   s.name = file.stem().string();
   NE_CHECK(parse_ucla_name(s.name, s.id), DataError, "{}: file name is not of the form aAA_sSS_eEE_vVV.json", what);
   auto j = json::read_file(file);
@@ -62,10 +58,6 @@ UclaSeq read_sequence(const fs::path& file) {
   }
   return s;
 }
-
-bool contains(const std::vector<int>& v, int x) { return std::find(v.begin(), v.end(), x) != v.end(); }
-
-}  // namespace
 
 bool parse_ucla_name(const std::string& stem, UclaName& out) {
   int a, s, e, v;
@@ -100,11 +92,11 @@ Report import_nw_ucla(const UclaOptions& opt) {
   NE_LOG_INFO("[prepare nw-ucla] reading {} files from {}", files.size(), opt.raw.string());
 
   Report rep;
-  std::vector<UclaSeq> seqs;  // all of NW-UCLA is ~14 MB as float32
+  std::vector<UclaSequence> seqs;  // all of NW-UCLA is ~14 MB as float32
   int max_frames = 0;
   for (std::size_t i = 0; i < files.size(); ++i) {
     try {
-      seqs.push_back(read_sequence(files[i]));
+      seqs.push_back(read_ucla_sequence(files[i]));
       max_frames = std::max(max_frames, seqs.back().frames);
     } catch (const DataError& e) {
       if (!opt.skip_bad) throw;

@@ -30,6 +30,17 @@ bool parse_ucla_name(const std::string& stem, UclaName& out);
 int ucla_class_of_action(int action);
 const std::vector<std::string>& ucla_class_names();
 
+// One parsed sequence file (raw values, as stored).
+struct UclaSequence {
+  std::string name;
+  UclaName id;
+  int label = 0;  // 0-based
+  int frames = 0;
+  std::vector<float> tvc;  // frames x 20 x 3
+};
+// Reads and checks one aAA_sSS_eEE_vVV.json file; DataError naming the file on any problem.
+UclaSequence read_ucla_sequence(const std::filesystem::path& file);
+
 Report import_nw_ucla(const UclaOptions& opt);
 
 }  // namespace ne::data::import

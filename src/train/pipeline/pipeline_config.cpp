@@ -64,6 +64,10 @@ PipelineConfig PipelineConfig::from_json(const nlohmann::json& j, const std::str
     c.synth->max_length = std::min(c.synth->max_length, c.synth->max_frames);
   NE_CHECK(c.modalities == std::vector<data::Modality>({data::Modality::joint, data::Modality::bone, data::Modality::motion}),
            ConfigError, "{}: modalities must be [joint, bone, motion] (the CM-MoE gate fuses exactly those three)", what);
+  NE_CHECK(c.select.keep < 0 || (c.select.keep > 0 && c.select.keep <= 1), ConfigError,
+           "{}: select.keep must be in (0, 1] (or absent: 1 - the noise ratio), got {}", what, c.select.keep);
+  NE_CHECK(!c.noise || (c.noise->ratio >= 0 && c.noise->ratio < 1), ConfigError, "{}: noise.ratio must be in [0, 1), got {}",
+           what, c.noise->ratio);
   NE_CHECK(c.ensemble.weights.size() == c.modalities.size(), ConfigError,
            "{}: ensemble.weights needs one weight per modality ({}), got {}", what, c.modalities.size(),
            c.ensemble.weights.size());

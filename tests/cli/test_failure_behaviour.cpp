@@ -1,0 +1,94 @@
+// Failure behaviour through the binary (README "Failure behaviour"): a NaN in the input data is
+// named with its sample, a diverging loss stops naming epoch and step, and a write that fails
+// (file size limit = a full disk) leaves the previous file intact and no temporary behind.
+#include <catch2/catch.hpp>
+
+#include <cstdint>
+#include <fstream>
+#include <iterator>
+#include <limits>
+
+#include "common/npy.h"
+#include "test_util.h"
+
+using namespace ne;
+namespace sfs = std::filesystem;
+
+namespace {
+
+const std::string kSynth = " --classes 3 --subjects 2 --views 1 --reps 10 --frames 32 --min-length 16 --max-length 32";
+const std::string kTrain = " --epochs 1 --batch-size 8 --base-channels 8 --window 16 --threads 1";
+
+std::string slurp(const sfs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(f), {}};
+}
+
+std::string make_dataset(const test::TempDir& tmp) {
+  const auto ds = (tmp / "ds").string();
+  auto r = test::run_cli("synth --out " + ds + " --seed 2 --quiet" + kSynth);
+  REQUIRE(r.code == 0);
+  return ds;
+}
+
+int temp_files(const sfs::path& dir) {
+  int n = 0;
+  for (const auto& e : sfs::recursive_directory_iterator(dir))
+    n += e.path().filename().string().find(".tmp-") != std::string::npos;
+  return n;
+}
+
+}  // namespace
+
+TEST_CASE("failure: a NaN in the training data stops at load, naming the file and the sample", "[smoke][failure]") {
+  test::TempDir tmp("ne-fail");
+  const auto ds = make_dataset(tmp);
+  const auto data = sfs::path(ds) / "train_data.npy";
+  std::vector<std::int64_t> shape;
+  auto x = npy::load<float>(data, &shape);
+  const std::int64_t per = x.size() / shape[0];
+  x[5 * per + 3] = std::numeric_limits<float>::quiet_NaN();  // sample 5
+  npy::save(data, shape, x.data());
+  auto r = test::run_cli("train --dataset " + ds + " --out " + (tmp / "runs").string() + " --name nan" + kTrain);
+  INFO(r.output);
+  REQUIRE(r.code == 1);
+  REQUIRE_THAT(r.output, Catch::Contains("train_data.npy") && Catch::Contains("sample 5 holds a non-finite value"));
+  auto info = test::run_cli("info --dataset " + ds + " --check");
+  REQUIRE(info.code != 0);
+  REQUIRE_THAT(info.output, Catch::Contains("sample 5"));
+}
+
+TEST_CASE("failure: a diverging loss stops with epoch and step, non-zero, nothing half-written", "[smoke][failure]") {
+  test::TempDir tmp("ne-fail");
+  const auto ds = make_dataset(tmp);
+  auto r = test::run_cli("train --dataset " + ds + " --out " + (tmp / "runs").string() + " --name boom --lr 1e30" + kTrain);
+  INFO(r.output);
+  REQUIRE(r.code == 1);
+  REQUIRE_THAT(r.output, Catch::Contains("epoch 1 step") && Catch::Contains("the loss is not finite"));
+  REQUIRE_FALSE(sfs::exists(tmp / "runs" / "boom" / "expert.pt"));
+  REQUIRE(temp_files(tmp.path) == 0);
+}
+
+TEST_CASE("failure: a write that fails (file size limit, as on a full disk) keeps the old file", "[smoke][failure]") {
+  test::TempDir tmp("ne-fail");
+  const auto ds = make_dataset(tmp);
+  const auto data = sfs::path(ds) / "train_data.npy";
+  const auto before = slurp(data);
+  REQUIRE(before.size() > 64 * 1024);
+  // rewrite the dataset under a 16 KiB file size limit; SIGXFSZ ignored so write() fails with EFBIG,
+  // the way it fails with ENOSPC on a full disk
+  const std::string cmd = "bash -c \"trap '' XFSZ; ulimit -f 16; exec " + std::string(NE_BINARY) + " synth --out " + ds +
+                          " --seed 3 --quiet" + kSynth + "\" 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  REQUIRE(p);
+  std::string out;
+  char buf[4096];
+  for (std::size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
+  const int st = pclose(p);
+  INFO(out);
+  REQUIRE(WIFEXITED(st));
+  REQUIRE(WEXITSTATUS(st) == 1);
+  REQUIRE_THAT(out, Catch::Contains(ds));  // the error names the file being written
+  REQUIRE(slurp(data) == before);           // the previous file is intact
+  REQUIRE(temp_files(ds) == 0);             // and no temporary is left
+}
