@@ -1,5 +1,7 @@
 #include "models/checkpoint_io.h"
 
+#include <sstream>
+
 #include <torch/torch.h>
 
 #include <unistd.h>
@@ -15,13 +17,17 @@ void save_classifier(const std::filesystem::path& path, const ModelSpec& spec, C
   nlohmann::json meta = {{"format_version", kCheckpointFormatVersion}, {"kind", "noiseerasar-classifier"}, {"spec", spec.to_json()}};
   ar.write("__noiseerasar_meta__", c10::IValue(meta.dump()));
   for (auto& [k, v] : module_state_dict(model)) ar.write(k, v.detach().to(torch::kCPU), /*is_buffer=*/!v.requires_grad());
-  fs::write_atomic_with(path, [&](const std::filesystem::path& tmp) {
-    try {
-      ar.save_to(tmp.string());
-    } catch (const c10::Error& e) {
-      throw CheckpointError(fmt::format("{}: cannot write checkpoint: {}", path.string(), e.what_without_backtrace()));
-    }
-  });
+  save_archive_atomic(ar, path);
+}
+
+void save_archive_atomic(torch::serialize::OutputArchive& ar, const std::filesystem::path& path) {
+  std::ostringstream os;
+  try {
+    ar.save_to(os);
+  } catch (const c10::Error& e) {
+    throw CheckpointError(fmt::format("{}: cannot serialise checkpoint: {}", path.string(), e.what_without_backtrace()));
+  }
+  fs::write_text_atomic(path, os.str());
 }
 
 std::pair<ModelSpec, Classifier> load_classifier(const std::filesystem::path& path, torch::Device device) {

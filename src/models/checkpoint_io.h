@@ -14,6 +14,11 @@ namespace ne::models {
 constexpr int kCheckpointFormatVersion = 1;
 
 void save_classifier(const std::filesystem::path& path, const ModelSpec& spec, ClassifierImpl& model);
+// Any LibTorch archive written atomically: serialised in memory first, then written under a unique
+// temporary name, fsynced and renamed (fs::write_text_atomic). LibTorch's own file writer turns a
+// failed write (a full disk) into std::terminate from its destructor; this way it is an Error
+// naming `path`, the previous file intact.
+void save_archive_atomic(torch::serialize::OutputArchive& ar, const std::filesystem::path& path);
 // Throws CheckpointError naming the file and the key / shape / version that is wrong.
 std::pair<ModelSpec, Classifier> load_classifier(const std::filesystem::path& path, torch::Device device);
 

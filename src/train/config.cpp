@@ -2,7 +2,6 @@
 
 #include "common/config_fields.h"
 #include "common/error.h"
-#include "common/log.h"
 
 #include <fmt/ranges.h>
 
@@ -101,20 +100,11 @@ void TrainConfig::validate() const {
   NE_CHECK(device == "cpu" || device.rfind("cuda", 0) == 0, ConfigError, "device must be cpu or cuda[:i], got '{}'", device);
   NE_CHECK(schedule.warmup_epochs >= 0, ConfigError, "schedule.warmup_epochs must be >= 0, got {}", schedule.warmup_epochs);
   NE_CHECK(schedule.gamma > 0 && schedule.gamma <= 1, ConfigError, "schedule.gamma must be in (0, 1], got {}", schedule.gamma);
-  if (schedule.kind == ScheduleKind::step) {
-    std::string never;
-    for (std::size_t i = 0; i < schedule.steps.size(); ++i) {
+  if (schedule.kind == ScheduleKind::step)  // (steps >= epochs never fire: the Trainer warns about them)
+    for (std::size_t i = 0; i < schedule.steps.size(); ++i)
       NE_CHECK(schedule.steps[i] >= 1 && (i == 0 || schedule.steps[i] > schedule.steps[i - 1]), ConfigError,
                "schedule.steps must be positive and increasing (epochs after which the lr drops), got {}",
                fmt::join(schedule.steps, ", "));
-      if (schedule.steps[i] >= epochs) never += (never.empty() ? "" : ", ") + std::to_string(schedule.steps[i]);
-    }
-    // a step s lowers the lr after epoch s: s >= epochs never happens (warned, not refused: the
-    // official NoiseEraSAR MoE recipe has steps [10, 20] with 10 epochs, i.e. a constant lr)
-    if (!never.empty())
-      NE_LOG_WARN("{}: schedule.steps {} never fire within {} epochs (the lr stays {} after the warm-up)",
-                  name.empty() ? "train" : name, never, epochs, schedule.steps.front() >= epochs ? "constant" : "higher");
-  }
 }
 
 nlohmann::json TrainConfig::to_json() const { return config::section_to_json(*this); }

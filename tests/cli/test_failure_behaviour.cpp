@@ -92,3 +92,36 @@ TEST_CASE("failure: a write that fails (file size limit, as on a full disk) keep
   REQUIRE(slurp(data) == before);           // the previous file is intact
   REQUIRE(temp_files(ds) == 0);             // and no temporary is left
 }
+
+TEST_CASE("failure: a checkpoint that cannot be written stops the run, the previous checkpoint intact", "[smoke][failure]") {
+  test::TempDir tmp("ne-fail");
+  const auto ds = make_dataset(tmp);
+  const std::string common = " --dataset " + ds + " --out " + (tmp / "runs").string() +
+                             " --name ck --epochs 2 --batch-size 8 --base-channels 8 --window 16 --threads 1 --quiet";
+  // epoch 1 checkpointed, then killed inside epoch 2
+  auto k = test::run_cli("train" + common + " --abort-after-steps 6");
+  REQUIRE(k.code == 128 + 9);
+  const auto state = tmp / "runs" / "ck" / "state.pt";
+  REQUIRE(sfs::exists(state));
+  const auto before = slurp(state);
+  // resume under a 256 KiB file size limit: the end-of-epoch files (1.5 MB state, 0.4 MB nets) cannot be written
+  const std::string cmd = "bash -c \"trap '' XFSZ; ulimit -f 256; exec " + std::string(NE_BINARY) + " train" + common +
+                          " --resume\" 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  REQUIRE(p);
+  std::string out;
+  char buf[4096];
+  for (std::size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
+  const int st = pclose(p);
+  INFO(out);
+  REQUIRE(WIFEXITED(st));
+  REQUIRE(WEXITSTATUS(st) == 1);
+  REQUIRE_THAT(out, Catch::Contains((tmp / "runs" / "ck").string()));  // names the file it could not write
+  REQUIRE(slurp(state) == before);                                      // the epoch-1 checkpoint is untouched
+  REQUIRE(temp_files(tmp.path) == 0);
+  // with room again, the same command finishes the run from that checkpoint
+  auto again = test::run_cli("train" + common + " --resume");
+  INFO(again.output);
+  REQUIRE(again.code == 0);
+  REQUIRE(sfs::exists(tmp / "runs" / "ck" / "result.json"));
+}

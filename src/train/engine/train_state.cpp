@@ -2,6 +2,7 @@
 
 #include "train/engine/train_state.h"
 
+#include "models/checkpoint_io.h"
 #include "common/error.h"
 #include "common/fs.h"
 
@@ -51,13 +52,7 @@ void save_state(const std::filesystem::path& dir, Method& m, const LoopState& st
                       {"sums", st.sums.to_json()},       {"observers", st.observers}, {"config", resumable_config(cfg)}};
   ar.write("state", c10::IValue(j.dump()));
   const auto path = dir / "state.pt";
-  fs::write_atomic_with(path, [&](const std::filesystem::path& tmp) {
-    try {
-      ar.save_to(tmp.string());
-    } catch (const c10::Error& e) {
-      throw Error(fmt::format("{}: cannot write checkpoint: {}", path.string(), e.what_without_backtrace()));
-    }
-  });
+  models::save_archive_atomic(ar, path);
 }
 
 LoopState load_state(const std::filesystem::path& dir, Method& m, const TrainConfig& cfg) {

@@ -134,13 +134,7 @@ void MoeMethod::export_net(int, const std::filesystem::path& path) {
   torch::serialize::OutputArchive m;
   moe_->save(m);
   ar.write("moe", m);
-  fs::write_atomic_with(path, [&](const std::filesystem::path& tmp) {
-    try {
-      ar.save_to(tmp.string());
-    } catch (const c10::Error& e) {
-      throw CheckpointError(fmt::format("{}: cannot write checkpoint: {}", path.string(), e.what_without_backtrace()));
-    }
-  });
+  models::save_archive_atomic(ar, path);
   // the expert specs are needed to rebuild the module: keep copies of the expert checkpoints
   const std::filesystem::path src[3] = {mc_.joint, mc_.bone, mc_.motion};
   const char* names[3] = {"joint", "bone", "motion"};

@@ -2,6 +2,7 @@
 
 #include "train/baselines/npc/npc_method.h"
 
+#include "models/checkpoint_io.h"
 #include "common/error.h"
 #include "common/fs.h"
 
@@ -84,7 +85,9 @@ nlohmann::json NpcMethod::epoch_info(int) const {
 }
 
 void NpcMethod::export_net(int, const std::filesystem::path& path) {
-  fs::write_atomic_with(path, [&](const std::filesystem::path& tmp) { torch::save(model_, tmp.string()); });
+  torch::serialize::OutputArchive ar;
+  model_->save(ar);
+  models::save_archive_atomic(ar, path);
 }
 
 void NpcMethod::restore_net(int, const std::filesystem::path& path) {
