@@ -38,6 +38,25 @@ int temp_files(const sfs::path& dir) {
   return n;
 }
 
+// Runs a shell command line; returns its exit status (or 128 + signal) and stdout + stderr.
+test::RunResult run_shell(const std::string& cmd) {
+  test::RunResult r;
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  REQUIRE(p);
+  char buf[4096];
+  for (std::size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) r.output.append(buf, n);
+  const int st = pclose(p);
+  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  return r;
+}
+
+// `noiseerasar ARGS` under a file-size limit of `kib` KiB with SIGXFSZ ignored, so that a write past
+// the limit fails with EFBIG the way it fails with ENOSPC on a full disk.
+test::RunResult run_with_size_limit(int kib, const std::string& args) {
+  return run_shell("bash -c \"trap '' XFSZ; ulimit -f " + std::to_string(kib) + "; exec " + std::string(NE_BINARY) + " " +
+                   args + "\"");
+}
+
 }  // namespace
 
 TEST_CASE("failure: a NaN in the training data stops at load, naming the file and the sample", "[smoke][failure]") {
@@ -75,19 +94,11 @@ TEST_CASE("failure: a write that fails (file size limit, as on a full disk) keep
   const auto data = sfs::path(ds) / "train_data.npy";
   const auto before = slurp(data);
   REQUIRE(before.size() > 64 * 1024);
-  // rewrite the dataset under a 16 KiB file size limit; SIGXFSZ ignored so write() fails with EFBIG,
-  // the way it fails with ENOSPC on a full disk
-  const std::string cmd = "bash -c \"trap '' XFSZ; ulimit -f 16; exec " + std::string(NE_BINARY) + " synth --out " + ds +
-                          " --seed 3 --quiet" + kSynth + "\" 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  REQUIRE(p);
-  std::string out;
-  char buf[4096];
-  for (std::size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-  const int st = pclose(p);
+  // rewrite the dataset under a 16 KiB file size limit
+  const auto r = run_with_size_limit(16, "synth --out " + ds + " --seed 3 --quiet" + kSynth);
+  const auto& out = r.output;
   INFO(out);
-  REQUIRE(WIFEXITED(st));
-  REQUIRE(WEXITSTATUS(st) == 1);
+  REQUIRE(r.code == 1);
   REQUIRE_THAT(out, Catch::Contains(ds));  // the error names the file being written
   REQUIRE(slurp(data) == before);           // the previous file is intact
   REQUIRE(temp_files(ds) == 0);             // and no temporary is left
@@ -105,17 +116,10 @@ TEST_CASE("failure: a checkpoint that cannot be written stops the run, the previ
   REQUIRE(sfs::exists(state));
   const auto before = slurp(state);
   // resume under a 256 KiB file size limit: the end-of-epoch files (1.5 MB state, 0.4 MB nets) cannot be written
-  const std::string cmd = "bash -c \"trap '' XFSZ; ulimit -f 256; exec " + std::string(NE_BINARY) + " train" + common +
-                          " --resume\" 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  REQUIRE(p);
-  std::string out;
-  char buf[4096];
-  for (std::size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
-  const int st = pclose(p);
+  const auto r = run_with_size_limit(256, "train" + common + " --resume");
+  const auto& out = r.output;
   INFO(out);
-  REQUIRE(WIFEXITED(st));
-  REQUIRE(WEXITSTATUS(st) == 1);
+  REQUIRE(r.code == 1);
   REQUIRE_THAT(out, Catch::Contains((tmp / "runs" / "ck").string()));  // names the file it could not write
   REQUIRE(slurp(state) == before);                                      // the epoch-1 checkpoint is untouched
   REQUIRE(temp_files(tmp.path) == 0);
