@@ -25,7 +25,7 @@
 
 namespace ne::experiments {
 
-inline constexpr std::size_t kMaxCells = 100000;  // a grid larger than this is refused
+inline constexpr std::size_t kMaxCells = 10000;  // a grid larger than this is refused (expanding it alone took seconds)
 
 struct GridCell {
   std::size_t index = 0;  // 0-based, the order of `--list` and of `--cell N`

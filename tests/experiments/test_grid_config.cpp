@@ -80,7 +80,7 @@ TEST_CASE("grid config: mistakes are errors naming the file and the key", "[unit
                  j["seeds"] = Json::array();
                  for (int s = 1; s <= 20000; ++s) j["seeds"].push_back(s);
                }),
-               Catch::Contains("the grid has 320000 cells") && Catch::Contains("at most 100000"));
+               Catch::Contains("the grid has 320000 cells") && Catch::Contains("at most 10000 "));
 }
 
 namespace {
