@@ -42,6 +42,17 @@ build() {  # build [targets...]
   cmake --build "$BUILD_DIR" -j "$JOBS" ${1:+--target "$@"}
 }
 
+# Real samples seed the parsers' corpora at run time from ../shared/data (never copied into the repo);
+# absent folder: the committed corpus alone.
+SHARED=${NE_SHARED_DATA:-../shared/data}
+shared_seeds() {  # shared_seeds TARGET: a folder of real inputs for TARGET, or nothing
+  case $1 in
+    nw_ucla) [ -d "$SHARED/nw-ucla/all_sqe" ] && echo "$SHARED/nw-ucla/all_sqe" ;;
+    ntu_skeleton) [ -d "$SHARED/ntu-rgbd-60-raw-samples/nturgb+d_skeletons" ] && echo "$SHARED/ntu-rgbd-60-raw-samples/nturgb+d_skeletons" ;;
+  esac
+  return 0
+}
+
 run_one() {  # run_one TARGET SECONDS [flags...]
   local t=$1 secs=$2
   # the targets that take a path write each input to a scratch file under $TMPDIR: keep it in RAM
@@ -57,7 +68,7 @@ run_one() {  # run_one TARGET SECONDS [flags...]
   ASAN_OPTIONS=${ASAN_OPTIONS:-detect_leaks=1:allocator_may_return_null=0} \
   UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1} TMPDIR="$scratch" \
     "$BUILD_DIR/fuzz_$t" -max_total_time="$secs" -rss_limit_mb=2048 -timeout="${FUZZ_TIMEOUT:-10}" \
-    -print_final_stats=1 -artifact_prefix="$BUILD_DIR/artifacts/$t-" "$@" "$work" "tests/fuzz/corpus/$t" \
+    -print_final_stats=1 -artifact_prefix="$BUILD_DIR/artifacts/$t-" "$@" "$work" "tests/fuzz/corpus/$t" $(shared_seeds "$t") \
     >"$log" 2>&1 || rc=$?
   local execs cov
   execs=$(sed -n 's/^stat::number_of_executed_units: *//p' "$log" | tail -1)

@@ -14,6 +14,16 @@ echo "sanitize: ne_san_tests"
 "$BUILD_DIR/ne_san_tests" --warn NoTests || failed+=(ne_san_tests)
 for t in npy ntu_skeleton npz nw_ucla meta labels grid_config; do
   files=(tests/fuzz/corpus/$t/*)
+  # plus a few real samples from ../shared/data when it is there (read in place, never committed)
+  case $t in
+    nw_ucla) shared="${NE_SHARED_DATA:-../shared/data}/nw-ucla/all_sqe" ;;
+    ntu_skeleton) shared="${NE_SHARED_DATA:-../shared/data}/ntu-rgbd-60-raw-samples/nturgb+d_skeletons" ;;
+    *) shared="" ;;
+  esac
+  if [ -n "$shared" ] && [ -d "$shared" ]; then
+    mapfile -t real < <(ls "$shared" | head -3)
+    files+=("${real[@]/#/$shared/}")
+  fi
   echo "sanitize: fuzz_$t over ${#files[@]} corpus inputs"
   scratch=$(mktemp -d "${TMPDIR:-/tmp}/ne-sanitize-$t.XXXXXX")
   TMPDIR="$scratch" "$BUILD_DIR/fuzz_$t" -rss_limit_mb=2048 -timeout=30 "${files[@]}" >"$BUILD_DIR/sanitize-$t.log" 2>&1 ||
