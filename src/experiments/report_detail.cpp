@@ -13,12 +13,10 @@ namespace ne::experiments {
 namespace {
 
 std::string mean_std(const std::vector<double>& v) {  // fractions -> percent
-  double m = 0;
-  for (double x : v) m += 100 * x / v.size();
-  if (v.size() < 2) return fmt::format("{:.2f}", m);
-  double ss = 0;
-  for (double x : v) ss += (100 * x - m) * (100 * x - m);
-  return fmt::format("{:.2f} ± {:.2f}", m, std::sqrt(ss / (v.size() - 1)));
+  std::vector<double> pct;
+  for (double x : v) pct.push_back(100 * x);
+  const auto [m, sd] = mean_sd(pct);
+  return v.size() < 2 ? fmt::format("{:.2f}", m) : fmt::format("{:.2f} ± {:.2f}", m, sd);
 }
 
 }  // namespace

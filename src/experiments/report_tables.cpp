@@ -62,18 +62,14 @@ std::optional<TableCell> cell_of(const Index& ix, const Key& key) {
   auto it = ix.at.find(key);
   if (it == ix.at.end() || it->second.empty()) return std::nullopt;
   TableCell c;
+  std::vector<double> xs;
   for (const auto& [seed, rec] : it->second) {
     c.seeds.push_back(seed);
     c.runs.push_back(rec->run);
-    c.mean += 100 * rec->top1;
+    xs.push_back(100 * rec->top1);
   }
-  c.n = static_cast<int>(c.seeds.size());
-  c.mean /= c.n;
-  if (c.n > 1) {
-    double ss = 0;
-    for (const auto& [seed, rec] : it->second) ss += std::pow(100 * rec->top1 - c.mean, 2);
-    c.sd = std::sqrt(ss / (c.n - 1));
-  }
+  c.n = static_cast<int>(xs.size());
+  std::tie(c.mean, c.sd) = mean_sd(xs);
   return c;
 }
 
@@ -139,6 +135,13 @@ std::vector<AccPoint> accuracy_points(const std::vector<RunInfo>& runs, const st
     out.push_back(p);
   }
   return out;
+}
+
+std::pair<double, double> mean_sd(const std::vector<double>& xs) {
+  double m = 0, ss = 0;
+  for (double x : xs) m += x / xs.size();
+  for (double x : xs) ss += (x - m) * (x - m);
+  return {m, xs.size() > 1 ? std::sqrt(ss / (xs.size() - 1)) : 0.0};
 }
 
 std::string noise_label(const std::string& type, double ratio) {

@@ -49,6 +49,8 @@ std::string table_latex(const Table& t);
 std::string table_html(const Table& t);
 // Long form, one line per table cell: table,row,column,mean,std,n,seeds,runs
 std::string sources_csv(const std::vector<Table>& tables);
+// Mean and sample standard deviation (0 for fewer than two values).
+std::pair<double, double> mean_sd(const std::vector<double>& xs);
 // "symmetric 20%", "clean"
 std::string noise_label(const std::string& type, double ratio);
 
