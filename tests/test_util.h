@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <map>
+#include <stdexcept>
 #include <random>
 #include <string>
 
@@ -40,6 +42,21 @@ inline RunResult run_cli(const std::string& args) {
   int st = pclose(p);
   r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
   return r;
+}
+
+// A synthetic dataset made by `noiseerasar synth ARGS --quiet` once per test process and shared by
+// every test case asking with the same ARGS; its folder lives until the process ends.
+inline std::string synth_dataset(const std::string& args) {
+  static TempDir dir("ne-synth");
+  static std::map<std::string, std::string> made;
+  auto& path = made[args];
+  if (path.empty()) {
+    const auto out = dir / ("ds" + std::to_string(made.size()));
+    const auto r = run_cli("synth --out " + out.string() + " " + args + " --quiet");
+    if (r.code != 0) throw std::runtime_error("synth " + args + " failed: " + r.output);
+    path = out.string();
+  }
+  return path;
 }
 
 inline bool shared_data_available(const std::string& sub) {

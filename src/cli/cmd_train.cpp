@@ -19,7 +19,9 @@ int run_train(int argc, char** argv) {
   cxxopts::Options opts(argv[0], "Train a backbone on one modality with a noisy-label method (ce | coteach | sop)");
   add_train_flags(opts);
   opts.add_options("testing")("abort-after-steps", "kill the process (SIGKILL) after N steps, to test --resume",
-                              cxxopts::value<std::int64_t>());
+                              cxxopts::value<std::int64_t>())(
+      "test-nan-at-step", "put one NaN into the input of global step N (epoch x batches + batch), to test --nan-policy",
+      cxxopts::value<std::int64_t>());
   add_common(opts);
   cxxopts::ParseResult r;
   if (!parse(opts, argc, argv, r)) return 0;
@@ -44,6 +46,7 @@ int run_train(int argc, char** argv) {
   ro.resume = r.count("resume") > 0;
   ro.overwrite = r.count("overwrite") > 0;
   if (r.count("abort-after-steps")) ro.abort_after_steps = r["abort-after-steps"].as<std::int64_t>();
+  if (r.count("test-nan-at-step")) ro.nan_at_step = r["test-nan-at-step"].as<std::int64_t>();
   auto out = train::run_training(cfg, ro);
   if (out.interrupted) return 130;
   std::cout << fmt::format("{}: test top-1 {:.2f}% top-5 {:.2f}% (best-val epoch), last epoch {:.2f}%; run dir {}\n",

@@ -39,6 +39,8 @@ void add_train_flags(cxxopts::Options& opts) {
       "out", "runs directory", cxxopts::value<std::string>())(
       "report-test-best", "also evaluate the test set every epoch and report its best epoch (peeking; paper comparison)")(
       "checkpoint-every", "also checkpoint every N steps inside an epoch", cxxopts::value<int>())(
+      "nan-policy", "a step with a NaN/Inf loss: stop (keep the last checkpoint) | skip-batch (update nothing, go on)",
+      cxxopts::value<std::string>())(
       "resume", "continue the run from its last checkpoint")("overwrite", "start the run over")(
       "dump-config", "print the resolved config and exit");
 }
@@ -99,6 +101,7 @@ train::TrainConfig train_config_from_flags(const cxxopts::ParseResult& r, train:
   if (r.count("out")) cfg.out = r["out"].as<std::string>();
   if (r.count("report-test-best")) cfg.report_test_best = true;
   if (r.count("checkpoint-every")) cfg.checkpoint_every_steps = r["checkpoint-every"].as<int>();
+  if (r.count("nan-policy")) cfg.nan_policy = train::parse_nan_policy(r["nan-policy"].as<std::string>());
   if (r.count("threads")) cfg.threads = r["threads"].as<int>();
   if (cfg.dataset.empty()) cfg.dataset = default_dataset();
   return cfg;

@@ -32,6 +32,12 @@ struct EnumNames<train::ExpertCheckpoint> {
   static constexpr std::pair<train::ExpertCheckpoint, const char*> all[] = {
       {train::ExpertCheckpoint::best_val, "best-val"}, {train::ExpertCheckpoint::last, "last"}};
 };
+template <>
+struct EnumNames<train::NanPolicy> {
+  static constexpr const char* what = "nan_policy";
+  static constexpr std::pair<train::NanPolicy, const char*> all[] = {{train::NanPolicy::stop, "stop"},
+                                                                    {train::NanPolicy::skip_batch, "skip-batch"}};
+};
 }  // namespace ne::config
 
 namespace ne::train {
@@ -40,18 +46,22 @@ std::string to_string(MethodKind k) { return config::enum_name(k); }
 std::string to_string(OptimizerKind k) { return config::enum_name(k); }
 std::string to_string(ScheduleKind k) { return config::enum_name(k); }
 std::string to_string(ExpertCheckpoint k) { return config::enum_name(k); }
+std::string to_string(NanPolicy k) { return config::enum_name(k); }
 MethodKind parse_method_kind(const std::string& s) { return config::enum_parse<MethodKind>(s); }
 OptimizerKind parse_optimizer_kind(const std::string& s) { return config::enum_parse<OptimizerKind>(s); }
 ScheduleKind parse_schedule_kind(const std::string& s) { return config::enum_parse<ScheduleKind>(s); }
 ExpertCheckpoint parse_expert_checkpoint(const std::string& s) { return config::enum_parse<ExpertCheckpoint>(s); }
+NanPolicy parse_nan_policy(const std::string& s) { return config::enum_parse<NanPolicy>(s); }
 void to_json(nlohmann::json& j, MethodKind k) { j = config::enum_name(k); }
 void to_json(nlohmann::json& j, OptimizerKind k) { j = config::enum_name(k); }
 void to_json(nlohmann::json& j, ScheduleKind k) { j = config::enum_name(k); }
 void to_json(nlohmann::json& j, ExpertCheckpoint k) { j = config::enum_name(k); }
+void to_json(nlohmann::json& j, NanPolicy k) { j = config::enum_name(k); }
 void from_json(const nlohmann::json& j, MethodKind& k) { k = config::enum_parse<MethodKind>(j.get<std::string>()); }
 void from_json(const nlohmann::json& j, OptimizerKind& k) { k = config::enum_parse<OptimizerKind>(j.get<std::string>()); }
 void from_json(const nlohmann::json& j, ScheduleKind& k) { k = config::enum_parse<ScheduleKind>(j.get<std::string>()); }
 void from_json(const nlohmann::json& j, ExpertCheckpoint& k) { k = config::enum_parse<ExpertCheckpoint>(j.get<std::string>()); }
+void from_json(const nlohmann::json& j, NanPolicy& k) { k = config::enum_parse<NanPolicy>(j.get<std::string>()); }
 
 ForgetRate ForgetRate::parse(const std::string& s) {
   if (s == "auto") return {Kind::estimate, -1};

@@ -3,10 +3,15 @@
 // (file size limit = a full disk) leaves the previous file intact and no temporary behind.
 #include <catch2/catch.hpp>
 
+#include <unistd.h>
+
+#include <cmath>
 #include <cstdint>
 #include <fstream>
 #include <iterator>
 #include <limits>
+
+#include <nlohmann/json.hpp>
 
 #include "common/npy.h"
 #include "test_util.h"
@@ -88,6 +93,51 @@ TEST_CASE("failure: a diverging loss stops with epoch and step, non-zero, nothin
   REQUIRE(temp_files(tmp.path) == 0);
 }
 
+TEST_CASE("failure: --nan-policy stop keeps the last checkpoint, skip-batch skips the batch and finishes", "[smoke][failure]") {
+  test::TempDir tmp("ne-fail");
+  const auto ds = make_dataset(tmp);
+  const auto runs = tmp / "runs";
+  const std::string common = " --dataset " + ds + " --out " + runs.string() +
+                             " --epochs 2 --batch-size 8 --base-channels 8 --window 16 --threads 1";
+  // global step 5 lies in epoch 2 (the 3-class set has 3 or 4 batches per epoch of 8)
+  auto stop = test::run_cli("train --name stop --test-nan-at-step 5" + common);
+  INFO(stop.output);
+  REQUIRE(stop.code == 1);
+  REQUIRE_THAT(stop.output, Catch::Contains("epoch 2 step") && Catch::Contains("the loss is not finite") &&
+                                Catch::Contains("last good checkpoint"));
+  REQUIRE(sfs::exists(runs / "stop" / "state.pt"));  // epoch 1's checkpoint
+  REQUIRE_FALSE(sfs::exists(runs / "stop" / "result.json"));
+  REQUIRE(temp_files(tmp.path) == 0);
+  // that checkpoint is good: resuming without the NaN finishes the run
+  auto resumed = test::run_cli("train --name stop --resume" + common);
+  INFO(resumed.output);
+  REQUIRE(resumed.code == 0);
+  REQUIRE(sfs::exists(runs / "stop" / "result.json"));
+
+  auto skip = test::run_cli("train --name skip --test-nan-at-step 5 --nan-policy skip-batch" + common);
+  INFO(skip.output);
+  REQUIRE(skip.code == 0);
+  REQUIRE_THAT(skip.output, Catch::Contains("epoch 2 step") && Catch::Contains("batch skipped"));
+  std::ifstream m(runs / "skip" / "metrics.jsonl");
+  std::vector<nlohmann::json> lines;
+  for (std::string l; std::getline(m, l);) lines.push_back(nlohmann::json::parse(l));
+  REQUIRE(lines.size() == 2);
+  REQUIRE_FALSE(lines[0].contains("skipped_batches"));
+  REQUIRE(lines[1].at("skipped_batches") == 1);
+  REQUIRE(std::isfinite(lines[1].at("train_loss").get<double>()));
+  const auto res = nlohmann::json::parse(slurp(runs / "skip" / "result.json"));
+  REQUIRE(res.at("last").at("top1").get<double>() >= 0.0);
+
+  // a batch that is never finite: every batch of epoch 1 skipped -> stop, non-zero
+  auto all = test::run_cli("train --name all --lr 1e30 --nan-policy skip-batch" + common);
+  INFO(all.output);
+  REQUIRE(all.code == 1);
+  REQUIRE_THAT(all.output, Catch::Contains("every batch"));
+  auto bad = test::run_cli("train --name bad --nan-policy sometimes" + common);
+  REQUIRE(bad.code != 0);
+  REQUIRE_THAT(bad.output, Catch::Contains("nan_policy") && Catch::Contains("skip-batch"));
+}
+
 TEST_CASE("failure: a write that fails (file size limit, as on a full disk) keeps the old file", "[smoke][failure]") {
   test::TempDir tmp("ne-fail");
   const auto ds = make_dataset(tmp);
@@ -128,4 +178,37 @@ TEST_CASE("failure: a checkpoint that cannot be written stops the run, the previ
   INFO(again.output);
   REQUIRE(again.code == 0);
   REQUIRE(sfs::exists(tmp / "runs" / "ck" / "result.json"));
+}
+
+TEST_CASE("failure: an unwritable run directory is a clear error, its checkpoint intact", "[smoke][failure]") {
+  test::TempDir tmp("ne-fail");
+  const auto ds = make_dataset(tmp);
+  const auto run = tmp / "runs" / "ro";
+  const std::string common = " --dataset " + ds + " --out " + (tmp / "runs").string() +
+                             " --name ro --epochs 2 --batch-size 8 --base-channels 8 --window 16 --threads 1 --quiet";
+  auto k = test::run_cli("train" + common + " --abort-after-steps 5");  // epoch 1 checkpointed, killed in epoch 2
+  REQUIRE(k.code == 128 + 9);
+  const auto before = slurp(run / "state.pt");
+  // r-x for everyone; root ignores permissions, so the resume then runs as user nobody (setpriv)
+  using P = sfs::perms;
+  sfs::permissions(run, P::owner_read | P::owner_exec | P::group_read | P::group_exec | P::others_read | P::others_exec);
+  std::string as = "";
+  if (::geteuid() == 0) {
+    if (run_shell("command -v setpriv").code != 0) {
+      sfs::permissions(run, P::owner_all, sfs::perm_options::add);
+      WARN("skipped: running as root without setpriv, a read-only directory cannot be made");
+      return;
+    }
+    as = "setpriv --reuid=65534 --regid=65534 --clear-groups ";
+  }
+  const auto r = run_shell(as + std::string(NE_BINARY) + " train" + common + " --resume");
+  sfs::permissions(run, P::owner_all, sfs::perm_options::add);
+  INFO(r.output);
+  REQUIRE(r.code == 1);
+  REQUIRE_THAT(r.output, Catch::Contains(run.string()) && Catch::Contains("Permission denied"));
+  REQUIRE(slurp(run / "state.pt") == before);
+  REQUIRE(temp_files(tmp.path) == 0);
+  auto again = test::run_cli("train" + common + " --resume");  // writable again: the run finishes
+  INFO(again.output);
+  REQUIRE(again.code == 0);
 }

@@ -84,3 +84,31 @@ TEST_CASE("CLI: import-weights rejects a mismatched file naming the keys, export
   REQUIRE(info.code == 0);
   CHECK(info.output.find("parameters: 1462092") != std::string::npos);
 }
+
+TEST_CASE("hostile torch.save zips are CheckpointErrors naming the file and the fault", "[unit][torchzip][hostile]") {
+  // written by tests/data/models/make_hostile.py; each is also a seed of the torch_zip fuzz target
+  const std::string dir = std::string(NE_TEST_DATA) + "/models/hostile/";
+  auto sd = read_torch_state_dict(dir + "valid.pt");
+  REQUIRE(sd.size() == 1);
+  CHECK(torch::equal(sd[0].second, torch::tensor({1.0f, 2.0f, 3.0f})));
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"view_past_storage.pt", "reaches element 3 of its 3"},
+      {"offset_past_storage.pt", "reaches element 3 of its 3"},
+      {"negative_size.pt", "not an integer in [0, 2^40]"},
+      {"storage_size_mismatch.pt", "storage 0 has 12 bytes, expected 4 elements"},
+      {"memo_before_set.pt", "memo entry 5 used before it was set"},
+      {"huge_string.pt", "truncated pickle"},
+      {"self_cycle.pt", "entry 'x' is not a tensor"},
+      {"stack_underflow.pt", "pickle stack underflow"},
+      {"huge_entry.pt", "declares 2147483647 bytes"},
+  };
+  for (const auto& [file, message] : cases) {
+    INFO(file);
+    try {
+      read_torch_state_dict(dir + file);
+      FAIL("no error");
+    } catch (const CheckpointError& e) {
+      CHECK_THAT(e.what(), Catch::Contains(file) && Catch::Contains(message));
+    }
+  }
+}

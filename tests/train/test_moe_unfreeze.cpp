@@ -2,6 +2,8 @@
 
 #include <torch/torch.h>
 
+#include <cmath>
+
 #include "models/checkpoint_io.h"
 #include "models/factory.h"
 #include "test_util.h"
@@ -21,6 +23,18 @@ std::vector<torch::Tensor> expert_state(MoeMethod& m) {
   }
   return v;
 }
+// Three experts of `spec` (seeds seed0, seed0 + 1, seed0 + 2) as dir/{joint,bone,motion}.pt, set in mc.
+void save_experts(const test::TempDir& dir, const models::ModelSpec& spec, int seed0, MoeConfig& mc) {
+  const char* names[3] = {"joint", "bone", "motion"};
+  for (int k = 0; k < 3; ++k) {
+    torch::manual_seed(seed0 + k);
+    auto net = models::make_classifier(spec);
+    models::save_classifier(dir / (std::string(names[k]) + ".pt"), spec, *net);
+  }
+  mc.joint = dir / "joint.pt";
+  mc.bone = dir / "bone.pt";
+  mc.motion = dir / "motion.pt";
+}
 }  // namespace
 
 TEST_CASE("moe.unfreeze_experts: experts change when on, stay bit-identical when off", "[unit][moe]") {
@@ -31,15 +45,7 @@ TEST_CASE("moe.unfreeze_experts: experts change when on, stay bit-identical when
   spec.persons = 1;
   spec.layout = ucla20_layout();
   MoeConfig mc;
-  const char* names[3] = {"joint", "bone", "motion"};
-  for (int k = 0; k < 3; ++k) {
-    torch::manual_seed(10 + k);
-    auto net = models::make_classifier(spec);
-    models::save_classifier(dir / (std::string(names[k]) + ".pt"), spec, *net);
-  }
-  mc.joint = dir / "joint.pt";
-  mc.bone = dir / "bone.pt";
-  mc.motion = dir / "motion.pt";
+  save_experts(dir, spec, 10, mc);
   mc.gate_base_channels = 8;
   TrainConfig cfg;
   cfg.optim.lr = 0.05;
@@ -68,4 +74,46 @@ TEST_CASE("moe.unfreeze_experts: experts change when on, stay bit-identical when
       REQUIRE(changed == 0);
     }
   }
+}
+
+TEST_CASE("moe on 2-D skeletons: the gate takes 3 x 2 channels, trains, saves and loads", "[unit][moe]") {
+  test::TempDir dir("ne-moe-2d");
+  models::ModelSpec spec;
+  spec.base_channels = 8;
+  spec.num_classes = 3;
+  spec.persons = 1;
+  spec.in_channels = 2;
+  spec.layout = ucla20_layout();
+  MoeConfig mc;
+  save_experts(dir, spec, 20, mc);
+  mc.gate_base_channels = 8;
+  TrainConfig cfg;
+  MoeMethod m(mc, cfg, spec.layout, 1, torch::kCPU);
+  auto& moe = dynamic_cast<models::MoEImpl&>(m.net_module(0));
+  REQUIRE(moe.gate->opt.in_channels == 6);
+  torch::manual_seed(5);
+  data::Batch b;
+  for (int k = 0; k < 3; ++k) b.x.push_back(torch::randn({4, 2, 12, 20, 1}));
+  b.y = torch::tensor({0, 1, 2, 0}, torch::kLong);
+  b.y_true = b.y.clone();
+  b.index = torch::arange(4, torch::kLong);
+  m.set_train(true);
+  m.begin_epoch(0, 0.05, 0.9);
+  const auto s = m.train_step(b, 0);
+  REQUIRE_FALSE(s.skipped);
+  REQUIRE(std::isfinite(s.loss));
+  m.set_train(false);
+  const auto logits = m.predict(b, 0);
+  m.export_net(0, dir / "moe.pt");
+  auto back = load_moe(dir / "moe.pt", torch::kCPU);
+  REQUIRE(back->gate->opt.in_channels == 6);
+  torch::NoGradGuard ng;
+  REQUIRE(torch::allclose(back->forward(b.x[0], b.x[1], b.x[2]).logits, logits, 1e-5, 1e-6));
+
+  // experts from datasets with different channel counts are refused, naming the files
+  spec.in_channels = 3;
+  models::save_classifier(dir / "motion3.pt", spec, *models::make_classifier(spec));
+  mc.motion = dir / "motion3.pt";
+  REQUIRE_THROWS_WITH(MoeMethod(mc, cfg, spec.layout, 1, torch::kCPU),
+                      Catch::Contains("motion3.pt") && Catch::Contains("one dataset"));
 }

@@ -125,6 +125,22 @@ TEST_CASE("train config ranges: lr steps positive and increasing, gamma, warm-up
   CHECK_THROWS_WITH(c.validate(), Catch::Contains("schedule.warmup_epochs must be >= 0"));
 }
 
+TEST_CASE("train config numbers out of an integer key's range are errors, not conversions", "[unit][config]") {
+  // found by the train_config fuzz target (tests/fuzz/corpus/train_config/regress-int-out-of-range.json):
+  // nlohmann's get<int> of 6.2e102 is undefined behaviour
+  TrainConfig c;
+  CHECK_THROWS_WITH(c.merge_json(nlohmann::json::parse(R"({"epochs": 6.2e102})"), "f.json"),
+                    Catch::Contains("f.json") && Catch::Contains("'epochs'") && Catch::Contains("out of range"));
+  CHECK_THROWS_WITH(c.merge_json(nlohmann::json::parse(R"({"schedule": {"steps": [10, 1e300]}})"), "f.json"),
+                    Catch::Contains("'steps'") && Catch::Contains("out of range"));
+  CHECK_THROWS_WITH(c.merge_json(nlohmann::json::parse(R"({"batch_size": 4294967296})"), "f.json"),
+                    Catch::Contains("'batch_size'") && Catch::Contains("out of range"));
+  CHECK_THROWS_WITH(c.merge_json(nlohmann::json::parse(R"({"epochs": 2.5})"), "f.json"), Catch::Contains("out of range"));
+  c.merge_json(nlohmann::json::parse(R"({"epochs": 12.0, "schedule": {"steps": [4, 8]}})"), "f.json");  // integral: fine
+  CHECK(c.epochs == 12);
+  CHECK(c.schedule.steps == std::vector<int>{4, 8});
+}
+
 TEST_CASE("run config methods: the groups a run trains", "[unit][config]") {
   auto pc = PipelineConfig::from_json(nlohmann::json::object(), "c.json");
   CHECK(pc.runs(RunMethod::ce));

@@ -27,15 +27,7 @@ const test::TempDir& sop_dir() {
   return d;
 }
 std::string sop_dataset() {
-  static bool made = false;
-  auto dir = sop_dir() / "synth";
-  if (!made) {
-    auto r = test::run_cli("synth --out " + dir.string() +
-                           " --classes 4 --subjects 4 --views 2 --reps 4 --frames 48 --min-length 32 --max-length 48 --quiet");
-    REQUIRE(r.code == 0);
-    made = true;
-  }
-  return dir.string();
+  return test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 4 --frames 48 --min-length 32 --max-length 48");
 }
 TrainConfig tiny_cfg(std::uint64_t seed = 1) {
   TrainConfig c;

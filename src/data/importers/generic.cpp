@@ -36,6 +36,8 @@ struct Entry {
 
 // Reads a sequence file: one frame per line, `per_frame` numbers. Returns frames x per_frame.
 std::vector<float> read_csv(const sfs::path& p, std::size_t per_frame) {
+  std::error_code ec;
+  NE_CHECK(!sfs::exists(p, ec) || sfs::is_regular_file(p, ec), DataError, "{}: not a regular file", p.string());
   std::ifstream in(p, std::ios::binary);
   NE_CHECK(in, DataError, "{}: cannot open", p.string());
   std::vector<float> out;
@@ -220,13 +222,12 @@ Plan make_plan(const GenericOptions& opt) {
   if (meta.channels == 2)
     p.rep.warnings.push_back(
         "2-D skeleton (channels 2): training must use data.feeder \"ntu\" (the \"ucla\" feeder needs x, y, z and is "
-        "refused); data.random_rot rotates in the x-y plane; the CM-MoE gate (moe, and run's moe stage) is built for "
-        "3 channels per modality and does not take 2-D input yet");
+        "refused); data.random_rot rotates in the x-y plane; the CM-MoE gate takes 3 x 2 channels");
   else if (meta.channels != 3)
     p.rep.warnings.push_back(fmt::format(
         "channels {}: data.feeder \"ucla\" needs 3 channels and is refused at training; data.random_rot is skipped "
-        "(it rotates 2 or 3 coordinate channels); the CM-MoE gate (moe) is built for 3 channels per modality",
-        meta.channels));
+        "(it rotates 2 or 3 coordinate channels); the CM-MoE gate takes 3 x {} channels",
+        meta.channels, meta.channels));
   if (!p.graph.isolated.empty() && meta.joints() > 1) {
     std::vector<std::string> s;
     for (int v : p.graph.isolated) s.push_back(std::to_string(v + p.graph.base));

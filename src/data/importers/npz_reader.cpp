@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "common/error.h"
+#include "common/zip_bounds.h"
 
 namespace ne::data::import {
 
@@ -108,17 +109,10 @@ std::unique_ptr<NpzMember> NpzReader::open(const std::string& key) const {
   NE_CHECK(zip_stat_index(za_, static_cast<zip_uint64_t>(idx), 0, &st) == 0, DataError, "{}: cannot stat", what);
   NE_CHECK(st.comp_method == ZIP_CM_STORE || st.comp_method == ZIP_CM_DEFLATE, DataError,
            "{}: compression method {} is not supported (stored or deflated only)", what, st.comp_method);
-  // The sizes come from the archive's directory: a member cannot hold more than the archive's
-  // bytes (stored) or than deflate's maximal ratio of 1032:1 of them, whatever it declares.
   NE_CHECK((st.valid & ZIP_STAT_SIZE) && (st.valid & ZIP_STAT_COMP_SIZE), DataError, "{}: member sizes unknown",
            what);
-  NE_CHECK(st.comp_size <= archive_bytes_, DataError,
-           "{}: member declares {} compressed bytes but the archive has only {} (corrupt zip)", what, st.comp_size,
-           archive_bytes_);
-  const std::uint64_t max_size = st.comp_method == ZIP_CM_STORE ? st.comp_size : st.comp_size * 1032 + 64;
-  NE_CHECK(st.size <= max_size, DataError,
-           "{}: member declares {} bytes from {} compressed bytes (impossible; corrupt zip)", what, st.size,
-           st.comp_size);
+  const auto problem = zip_member_size_problem(st.comp_method == ZIP_CM_STORE, st.comp_size, st.size, archive_bytes_);
+  NE_CHECK(problem.empty(), DataError, "{}: {}", what, problem);
   zip_file* f = zip_fopen_index(za_, static_cast<zip_uint64_t>(idx), 0);
   NE_CHECK(f, DataError, "{}: cannot open member: {}", what, zip_strerror(za_));
   return std::make_unique<NpzMember>(f, what, st.size);

@@ -55,8 +55,10 @@ RunLock::RunLock(const std::filesystem::path& dir) : path_(dir / "lock") {
     NE_LOG_WARN("[train] {}: taking over a stale lock left by process {} (no longer running)", dir.string(), pid);
     std::error_code ec;
     std::filesystem::remove(path_, ec);
+    NE_CHECK(!ec, Error, "run directory {}: cannot remove the stale lock {}: {} (is the run directory writable?)",
+             dir.string(), path_.string(), ec.message());
   }
-  throw ConfigError(fmt::format("run directory {}: could not take the lock {}", dir.string(), path_.string()));
+  throw Error(fmt::format("run directory {}: could not take the lock {}", dir.string(), path_.string()));
 }
 
 RunLock::~RunLock() {

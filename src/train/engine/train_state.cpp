@@ -20,7 +20,7 @@ void EpochSums::add(const StepStats& s) {
 }
 
 nlohmann::json EpochSums::to_json() const {
-  return {{"loss", loss}, {"samples", samples}, {"correct", correct}, {"steps", steps}, {"seconds", seconds}};
+  return {{"loss", loss}, {"samples", samples}, {"correct", correct}, {"steps", steps}, {"seconds", seconds}, {"skipped", skipped}};
 }
 
 EpochSums EpochSums::from_json(const nlohmann::json& j) {
@@ -30,12 +30,13 @@ EpochSums EpochSums::from_json(const nlohmann::json& j) {
   a.correct = j.at("correct");
   a.steps = j.at("steps");
   a.seconds = j.at("seconds");
+  a.skipped = j.value("skipped", std::int64_t{0});  // absent in checkpoints written before --nan-policy
   return a;
 }
 
 nlohmann::json resumable_config(const TrainConfig& c) {
   auto j = c.to_json();
-  for (const char* k : {"out", "threads", "device", "log_every_steps", "checkpoint_every_steps", "description"}) j.erase(k);
+  for (const char* k : {"out", "threads", "device", "log_every_steps", "checkpoint_every_steps", "description", "nan_policy"}) j.erase(k);
   j["data"].erase("prefetch");
   return j;
 }

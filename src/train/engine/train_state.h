@@ -16,6 +16,7 @@ namespace ne::train {
 struct EpochSums {
   double loss = 0;
   std::int64_t samples = 0, correct = 0, steps = 0;
+  std::int64_t skipped = 0;  // batches skipped by --nan-policy skip-batch (not in steps/samples)
   double seconds = 0;
   void add(const StepStats& s);
   nlohmann::json to_json() const;

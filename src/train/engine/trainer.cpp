@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <csignal>
+#include <limits>
 
 #include "common/error.h"
 #include "common/fs.h"
@@ -104,6 +105,7 @@ void Trainer::prepare(Run& r) {
            "only {} training samples for batch size {}", r.train_idx.size(), cfg.batch_size);
 
   r.method = (setup_.factory ? setup_.factory : MethodFactory(make_method))(cfg, *r.ds, r.device);
+  r.method->set_skip_non_finite(cfg.nan_policy == NanPolicy::skip_batch);
   auto topt = loader_options(cfg, true, modalities);
   topt.subset = repeated(r.train_idx, cfg.data.repeat);
   r.method->adjust_train_loader(topt);
@@ -187,14 +189,27 @@ bool Trainer::train_epoch(Run& r, int e) {
     if (per_iteration(cfg.schedule)) r.method->set_lr(lr_at(cfg.optim, cfg.schedule, cfg.epochs, e, double(b->batch_index) / nb).lr);
     // dropout and any sampling inside a step: a function of (seed, epoch, batch), so resume is exact
     torch::manual_seed(derive_seed(cfg.seed, (static_cast<std::uint64_t>(e) << 32) + b->batch_index));
+    if (ro_.nan_at_step >= 0 && e * nb + b->batch_index == ro_.nan_at_step) {
+      b->x.at(0) = b->x.at(0).clone();
+      b->x.at(0).view(-1)[0] = std::numeric_limits<float>::quiet_NaN();
+    }
     auto s = r.method->train_step(*b, e);
-    NE_CHECK(std::isfinite(s.loss), Error, "epoch {} step {}: the loss is not finite ({}); lower the learning rate",
-             e + 1, b->batch_index, s.loss);
-    r.st.sums.add(s);
+    if (s.skipped && cfg.nan_policy == NanPolicy::skip_batch) {
+      ++r.st.sums.skipped;
+      NE_LOG_WARN("[train] epoch {} step {}: the loss or a gradient is not finite ({}); batch skipped, no weight "
+                  "changed (--nan-policy skip-batch; {} skipped this epoch)", e + 1, b->batch_index, s.loss, r.st.sums.skipped);
+    } else {
+      NE_CHECK(std::isfinite(s.loss) && !s.skipped, Error,
+               "epoch {} step {}: the loss is not finite ({}); stopped with the last good checkpoint {} kept (lower "
+               "the learning rate, check the input; --nan-policy skip-batch skips such batches)",
+               e + 1, b->batch_index, s.loss, (r.dir / "state.pt").string());
+      r.st.sums.add(s);
+    }
     r.st.next_batch = b->batch_index + 1;
     if (ro_.abort_after_steps > 0 && ++r.steps_this_process >= ro_.abort_after_steps) std::raise(SIGKILL);
     const auto& sm = r.st.sums;
-    const StepReport sr{e, sm.steps, sm.samples, sm.loss / sm.samples, double(sm.correct) / sm.samples};
+    const auto n = std::max<std::int64_t>(1, sm.samples);
+    const StepReport sr{e, sm.steps, sm.samples, sm.loss / n, double(sm.correct) / n};
     r.notify([&](TrainObserver& o) { o.on_step(*r.ctx, sr); });
     const bool periodic = cfg.checkpoint_every_steps > 0 && r.st.next_batch % cfg.checkpoint_every_steps == 0 &&
                           r.st.next_batch < nb;
@@ -209,6 +224,9 @@ bool Trainer::train_epoch(Run& r, int e) {
     }
   }
   r.st.sums.seconds = elapsed();
+  NE_CHECK(r.st.sums.steps > 0 || r.st.sums.skipped == 0, Error,
+           "epoch {}: every batch ({}) had a non-finite loss or gradient and was skipped; stopped with the last good "
+           "checkpoint {} kept", e + 1, r.st.sums.skipped, (r.dir / "state.pt").string());
   return true;
 }
 
@@ -222,6 +240,7 @@ EpochReport Trainer::evaluate_epoch(Run& r, int e) {
   rep.line = {{"epoch", e}, {"lr", lr.lr}, {"train_loss", sm.loss / std::max<std::int64_t>(1, sm.samples)},
               {"train_acc", double(sm.correct) / std::max<std::int64_t>(1, sm.samples)},
               {"samples_per_s", sm.samples / std::max(1e-9, sm.seconds)}, {"epoch_s", sm.seconds}};
+  if (sm.skipped > 0) rep.line["skipped_batches"] = sm.skipped;
   const auto info = r.method->epoch_info(e);
   for (auto it = info.begin(); it != info.end(); ++it) rep.line[it.key()] = it.value();
   // validation per network against the noisy labels (what a user has); true-label accuracy as a diagnostic

@@ -34,6 +34,7 @@ struct RunOptions {
   bool resume = false;     // continue from state.pt
   bool overwrite = false;  // start over in an existing run directory
   std::int64_t abort_after_steps = 0;  // testing crash recovery: SIGKILL itself after this many steps
+  std::int64_t nan_at_step = -1;       // testing --nan-policy: one NaN in the input of this step (epoch * batches + batch)
 };
 
 using MethodFactory = std::function<std::unique_ptr<Method>(const TrainConfig&, const data::Dataset&, torch::Device)>;

@@ -9,10 +9,8 @@ StepStats CeMethod::train_step(const data::Batch& b, int) {
   auto y = b.y.to(device_);
   auto logits = nets_[0]->forward(x);
   auto loss = torch::nn::functional::cross_entropy(logits, y);
-  opts_[0]->zero_grad();
-  loss.backward();
-  opts_[0]->step();
   StepStats s;
+  s.skipped = !backward_and_step(loss, {opts_[0].get()});
   s.samples = y.size(0);
   s.loss = loss.item<double>() * s.samples;
   s.correct = logits.argmax(1).eq(y).sum().item<std::int64_t>();

@@ -36,15 +36,12 @@ StepStats CoTeachMethod::train_step(const data::Batch& b, int epoch) {
   auto l1 = nets_[0]->forward(x), l2 = nets_[1]->forward(x);
   auto ce1 = per_sample_ce(l1, y), ce2 = per_sample_ce(l2, y);
   auto [loss1, loss2, keep1, keep2] = coteach_losses(ce1, ce2, forget_rate(epoch));
-  opts_[0]->zero_grad();
-  opts_[1]->zero_grad();
-  (loss1 + loss2).backward();
-  opts_[0]->step();
-  opts_[1]->step();
   StepStats s;
+  s.skipped = !backward_and_step(loss1 + loss2, {opts_[0].get(), opts_[1].get()});
   s.samples = y.size(0);
   s.loss = loss1.item<double>() * s.samples;
   s.correct = l1.argmax(1).eq(y).sum().item<std::int64_t>();
+  if (s.skipped) return s;  // the epoch's kept-set statistics count updates only
   auto acc = stats_.accessor<std::int64_t, 1>();
   acc[0] += s.samples;
   acc[1] += keep1.size(0);

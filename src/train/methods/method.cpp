@@ -6,6 +6,25 @@
 
 namespace ne::train {
 
+bool Method::backward_and_step(const torch::Tensor& loss, std::initializer_list<torch::optim::Optimizer*> opts) {
+  for (auto* o : opts) o->zero_grad();
+  if (!torch::isfinite(loss.detach()).all().item<bool>()) return false;
+  loss.backward();
+  if (skip_non_finite_) {
+    std::vector<torch::Tensor> finite;
+    for (auto* o : opts)
+      for (auto& g : o->param_groups())
+        for (auto& p : g.params())
+          if (p.grad().defined()) finite.push_back(torch::isfinite(p.grad()).all());
+    if (!finite.empty() && !torch::stack(finite).all().item<bool>()) {
+      for (auto* o : opts) o->zero_grad();
+      return false;
+    }
+  }
+  for (auto* o : opts) o->step();
+  return true;
+}
+
 torch::Tensor per_sample_ce(const torch::Tensor& logits, const torch::Tensor& y) {
   return torch::nn::functional::cross_entropy(logits, y,
                                               torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kNone));

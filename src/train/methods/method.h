@@ -5,6 +5,7 @@
 #include <torch/torch.h>
 
 #include <filesystem>
+#include <initializer_list>
 #include <memory>
 #include <string>
 #include <vector>
@@ -23,6 +24,7 @@ struct StepStats {
   double loss = 0.0;
   std::int64_t samples = 0;
   std::int64_t correct = 0;  // argmax == training (noisy) label, first network
+  bool skipped = false;      // the loss (or, when skipping, a gradient) was not finite: nothing was updated
 };
 
 class Method {
@@ -57,6 +59,18 @@ class Method {
   // Writes network k as a deployable checkpoint / restores it in place from one.
   virtual void export_net(int k, const std::filesystem::path& path) = 0;
   virtual void restore_net(int k, const std::filesystem::path& path) = 0;
+  // --nan-policy skip-batch: backward_and_step() also leaves everything untouched when a gradient
+  // is not finite (with stop, the loop ends the run at the first non-finite loss).
+  void set_skip_non_finite(bool on) { skip_non_finite_ = on; }
+
+ protected:
+  // The end of every train_step: clears the optimisers' gradients, then, when the loss is finite,
+  // back-propagates it and steps every optimiser. A non-finite loss (or, with skipping on, a
+  // non-finite gradient) changes no weight and no optimiser state. Returns false then.
+  bool backward_and_step(const torch::Tensor& loss, std::initializer_list<torch::optim::Optimizer*> opts);
+
+ private:
+  bool skip_non_finite_ = false;
 };
 
 // Per-sample cross-entropy (no reduction).

@@ -18,8 +18,17 @@ MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const Skeleton
     : mc_(mc), device_(d) {
   models::Classifier ex[3];
   const std::filesystem::path paths[3] = {mc.joint, mc.bone, mc.motion};
-  for (int k = 0; k < 3; ++k) ex[k] = models::load_classifier(paths[k], d).second;
+  int channels = 0;  // per modality: 3 (x, y, z) or 2 (2-D skeletons); the gate sees all three modalities
+  for (int k = 0; k < 3; ++k) {
+    auto loaded = models::load_classifier(paths[k], d);
+    NE_CHECK(k == 0 || loaded.first.in_channels == channels, ConfigError,
+             "moe: expert {} takes {} input channels, expert {} takes {}: the three experts must come from one dataset",
+             paths[k].string(), loaded.first.in_channels, paths[0].string(), channels);
+    channels = loaded.first.in_channels;
+    ex[k] = loaded.second;
+  }
   models::GateOptions go;
+  go.in_channels = 3 * channels;
   go.num_joints = layout.num_joints;
   go.persons = persons;
   go.base_channels = mc.gate_base_channels;
@@ -79,15 +88,14 @@ StepStats MoeMethod::train_step(const data::Batch& b, int) {
   auto y = b.y.to(device_);
   auto out = fused(b, mc_.cache_experts);
   auto loss = torch::nn::functional::cross_entropy(out.logits, y);
-  opt_->zero_grad();
-  loss.backward();
-  opt_->step();
-  weight_sum_ += out.weights.detach().sum(0).to(torch::kCPU);
-  weight_count_ += y.size(0);
   StepStats s;
+  s.skipped = !backward_and_step(loss, {opt_.get()});
   s.samples = y.size(0);
   s.loss = loss.item<double>() * s.samples;
   s.correct = out.logits.argmax(1).eq(y).sum().item<std::int64_t>();
+  if (s.skipped) return s;
+  weight_sum_ += out.weights.detach().sum(0).to(torch::kCPU);
+  weight_count_ += y.size(0);
   return s;
 }
 
@@ -128,7 +136,8 @@ void MoeMethod::export_net(int, const std::filesystem::path& path) {
                          {"fuse", mc_.fuse},
                          {"experts_frozen", !mc_.unfreeze_experts},
                          {"gate", {{"base_channels", mc_.gate_base_channels}, {"dropout", mc_.gate_dropout},
-                                   {"num_joints", moe_->gate->opt.num_joints}, {"persons", moe_->gate->opt.persons}}},
+                                   {"num_joints", moe_->gate->opt.num_joints}, {"persons", moe_->gate->opt.persons},
+                                   {"in_channels", moe_->gate->opt.in_channels}}},
                          {"experts", {mc_.joint.string(), mc_.bone.string(), mc_.motion.string()}}};
   ar.write("__noiseerasar_meta__", c10::IValue(meta.dump()));
   torch::serialize::OutputArchive m;
@@ -181,6 +190,7 @@ models::MoE load_moe(const std::filesystem::path& path, torch::Device device) {
   go.dropout = meta["gate"]["dropout"];
   go.num_joints = meta["gate"]["num_joints"];
   go.persons = meta["gate"]["persons"];
+  go.in_channels = meta["gate"].value("in_channels", 9);  // absent before 2-D gates
   auto moe = models::MoE(ex[0], ex[1], ex[2], models::Gate(go, spec.layout), models::parse_moe_fuse(meta["fuse"]));
   torch::serialize::InputArchive m;
   ar.read("moe", m);

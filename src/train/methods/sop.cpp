@@ -84,14 +84,8 @@ StepStats SopMethod::train_step(const data::Batch& b, int) {
   }
   auto l = sop_loss(logits, y, u_.index_select(0, idx), v_.index_select(0, idx), o_.balance);
   if (strong.defined()) l.total = l.total + o_.consistency * sop_consistency_loss(logits, strong);
-  opts_[0]->zero_grad();
-  opt_u_->zero_grad();
-  opt_v_->zero_grad();
-  l.total.backward();
-  opts_[0]->step();
-  opt_u_->step();
-  opt_v_->step();
   StepStats s;
+  s.skipped = !backward_and_step(l.total, {opts_[0].get(), opt_u_.get(), opt_v_.get()});
   s.samples = y.size(0);
   s.loss = l.total.item<double>() * s.samples;
   s.correct = logits.argmax(1).eq(y).sum().item<std::int64_t>();

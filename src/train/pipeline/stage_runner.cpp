@@ -10,9 +10,21 @@
 
 namespace ne::train {
 
+namespace {
+// Keys that do not change a finished stage's numbers, absent from the identities of stages run
+// before they existed (so those stay done).
+nlohmann::json without_inert_keys(nlohmann::json j) {
+  if (!j.is_object()) return j;
+  j.erase("nan_policy");
+  for (auto& [k, v] : j.items()) v = without_inert_keys(v);  // e.g. NPC's nested base config
+  return j;
+}
+}  // namespace
+
 nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOutcome(const RunOptions&)>& run) {
   const auto id_path = s.dir / s.identity_file;
-  const bool same = std::filesystem::exists(id_path) && json::read_file(id_path) == s.identity;
+  const bool same = std::filesystem::exists(id_path) &&
+                    without_inert_keys(json::read_file(id_path)) == without_inert_keys(s.identity);
   bool done = !fresh && same;
   for (const auto& o : s.outputs) done = done && std::filesystem::exists(s.dir / o);
   if (done)

@@ -39,13 +39,12 @@ StepStats NpcMethod::train_step(const data::Batch& b, int) {
   auto a0 = alpha_prior_.index_select(0, b.index).to(device_);
   auto [recon, alpha] = model_->forward(b.x.at(0).to(device_), oh);
   auto l = npc_loss(recon, oh, a0, alpha, beta_);
-  opt_->zero_grad();
-  l.total.backward();
-  opt_->step();
   StepStats s;
+  s.skipped = !backward_and_step(l.total, {opt_.get()});
   s.samples = b.y.size(0);
   s.loss = l.total.item<double>();  // npc_loss sums over the batch
   s.correct = recon.argmax(1).cpu().eq(b.y).sum().item<std::int64_t>();  // yhat reconstructed
+  if (s.skipped) return s;
   auto a = sums_.accessor<double, 1>();
   a[0] += static_cast<double>(s.samples);
   a[1] += l.recon.item<double>();
