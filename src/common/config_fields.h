@@ -15,8 +15,6 @@
 // list (section_keys). A section may flatten another one's fields into its own by calling that
 // section's `fields` from its own. Enumerations are written and read by name through
 // EnumNames<E> (enum_name / enum_parse), so a config holds enums, never strings to compare.
-#include <cmath>
-#include <limits>
 #include <optional>
 #include <string>
 #include <type_traits>
@@ -95,32 +93,6 @@ struct ToJson {
 template <class T>
 void merge(T& x, const nlohmann::json& j, const std::string& what);
 
-template <class T>
-struct is_vector : std::false_type {};
-template <class U>
-struct is_vector<std::vector<U>> : std::true_type {};
-
-// Whether JSON value v converts to T without leaving T's range (nlohmann's get<int> of 1e300, or
-// get<float> of 1e300, is undefined behaviour); a value of the wrong kind passes here and fails
-// get<T> with "wrong type".
-template <class T>
-bool fits(const nlohmann::json& v) {
-  if constexpr (std::is_same_v<T, bool>) {
-    return true;
-  } else if constexpr (std::is_integral_v<T>) {
-    return json::fits_integer<T>(v);
-  } else if constexpr (std::is_same_v<T, float>) {
-    return !v.is_number_float() || !(std::abs(v.get<double>()) > std::numeric_limits<float>::max());
-  } else if constexpr (is_vector<T>::value) {
-    if (!v.is_array()) return true;
-    for (const auto& e : v)
-      if (!fits<typename T::value_type>(e)) return false;
-    return true;
-  } else {
-    return true;
-  }
-}
-
 struct Merge {
   const nlohmann::json& j;
   const std::string& what;
@@ -141,7 +113,7 @@ struct Merge {
     if constexpr (is_section<T>::value) {
       merge(x, v, w);
     } else {
-      if (!fits<T>(v))
+      if (!json::fits<T>(v))
         throw ConfigError(fmt::format("{}: key '{}': {} is not integral or out of range for it", what, key, v.dump()));
       try {
         x = v.get<T>();

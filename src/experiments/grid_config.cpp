@@ -69,7 +69,9 @@ json GridCell::coords() const {
 }
 
 GridConfig GridConfig::load(const std::filesystem::path& file, const std::filesystem::path& out) {
-  NE_CHECK(std::filesystem::exists(file), ConfigError, "grid config {} does not exist", file.string());
+  std::error_code ec;
+  NE_CHECK(std::filesystem::exists(file, ec) && !ec, ConfigError, "grid config {} does not exist{}", file.string(),
+           ec ? " (" + ec.message() + ")" : "");
   return from_json(ne::json::read_file(file), file.string(), out);
 }
 
@@ -83,7 +85,9 @@ GridConfig GridConfig::from_json(const json& j, const std::string& what, const s
   json base = json::object();
   if (j.contains("base")) {
     const auto path = ne::json::get<std::string>(j, "base", what);
-    NE_CHECK(std::filesystem::exists(path), ConfigError, "{}: base run config {} does not exist", what, path);
+    std::error_code ec;  // (the throwing exists() raises filesystem_error on e.g. a name too long)
+    NE_CHECK(std::filesystem::exists(path, ec) && !ec, ConfigError, "{}: base run config {} does not exist{}", what,
+             path, ec ? " (" + ec.message() + ")" : "");
     base = ne::json::read_file(path);
     NE_CHECK(base.is_object(), ConfigError, "{}: base run config {} is not a JSON object", what, path);
   }

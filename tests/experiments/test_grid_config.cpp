@@ -119,6 +119,17 @@ std::size_t index_of(const std::vector<std::string>& v, const std::string& x) {
 
 }  // namespace
 
+TEST_CASE("grid config: a base path the file system refuses is a ConfigError, not a filesystem_error", "[unit][grid]") {
+  // found by the grid_config fuzz target (corpus/grid_config/regress-base-name-too-long.json)
+  auto j = small_grid();
+  j["base"] = std::string(5000, 'x') + ".json";
+  REQUIRE_THROWS_AS(experiments::GridConfig::from_json(j, "g.json", "out"), ConfigError);
+  REQUIRE_THROWS_WITH(experiments::GridConfig::from_json(j, "g.json", "out"),
+                      Catch::Contains("g.json: base run config") && Catch::Contains("File name too long"));
+  REQUIRE_THROWS_WITH(experiments::GridConfig::load(std::string(5000, 'y'), "out"),
+                      Catch::Contains("does not exist") && Catch::Contains("File name too long"));
+}
+
 TEST_CASE("report tables: mean and sample std over seeds, the chosen checkpoint, the run folders", "[unit][report]") {
   test::TempDir tmp("ne-report");
   write_run(tmp / "r-s1", 1, 0.5, 0.60, 0.70, 0.72);

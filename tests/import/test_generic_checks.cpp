@@ -275,3 +275,21 @@ TEST_CASE("generic --dry-run prints what would be imported and writes nothing", 
   REQUIRE_THAT(u.output, Contains("samples in no split (1): out (subject 5)") && Contains("split train: 1 samples"));
   REQUIRE(tree(m.path) == mbefore);
 }
+
+TEST_CASE("generic manifest: integers out of range are errors, not conversions", "[unit][generic][hostile]") {
+  // found by the generic_manifest fuzz target (corpus/generic_manifest/regress-split-id-out-of-range.json):
+  // nlohmann's get<std::vector<int>> of 1.4e20 is undefined behaviour
+  test::TempDir d("gen-range");
+  write(d / "a.csv", frame4(0));
+  const std::string sk = R"({"num_joints": 4, "center": 1, "index_base": 1, "inward_edges": [[2, 1], [3, 2], [4, 3]]})";
+  const std::string samples = R"({"name": "x1", "file": "a.csv", "label": 0, "subject": 1})";
+  for (const std::string split : {R"([144444444444444444444])", R"([1e300])", R"([1.5])"}) {
+    INFO(split);
+    write(d / "m.json", manifest(sk, samples, R"("split_by": {"key": "subject", "train": )" + split + R"(}, )"));
+    REQUIRE_THROWS_WITH(imp::dry_run_generic(options(d / "m.json", d / "out")),
+                        Contains("m.json") && Contains("'train' is not an integer in range"));
+  }
+  write(d / "m.json", manifest(sk, R"({"name": "x1", "file": "a.csv", "label": 1e19, "subject": 1})"));
+  REQUIRE_THROWS_WITH(imp::dry_run_generic(options(d / "m.json", d / "out")), Contains("'label' is not an integer in range"));
+  REQUIRE_FALSE(sfs::exists(d / "out"));
+}
