@@ -35,26 +35,39 @@ void save_experts(const test::TempDir& dir, const models::ModelSpec& spec, int s
   mc.bone = dir / "bone.pt";
   mc.motion = dir / "motion.pt";
 }
+// A width-8, single-person NW-UCLA-layout classifier spec.
+models::ModelSpec tiny_spec(int classes, int channels) {
+  models::ModelSpec spec;
+  spec.base_channels = 8;
+  spec.num_classes = classes;
+  spec.persons = 1;
+  spec.in_channels = channels;
+  spec.layout = ucla20_layout();
+  return spec;
+}
+
+// A batch of random joint/bone/motion inputs (N = labels.size(), 12 frames) with these labels.
+data::Batch random_batch(int channels, const std::vector<std::int64_t>& labels) {
+  const auto n = static_cast<std::int64_t>(labels.size());
+  data::Batch b;
+  for (int k = 0; k < 3; ++k) b.x.push_back(torch::randn({n, channels, 12, 20, 1}));
+  b.y = torch::tensor(labels, torch::kLong);
+  b.y_true = b.y.clone();
+  b.index = torch::arange(n, torch::kLong);
+  return b;
+}
 }  // namespace
 
 TEST_CASE("moe.unfreeze_experts: experts change when on, stay bit-identical when off", "[unit][moe]") {
   test::TempDir dir("ne-moe-unfreeze");
-  models::ModelSpec spec;
-  spec.base_channels = 8;
-  spec.num_classes = 4;
-  spec.persons = 1;
-  spec.layout = ucla20_layout();
+  const auto spec = tiny_spec(4, 3);
   MoeConfig mc;
   save_experts(dir, spec, 10, mc);
   mc.gate_base_channels = 8;
   TrainConfig cfg;
   cfg.optim.lr = 0.05;
   torch::manual_seed(5);
-  data::Batch b;
-  for (int k = 0; k < 3; ++k) b.x.push_back(torch::randn({6, 3, 12, 20, 1}));
-  b.y = torch::tensor({0, 1, 2, 3, 0, 1}, torch::kLong);
-  b.y_true = b.y.clone();
-  b.index = torch::arange(6, torch::kLong);
+  const auto b = random_batch(3, {0, 1, 2, 3, 0, 1});
   for (bool unfreeze : {false, true}) {
     mc.unfreeze_experts = unfreeze;
     MoeMethod m(mc, cfg, spec.layout, 1, torch::kCPU);
@@ -78,12 +91,7 @@ TEST_CASE("moe.unfreeze_experts: experts change when on, stay bit-identical when
 
 TEST_CASE("moe on 2-D skeletons: the gate takes 3 x 2 channels, trains, saves and loads", "[unit][moe]") {
   test::TempDir dir("ne-moe-2d");
-  models::ModelSpec spec;
-  spec.base_channels = 8;
-  spec.num_classes = 3;
-  spec.persons = 1;
-  spec.in_channels = 2;
-  spec.layout = ucla20_layout();
+  auto spec = tiny_spec(3, 2);
   MoeConfig mc;
   save_experts(dir, spec, 20, mc);
   mc.gate_base_channels = 8;
@@ -92,11 +100,7 @@ TEST_CASE("moe on 2-D skeletons: the gate takes 3 x 2 channels, trains, saves an
   auto& moe = dynamic_cast<models::MoEImpl&>(m.net_module(0));
   REQUIRE(moe.gate->opt.in_channels == 6);
   torch::manual_seed(5);
-  data::Batch b;
-  for (int k = 0; k < 3; ++k) b.x.push_back(torch::randn({4, 2, 12, 20, 1}));
-  b.y = torch::tensor({0, 1, 2, 0}, torch::kLong);
-  b.y_true = b.y.clone();
-  b.index = torch::arange(4, torch::kLong);
+  const auto b = random_batch(2, {0, 1, 2, 0});
   m.set_train(true);
   m.begin_epoch(0, 0.05, 0.9);
   const auto s = m.train_step(b, 0);
