@@ -49,17 +49,16 @@ struct is_vector : std::false_type {};
 template <class U, class A>
 struct is_vector<std::vector<U, A>> : std::true_type {};
 
-// Whether JSON value v converts to T without leaving T's range (nlohmann's get<int> of 1e300, or
-// get<float> of 1e300, is undefined behaviour), element by element for a vector; a value of the
-// wrong kind passes here and fails get<T> with "wrong type".
+// Whether JSON value v converts to T without leaving T's range (nlohmann's get<int> of 1e300 is
+// undefined behaviour), element by element for a vector; a value of the wrong kind passes here and
+// fails get<T> with "wrong type". (No config key or file field is a float: doubles hold any JSON
+// number.)
 template <class T>
 bool fits(const Json& v) {
   if constexpr (std::is_same_v<T, bool>) {
     return true;
   } else if constexpr (std::is_integral_v<T>) {
     return fits_integer<T>(v);
-  } else if constexpr (std::is_same_v<T, float>) {
-    return !v.is_number_float() || !(std::abs(v.get<double>()) > std::numeric_limits<float>::max());
   } else if constexpr (is_vector<T>::value) {
     if (!v.is_array()) return true;
     for (const auto& e : v)
@@ -74,9 +73,7 @@ template <class T>
 T get(const Json& j, const char* key, const std::string& what) {
   if (!j.is_object() || !j.contains(key)) throw DataError(what + ": missing key '" + key + "'");
   if (!fits<T>(j.at(key)))
-    throw DataError(what + ": key '" + key + "' " +
-                    (std::is_floating_point_v<T> ? "is out of range" : "is not an integer in range") + " (" +
-                    j.at(key).dump() + ")");
+    throw DataError(what + ": key '" + key + "' is not an integer in range (" + j.at(key).dump() + ")");
   try {
     return j.at(key).get<T>();
   } catch (const nlohmann::json::exception&) {
