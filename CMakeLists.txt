@@ -22,8 +22,9 @@ if(NE_FUZZ)
 endif()
 include(deps)
 
-# Libraries, one per source folder; layering: common <- {noise, data, models} <- train <- cli
+# Libraries, one per source folder; layering: common <- {noise, data, models, dist} <- train <- cli
 add_subdirectory(src/common)
+add_subdirectory(src/dist)
 add_subdirectory(src/noise)
 add_subdirectory(src/data)
 add_subdirectory(src/models)

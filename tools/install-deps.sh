@@ -3,7 +3,7 @@
 # only what is missing, and runs apt-get update only when something has to be installed.
 set -euo pipefail
 PKGS=(cmake ninja-build g++ libtorch-dev libcxxopts-dev nlohmann-json3-dev libfmt-dev catch2
-      libzip-dev zipcmp zipmerge ziptool libopenblas0-pthread python3-matplotlib)
+      libzip-dev zipcmp zipmerge ziptool libopenblas0-pthread python3-matplotlib libgloo-dev)
 missing=()
 for p in "${PKGS[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

@@ -5,11 +5,16 @@
 
 #include <iostream>
 
+#include "cli/bench_procs.h"
 #include "cli/command.h"
 #include "cli/model_options.h"
 #include "common/allocator.h"
 #include "common/error.h"
+#include "common/threads.h"
+#include "dist/launch_env.h"
+#include "dist/world.h"
 #include "models/bench.h"
+#include "models/sync_norm.h"
 
 namespace ne::cli {
 namespace {
@@ -26,12 +31,42 @@ int run_bench(int argc, char** argv) {
       cxxopts::value<std::string>()->default_value("tuned"))(
       "json", "one JSON object per line per measurement")(
       "profile", "write a per-operator trace of the timed steps (chrome://tracing JSON) to this file",
-      cxxopts::value<std::string>());
+      cxxopts::value<std::string>())(
+      "procs", "N >= 2: training throughput of N processes (a Gloo job on 127.0.0.1; --threads and --batch per "
+      "process) against 1 process with N x threads and batch N x B", cxxopts::value<int>()->default_value("1"))(
+      "sync-bn", "with --procs: synchronised BatchNorm");
   add_model_options(opts);
   add_common(opts);
   cxxopts::ParseResult r;
   if (!parse(opts, argc, argv, r)) return 0;
+  const int procs = r["procs"].as<int>();
+  if (procs > 1) {  // the launcher: N copies of this binary, and the 1-process baseline
+    ProcsBench pb;
+    pb.procs = procs;
+    pb.threads = r["threads"].as<int>() > 0 ? r["threads"].as<int>() : std::max(1, resolve_threads(0) / procs);
+    pb.batch = r["batch"].as<int>();
+    pb.sync_bn = r.count("sync-bn") > 0;
+    const std::vector<std::string> drop_value = {"--procs", "--threads", "--batch", "--mode"};
+    for (int i = 1; i < argc; ++i) {
+      const std::string a = argv[i];
+      bool skip = a == "--json" || a == "--sync-bn";
+      for (const auto& d : drop_value) {
+        if (a == d) skip = true, ++i;
+        if (a.rfind(d + "=", 0) == 0) skip = true;
+      }
+      if (!skip) pb.args.push_back(a);
+    }
+    const auto j = run_procs_bench(pb);
+    std::cout << (r.count("json") ? j.dump() + "\n" : format_procs_bench(j));
+    return 0;
+  }
+  // a process of `bench --procs` (or of any launcher): gradients averaged over the job each step
+  dist::Options dopt;
+  dopt.sync_bn = r.count("sync-bn") > 0;
+  dist::init(dist::read_launch_env(), dopt, r["device"].as<std::string>().rfind("cuda", 0) == 0);
+  if (dist::sync_bn()) models::set_norm_reducer([](torch::Tensor& t) { dist::allreduce_sum(t); });
   models::BenchOptions bo;
+  if (dist::active()) bo.after_backward = [](const std::vector<torch::Tensor>& p) { dist::average_gradients(p); };
   bo.spec = model_spec_from(r);
   bo.batch = r["batch"].as<int>();
   bo.frames = r["frames"].as<int>();

@@ -4,6 +4,7 @@
 #include <iostream>
 
 #include "cli/command.h"
+#include "cli/dist_flags.h"
 #include "cli/train_flags.h"
 #include "common/error.h"
 #include "common/npy.h"
@@ -23,10 +24,12 @@ int run_moe(int argc, char** argv) {
       "fuse", "logits (reference code) | probs (paper Eq. 2)", cxxopts::value<std::string>()->default_value("logits"))(
       "gate-width", "gate base channels", cxxopts::value<int>()->default_value("64"));
   add_train_flags(opts);
+  add_dist_flags(opts);
   add_common(opts);
   cxxopts::ParseResult r;
   if (!parse(opts, argc, argv, r)) return 0;
   auto cfg = train_config_from_flags(r, train::moe_defaults(train::TrainConfig{}));
+  init_distributed(r, cfg.device);
   if (!r.count("name") && cfg.name == "train") cfg.name = "moe";
   train::MoeConfig mc;
   NE_CHECK(r.count("joint") && r.count("bone") && r.count("motion"), ConfigError, "--joint, --bone and --motion are required");

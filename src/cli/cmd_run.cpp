@@ -4,6 +4,9 @@
 #include <iostream>
 
 #include "cli/command.h"
+#include "cli/dist_flags.h"
+#include "common/json_util.h"
+#include "dist/world.h"
 #include "common/error.h"
 #include "train/pipeline/pipeline.h"
 
@@ -18,6 +21,7 @@ int run_run(int argc, char** argv) {
       "fresh", "rerun every stage instead of skipping finished ones")(
       "seed", "run one seed S of the config: noise and training seed S, run name <name>-seedS",
       cxxopts::value<std::uint64_t>());
+  add_dist_flags(opts);
   add_common(opts);
   cxxopts::ParseResult r;
   if (!parse(opts, argc, argv, r)) return 0;
@@ -28,8 +32,15 @@ int run_run(int argc, char** argv) {
   po.fresh = r.count("fresh") > 0;
   if (r.count("seed")) po.seed = r["seed"].as<std::uint64_t>();
   NE_CHECK(!r.count("seed") || po.seed > 0, ConfigError, "--seed must be >= 1");
+  {  // the device of the config's train section picks the default backend
+    const auto j = json::read_file(po.config);
+    std::string device = "cpu";
+    if (j.contains("train") && j["train"].is_object() && j["train"].contains("device") && j["train"]["device"].is_string())
+      device = j["train"]["device"].get<std::string>();
+    init_distributed(r, device);
+  }
   auto summary = train::run_pipeline(po);
-  std::cout << train::format_summary_md(summary);
+  if (dist::is_writer()) std::cout << train::format_summary_md(summary);
   return 0;
 }
 

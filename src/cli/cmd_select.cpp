@@ -4,6 +4,8 @@
 #include <iostream>
 
 #include "cli/command.h"
+#include "cli/dist_flags.h"
+#include "dist/world.h"
 #include "cli/train_flags.h"
 #include "common/error.h"
 #include "train/select/selector.h"
@@ -19,10 +21,12 @@ int run_select(int argc, char** argv) {
       "keep", "fraction kept per modality (default 1 - noise ratio)", cxxopts::value<double>())(
       "select-out", "output folder for clean_indices.npy and select_report.json", cxxopts::value<std::string>());
   add_train_flags(opts);
+  add_dist_flags(opts);
   add_common(opts);
   cxxopts::ParseResult r;
   if (!parse(opts, argc, argv, r)) return 0;
   auto cfg = train_config_from_flags(r);
+  init_distributed(r, cfg.device);
   train::SelectConfig sc;
   sc.modalities.clear();
   for (const char* m : {"joint", "bone", "motion"})
@@ -35,7 +39,7 @@ int run_select(int argc, char** argv) {
   NE_CHECK(r.count("select-out"), ConfigError, "--select-out is required");
   sc.out_dir = r["select-out"].as<std::string>();
   auto rep = train::Selector(cfg, sc).run();
-  std::cout << rep.dump(2) << std::endl;
+  if (dist::is_writer()) std::cout << rep.dump(2) << std::endl;
   return 0;
 }
 

@@ -4,6 +4,8 @@
 #include <iostream>
 
 #include "cli/command.h"
+#include "cli/dist_flags.h"
+#include "dist/world.h"
 #include "cli/train_flags.h"
 #include "common/error.h"
 #include "data/dataset.h"
@@ -18,14 +20,18 @@ namespace {
 int run_train(int argc, char** argv) {
   cxxopts::Options opts(argv[0], "Train a backbone on one modality with a noisy-label method (ce | coteach | sop)");
   add_train_flags(opts);
+  add_dist_flags(opts);
   opts.add_options("testing")("abort-after-steps", "kill the process (SIGKILL) after N steps, to test --resume",
                               cxxopts::value<std::int64_t>())(
       "test-nan-at-step", "put one NaN into the input of global step N (epoch x batches + batch), to test --nan-policy",
-      cxxopts::value<std::int64_t>());
+      cxxopts::value<std::int64_t>())(
+      "test-rank-weights", "every process writes its final weights to DIR/rank<R>.pt, to test multi-process runs",
+      cxxopts::value<std::string>());
   add_common(opts);
   cxxopts::ParseResult r;
   if (!parse(opts, argc, argv, r)) return 0;
   auto cfg = train_config_from_flags(r);
+  init_distributed(r, cfg.device);
   if (r.count("noise")) {
     noise::NoiseOptions o;
     o.type = noise::parse_noise_type(r["noise-type"].as<std::string>());
@@ -33,6 +39,7 @@ int run_train(int argc, char** argv) {
     o.seed = r["noise-seed"].as<std::uint64_t>();
     data::Dataset ds(cfg.dataset);
     cfg.labels = train::ensure_noisy_labels(ds, o);
+    dist::barrier();  // rank 0 wrote the label file
   }
   if (!r.count("name") && cfg.name == "train")
     cfg.name = fmt::format("{}-{}-{}{}", train::to_string(cfg.method.name), models::backbone_name(cfg.model.backbone),
@@ -47,9 +54,11 @@ int run_train(int argc, char** argv) {
   ro.overwrite = r.count("overwrite") > 0;
   if (r.count("abort-after-steps")) ro.abort_after_steps = r["abort-after-steps"].as<std::int64_t>();
   if (r.count("test-nan-at-step")) ro.nan_at_step = r["test-nan-at-step"].as<std::int64_t>();
+  if (r.count("test-rank-weights")) ro.rank_weights_dir = r["test-rank-weights"].as<std::string>();
   auto out = train::run_training(cfg, ro);
   if (out.interrupted) return 130;
-  std::cout << fmt::format("{}: test top-1 {:.2f}% top-5 {:.2f}% (best-val epoch), last epoch {:.2f}%; run dir {}\n",
+  if (dist::is_writer())
+    std::cout << fmt::format("{}: test top-1 {:.2f}% top-5 {:.2f}% (best-val epoch), last epoch {:.2f}%; run dir {}\n",
                            cfg.name, 100 * out.result["best_val"]["top1"].get<double>(),
                            100 * out.result["best_val"]["top5"].get<double>(),
                            100 * out.result["last"]["top1"].get<double>(), out.run_dir.string());

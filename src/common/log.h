@@ -9,6 +9,8 @@ enum class Level { quiet = 0, info = 1, debug = 2 };
 Level level();
 void set_level(Level l);
 void write(Level l, const std::string& line);
+// Put before every line (e.g. "[rank 1] " in a multi-process job).
+void set_prefix(const std::string& prefix);
 }  // namespace ne::log
 
 #define NE_LOG_INFO(...) ::ne::log::write(::ne::log::Level::info, fmt::format(__VA_ARGS__))

@@ -15,6 +15,8 @@ Loader::Loader(const Split& split, const SkeletonLayout& layout, LoaderOptions o
   NE_CHECK(opts_.p_min > 0 && opts_.p_min <= opts_.p_max && opts_.p_max <= 1.0, ConfigError,
            "crop interval must satisfy 0 < p_min <= p_max <= 1");
   NE_CHECK(!opts_.modalities.empty(), ConfigError, "loader needs at least one modality");
+  NE_CHECK(opts_.shard_count >= 1 && opts_.shard_rank >= 0 && opts_.shard_rank < opts_.shard_count, ConfigError,
+           "loader shard {} of {}", opts_.shard_rank, opts_.shard_count);
   const auto C = split.array().shape()[1];
   // The NW-UCLA feeder rotates about x and y in 3-D and normalises x, y, z: no 2-D version.
   NE_CHECK(opts_.feeder != Feeder::ucla || C == 3, ConfigError,
@@ -41,38 +43,73 @@ Loader::Loader(const Split& split, const SkeletonLayout& layout, LoaderOptions o
 Loader::~Loader() { stop(); }
 
 std::int64_t Loader::batches_per_epoch() const {
-  const std::int64_t n = size(), b = opts_.batch_size;
+  const std::int64_t W = opts_.shard_count, n = (size() + W - 1) / W, b = opts_.batch_size;
   return opts_.drop_last ? n / b : (n + b - 1) / b;
 }
 
+std::vector<std::uint64_t> Loader::sample_seeds(int epoch, const std::vector<std::int64_t>& slots) const {
+  // one stream per (seed, epoch, slot of the epoch's order): a sample's draws do not depend on
+  // which batch or process it lands in
+  const auto epoch_seed = derive_seed(opts_.seed, 0xA116000000000000ULL + static_cast<std::uint64_t>(epoch));
+  std::vector<std::uint64_t> seeds;
+  seeds.reserve(slots.size());
+  for (auto s : slots) seeds.push_back(derive_seed(epoch_seed, static_cast<std::uint64_t>(s)));
+  return seeds;
+}
+
 Batch Loader::make_batch(const std::vector<std::int64_t>& idx, Rng& rng, std::int64_t batch_index) const {
+  std::vector<std::uint64_t> seeds;
+  for (std::size_t i = 0; i < idx.size(); ++i) seeds.push_back(rng.next_u64());
+  return make_batch(idx, seeds, batch_index);
+}
+
+Batch Loader::make_batch(const std::vector<std::int64_t>& idx, const std::vector<std::uint64_t>& seeds,
+                         std::int64_t batch_index) const {
   const auto B = static_cast<std::int64_t>(idx.size());
+  NE_CHECK(seeds.size() == idx.size(), Error, "make_batch: {} seeds for {} samples", seeds.size(), idx.size());
   const auto& shape = split_.array().shape();  // (N, C, T, V, M)
   auto x = torch::empty({B, shape[1], shape[2], shape[3], shape[4]}, torch::kFloat);
   std::vector<std::int32_t> valid(B);
   std::vector<std::int64_t> y(B), yt(B);
+  std::vector<Rng> rngs;
+  rngs.reserve(B);
   for (std::int64_t b = 0; b < B; ++b) {
     split_.copy_sample(idx[b], x[b].data_ptr<float>());
     split_.release(idx[b]);
     valid[b] = split_.frames()[idx[b]];
     y[b] = labels_[idx[b]];
     yt[b] = split_.labels()[idx[b]];
+    rngs.emplace_back(seeds[b]);
   }
+  // every draw of sample b comes from rngs[b]
+  auto per_sample = [&](const torch::Tensor& batch, auto&& f) {
+    std::vector<torch::Tensor> rows;
+    for (std::int64_t b = 0; b < B; ++b) rows.push_back(f(batch.narrow(0, b, 1), rngs[b]));
+    return torch::cat(rows);
+  };
   auto view = [&](bool strong) {
     torch::Tensor joints;
+    const bool train = opts_.augment || strong;
     if (opts_.feeder == Feeder::ucla) {
       joints = torch::empty({B, shape[1], opts_.window, shape[3], shape[4]}, torch::kFloat);
       for (std::int64_t b = 0; b < B; ++b)
         ucla_transform(x[b].data_ptr<float>(), static_cast<int>(shape[2]), static_cast<int>(shape[3]),
-                       static_cast<int>(shape[4]), valid[b], opts_.augment || strong, opts_.window, rng,
-                       joints[b].data_ptr<float>());
+                       static_cast<int>(shape[4]), valid[b], train, opts_.window, rngs[b], joints[b].data_ptr<float>());
     } else {
-      auto plan = plan_crop(valid, opts_.augment || strong, opts_.p_min, opts_.p_max, opts_.test_p, opts_.min_crop, rng);
+      CropPlan plan;
+      for (std::int64_t b = 0; b < B; ++b) {
+        auto one = plan_crop({valid[b]}, train, opts_.p_min, opts_.p_max, opts_.test_p, opts_.min_crop, rngs[b]);
+        plan.start.push_back(one.start[0]);
+        plan.length.push_back(one.length[0]);
+      }
       joints = crop_resize(x, plan, opts_.window);
-      if ((opts_.augment || strong) && opts_.random_rot && (joints.size(1) == 3 || joints.size(1) == 2))
-        joints = random_rotate(joints, (strong ? 2.0 : 1.0) * opts_.rot_theta, rng);
+      if (train && opts_.random_rot && (joints.size(1) == 3 || joints.size(1) == 2)) {
+        const double theta = (strong ? 2.0 : 1.0) * opts_.rot_theta;
+        joints = per_sample(joints, [&](const torch::Tensor& j, Rng& r) { return random_rotate(j, theta, r); });
+      }
     }
-    if (strong && opts_.strong_joint_drop > 0) joints = drop_joints(joints, opts_.strong_joint_drop, rng);
+    if (strong && opts_.strong_joint_drop > 0)
+      joints = per_sample(joints, [&](const torch::Tensor& j, Rng& r) { return drop_joints(j, opts_.strong_joint_drop, r); });
     return joints;
   };
   const auto joints = view(false);
@@ -89,6 +126,18 @@ Batch Loader::make_batch(const std::vector<std::int64_t>& idx, Rng& rng, std::in
   return batch;
 }
 
+std::vector<std::int64_t> Loader::epoch_slots() const {
+  // DistributedSampler: the order padded (with its first slots) to a multiple of the shard
+  // count, then every shard_count-th slot from shard_rank
+  const std::int64_t n = size(), W = opts_.shard_count;
+  const std::int64_t per = (n + W - 1) / W;
+  std::vector<std::int64_t> slots;
+  if (n == 0) return slots;
+  slots.reserve(per);
+  for (std::int64_t j = 0; j < per; ++j) slots.push_back((j * W + opts_.shard_rank) % n);
+  return slots;
+}
+
 void Loader::produce(int epoch, std::int64_t first_batch) {
   try {
     auto order = order_base_;
@@ -96,12 +145,15 @@ void Loader::produce(int epoch, std::int64_t first_batch) {
       Rng order_rng(derive_seed(opts_.seed, 0x5EED0000ULL + static_cast<std::uint64_t>(epoch)));
       order_rng.shuffle(order);
     }
-    const std::int64_t nb = batches_per_epoch(), bs = opts_.batch_size;
+    const auto slots = epoch_slots();
+    const std::int64_t nb = batches_per_epoch(), bs = opts_.batch_size, n = static_cast<std::int64_t>(slots.size());
     for (std::int64_t b = first_batch; b < nb; ++b) {
-      std::vector<std::int64_t> idx(order.begin() + b * bs,
-                                    order.begin() + std::min<std::int64_t>(size(), (b + 1) * bs));
-      Rng aug(derive_seed(opts_.seed, (static_cast<std::uint64_t>(epoch) << 32) + static_cast<std::uint64_t>(b)));
-      Batch batch = make_batch(idx, aug, b);
+      if (b % batch_stride_ != batch_offset_) continue;
+      std::vector<std::int64_t> sl(slots.begin() + b * bs, slots.begin() + std::min<std::int64_t>(n, (b + 1) * bs));
+      std::vector<std::int64_t> idx;
+      idx.reserve(sl.size());
+      for (auto s : sl) idx.push_back(order[s]);
+      Batch batch = make_batch(idx, sample_seeds(epoch, sl), b);
       std::unique_lock<std::mutex> lk(mu_);
       cv_.wait(lk, [&] { return stop_ || static_cast<int>(queue_.size()) < std::max(1, opts_.prefetch); });
       if (stop_) return;
@@ -115,6 +167,13 @@ void Loader::produce(int epoch, std::int64_t first_batch) {
   std::lock_guard<std::mutex> lk(mu_);
   done_ = true;
   cv_.notify_all();
+}
+
+void Loader::set_batch_shard(int offset, int stride) {
+  NE_CHECK(stride >= 1 && offset >= 0 && offset < stride, Error, "batch shard {} of {}", offset, stride);
+  stop();
+  batch_offset_ = offset;
+  batch_stride_ = stride;
 }
 
 void Loader::stop() {

@@ -1,7 +1,9 @@
 #pragma once
 // Batches from a memory-mapped split, built on a background thread with a bounded prefetch
-// queue. Each epoch's order and each batch's augmentation draws depend only on (seed, epoch,
-// batch index), so an epoch can be resumed at any batch with identical data.
+// queue. Each epoch's order depends only on (seed, epoch) and each sample's augmentation draws
+// only on (seed, epoch, its slot in that order), so an epoch can be resumed at any batch with
+// identical data, and sharding an epoch over processes (shard_rank / shard_count, as PyTorch's
+// DistributedSampler) does not change what a sample sees.
 #include <torch/torch.h>
 
 #include <condition_variable>
@@ -33,6 +35,9 @@ struct LoaderOptions {
   std::uint64_t seed = 1;
   int prefetch = 2;              // batches built ahead
   std::vector<std::int64_t> subset;  // dataset indices to use (empty = all; may repeat)
+  // This process's share of each epoch (DistributedSampler): the epoch's order padded with its
+  // first slots to a multiple of shard_count, then slots shard_rank, shard_rank + shard_count, ...
+  int shard_rank = 0, shard_count = 1;
   Feeder feeder = Feeder::ntu;   // data/kinds.h
   // A second, strongly augmented view of every sample in Batch::x2 (SOP+'s consistency term).
   // There is no reference strong augmentation for skeletons; ours: an independent draw of the
@@ -60,24 +65,33 @@ class Loader {
   Loader(const Loader&) = delete;
   Loader& operator=(const Loader&) = delete;
 
-  std::int64_t size() const { return static_cast<std::int64_t>(order_base_.size()); }  // samples per epoch
-  std::int64_t batches_per_epoch() const;
+  std::int64_t size() const { return static_cast<std::int64_t>(order_base_.size()); }  // samples per epoch, all shards
+  std::int64_t batches_per_epoch() const;  // this shard's
+  // Builds only the batches b with b % stride == offset (sharded evaluation; the default 0 of 1:
+  // all). Takes effect at the next start_epoch.
+  void set_batch_shard(int offset, int stride);
   // Starts producing epoch `epoch` from batch `first_batch` (for exact mid-epoch resume).
   void start_epoch(int epoch, std::int64_t first_batch = 0);
   std::optional<Batch> next();  // nullopt at the end of the epoch; rethrows loader errors
   const LoaderOptions& options() const { return opts_; }
-  // Builds one batch synchronously from explicit indices and an RNG (used by tests and scoring).
+  // Builds one batch synchronously from explicit indices and one seed per sample (every draw of
+  // sample i comes from a generator seeded with seeds[i]), or seeds drawn from rng (tests).
+  Batch make_batch(const std::vector<std::int64_t>& indices, const std::vector<std::uint64_t>& seeds,
+                   std::int64_t batch_index) const;
   Batch make_batch(const std::vector<std::int64_t>& indices, Rng& rng, std::int64_t batch_index) const;
 
  private:
   void stop();
   void produce(int epoch, std::int64_t first_batch);
+  std::vector<std::int64_t> epoch_slots() const;  // this shard's slots of the epoch's order
+  std::vector<std::uint64_t> sample_seeds(int epoch, const std::vector<std::int64_t>& slots) const;
 
   const Split& split_;
   SkeletonLayout layout_;
   LoaderOptions opts_;
   std::vector<std::int64_t> labels_;
   std::vector<std::int64_t> order_base_;
+  int batch_offset_ = 0, batch_stride_ = 1;
   std::thread worker_;
   std::mutex mu_;
   std::condition_variable cv_;

@@ -75,6 +75,7 @@ BenchReport run_bench(const BenchOptions& o) {
     timed("train", [&] {
       opt.zero_grad();
       torch::nn::functional::cross_entropy(model->forward(x), labels).backward();
+      if (o.after_backward) o.after_backward(model->parameters());
       opt.step();
     }, 3.0);
   }

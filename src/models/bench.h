@@ -1,6 +1,7 @@
 #pragma once
 // The backbone benchmark behind `noiseerasar bench`: times eval forwards (inference mode) and
 // full training steps (forward, backward, SGD-Nesterov) on random input after warm-up steps.
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,9 @@ struct BenchOptions {
   std::string mode = "both";   // infer | train | both
   std::string device = "cpu";
   std::string profile;         // per-operator trace prefix (empty: none)
+  // between backward and the optimiser step of every training step (a multi-process benchmark's
+  // gradient all-reduce)
+  std::function<void(const std::vector<torch::Tensor>&)> after_backward;
 };
 
 struct BenchResult {

@@ -33,11 +33,11 @@ UnitGcnImpl::UnitGcnImpl(int64_t in, int64_t out, torch::Tensor A, bool residual
   register_module("convs", convs);
   if (residual && in != out) {
     down = register_module("down", torch::nn::Sequential(torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 1)),
-                                                          torch::nn::BatchNorm2d(out)));
+                                                          BatchNorm2d(out)));
   }
   PA = register_parameter("PA", A.to(torch::kFloat32).clone());
   alpha = register_parameter("alpha", torch::zeros({1}));
-  bn = register_module("bn", torch::nn::BatchNorm2d(out));
+  bn = register_module("bn", BatchNorm2d(out));
   reinit_convs_bns(*this);
   bn_init(bn, 1e-6);
 }
@@ -46,7 +46,7 @@ torch::Tensor UnitGcnImpl::down_forward(const torch::Tensor& x) {
   if (!residual) return {};
   if (!down) return x;
   auto* c = down->ptr(0)->as<torch::nn::Conv2dImpl>();
-  auto* b = down->ptr(1)->as<torch::nn::BatchNorm2dImpl>();
+  auto* b = down->ptr(1)->as<BatchNorm2dImpl>();
   add_macs(x.size(0) * x.size(2) * x.size(3) * in_channels * out_channels);
   if (!is_training()) {
     auto [w, bb] = fold_bn(c->weight, c->bias, *b);

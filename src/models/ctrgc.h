@@ -3,6 +3,7 @@
 // subset of A, with a learnable PA (3, V, V), a shared scalar alpha (init 0), BN (gamma 1e-6)
 // and the `down` residual. State-dict names: PA, alpha, convs.<k>.conv{1..4}.*, down.{0,1}.*, bn.*.
 #include <torch/torch.h>
+#include "models/sync_norm.h"
 
 namespace ne::models {
 
@@ -33,7 +34,7 @@ struct UnitGcnImpl : GraphConvImpl {
   torch::Tensor PA, alpha;
   torch::nn::ModuleList convs;
   torch::nn::Sequential down{nullptr};  // null when in == out (identity) or residual == false
-  torch::nn::BatchNorm2d bn{nullptr};
+  BatchNorm2d bn{nullptr};
   int64_t in_channels, out_channels, num_subset;
   bool residual;
 

@@ -13,7 +13,7 @@ namespace ne::models {
 EdgeConvImpl::EdgeConvImpl(int64_t in, int64_t out, int64_t k_) : k(k_) {
   conv = register_module(
       "conv", torch::nn::Sequential(torch::nn::Conv2d(torch::nn::Conv2dOptions(2 * in, out, 1).bias(false)),
-                                    torch::nn::BatchNorm2d(out),
+                                    BatchNorm2d(out),
                                     torch::nn::LeakyReLU(torch::nn::LeakyReLUOptions().negative_slope(0.2))));
   reinit_convs_bns(*this);
 }
@@ -49,7 +49,7 @@ AhaImpl::AhaImpl(int64_t channels, const std::vector<std::vector<int>>& groups) 
     layer_joints.push_back(torch::tensor(j, torch::kInt64));
   }
   conv_down = register_module("conv_down", torch::nn::Sequential(torch::nn::Conv2d(torch::nn::Conv2dOptions(channels, inter, 1)),
-                                                                  torch::nn::BatchNorm2d(inter), torch::nn::ReLU()));
+                                                                  BatchNorm2d(inter), torch::nn::ReLU()));
   edge_conv = register_module("edge_conv", EdgeConv(inter, inter, std::min<int64_t>(3, layers)));
   aggregate = register_module("aggregate", torch::nn::Conv1d(torch::nn::Conv1dOptions(inter, channels, 1)));
 }
@@ -70,11 +70,11 @@ HdGconvImpl::HdGconvImpl(int64_t in, int64_t out, torch::Tensor A, const std::ve
   PA = register_parameter("PA", A.to(torch::kFloat32).clone());
   for (int64_t i = 0; i < num_layers; ++i) {
     conv_down->push_back(torch::nn::Sequential(torch::nn::Conv2d(torch::nn::Conv2dOptions(in, inter, 1)),
-                                               torch::nn::BatchNorm2d(inter), torch::nn::ReLU()));
+                                               BatchNorm2d(inter), torch::nn::ReLU()));
     torch::nn::ModuleList d;
     for (int64_t j = 0; j < num_subset; ++j)
       d->push_back(torch::nn::Sequential(torch::nn::Conv2d(torch::nn::Conv2dOptions(inter, inter, 1)),
-                                         torch::nn::BatchNorm2d(inter)));
+                                         BatchNorm2d(inter)));
     d->push_back(EdgeConv(inter, inter, 5));
     conv->push_back(d);
   }
@@ -83,8 +83,8 @@ HdGconvImpl::HdGconvImpl(int64_t in, int64_t out, torch::Tensor A, const std::ve
   if (att) aha = register_module("aha", Aha(out, groups));
   if (in != out)
     down = register_module("down", torch::nn::Sequential(torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 1)),
-                                                          torch::nn::BatchNorm2d(out)));
-  bn = register_module("bn", torch::nn::BatchNorm2d(out));
+                                                          BatchNorm2d(out)));
+  bn = register_module("bn", BatchNorm2d(out));
   reinit_convs_bns(*this);
   bn_init(bn, 1e-6);
 }

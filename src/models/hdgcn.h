@@ -12,6 +12,7 @@
 
 #include "common/skeleton_layout.h"
 #include "models/trunk.h"
+#include "models/sync_norm.h"
 
 namespace ne::models {
 
@@ -43,7 +44,7 @@ struct HdGconvImpl : GraphConvImpl {
   torch::nn::ModuleList conv_down, conv;
   Aha aha{nullptr};
   torch::nn::Sequential down{nullptr};
-  torch::nn::BatchNorm2d bn{nullptr};
+  BatchNorm2d bn{nullptr};
   int64_t num_layers, num_subset, in_channels, out_channels;
 };
 TORCH_MODULE(HdGconv);

@@ -10,13 +10,13 @@ void conv_init(torch::nn::Conv2d& conv) {
   if (conv->bias.defined()) conv->bias.zero_();
 }
 
-void bn_init(torch::nn::BatchNorm2d& bn, double scale) {
+void bn_init(BatchNorm2d& bn, double scale) {
   torch::NoGradGuard ng;
   bn->weight.fill_(scale);
   bn->bias.zero_();
 }
 
-void bn_init(torch::nn::BatchNorm1d& bn, double scale) {
+void bn_init(BatchNorm1d& bn, double scale) {
   torch::NoGradGuard ng;
   bn->weight.fill_(scale);
   bn->bias.zero_();
@@ -31,7 +31,7 @@ void init_convs_bns(torch::nn::Module& m, BnWeight bn_weight) {
     if (auto* c = sub->as<torch::nn::Conv2dImpl>()) {
       torch::nn::init::kaiming_normal_(c->weight, 0.0, torch::kFanOut);
       if (c->bias.defined()) c->bias.zero_();
-    } else if (auto* b = sub->as<torch::nn::BatchNorm2dImpl>()) {
+    } else if (auto* b = sub->as<BatchNorm2dImpl>()) {
       bn_weight(b->weight);
       b->bias.zero_();
     }
@@ -48,7 +48,7 @@ void reinit_convs_bns(torch::nn::Module& m) {
 }
 
 std::pair<torch::Tensor, torch::Tensor> fold_bn(const torch::Tensor& w, const torch::Tensor& b,
-                                                const torch::nn::BatchNorm2dImpl& bn) {
+                                                const BatchNorm2dImpl& bn) {
   auto scale = bn.weight / torch::sqrt(bn.running_var + bn.options.eps());
   auto shape = std::vector<int64_t>(w.dim(), 1);
   shape[0] = -1;

@@ -12,7 +12,7 @@ namespace ne::models {
 GateImpl::GateImpl(const GateOptions& o, const SkeletonLayout& layout) : opt(o) {
   const auto A = ctrgcn_graph(layout);
   const int64_t b = o.base_channels;
-  data_bn = register_module("data_bn", torch::nn::BatchNorm1d(o.persons * o.in_channels * layout.num_joints));
+  data_bn = register_module("data_bn", BatchNorm1d(o.persons * o.in_channels * layout.num_joints));
   l1 = register_module("l1", TcnGcnUnit(std::make_shared<UnitGcnImpl>(o.in_channels, b, A), o.in_channels, b, 1, false, false));
   l2 = register_module("l2", TcnGcnUnit(std::make_shared<UnitGcnImpl>(b, 2 * b, A), b, 2 * b, 2, true, false));
   drop_out = register_module("drop_out", torch::nn::Dropout(o.dropout));

@@ -8,6 +8,7 @@
 #include "common/skeleton_layout.h"
 #include "models/classifier.h"
 #include "models/kinds.h"
+#include "models/sync_norm.h"
 
 namespace ne::models {
 
@@ -27,7 +28,7 @@ struct GateImpl : torch::nn::Module {
   GateImpl(const GateOptions& o, const SkeletonLayout& layout);
   torch::Tensor forward(torch::Tensor x);  // (N, 9, T, V, M) -> weights (N, E), rows sum to 1
   GateOptions opt;
-  torch::nn::BatchNorm1d data_bn{nullptr};
+  BatchNorm1d data_bn{nullptr};
   std::shared_ptr<torch::nn::Module> l1, l2;
   torch::nn::Dropout drop_out{nullptr};
   torch::nn::Linear fc{nullptr};

@@ -12,12 +12,12 @@ StGcnBlockImpl::StGcnBlockImpl(int64_t in, int64_t out, int64_t kernels_, int64_
   auto gcn = register_module("gcn", std::make_shared<torch::nn::Module>());
   gcn_conv = gcn->register_module("conv", torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out * kernels, 1)));
   tcn = register_module(
-      "tcn", torch::nn::Sequential(torch::nn::BatchNorm2d(out), torch::nn::ReLU(),
+      "tcn", torch::nn::Sequential(BatchNorm2d(out), torch::nn::ReLU(),
                                    torch::nn::Conv2d(torch::nn::Conv2dOptions(out, out, {9, 1}).stride({stride, 1}).padding({4, 0})),
-                                   torch::nn::BatchNorm2d(out), torch::nn::Dropout(dropout)));
+                                   BatchNorm2d(out), torch::nn::Dropout(dropout)));
   if (res && !(in == out && stride == 1))
     residual = register_module("residual", torch::nn::Sequential(torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, 1).stride({stride, 1})),
-                                                                  torch::nn::BatchNorm2d(out)));
+                                                                  BatchNorm2d(out)));
 }
 
 torch::Tensor StGcnBlockImpl::forward(torch::Tensor x, const torch::Tensor& A) {
@@ -41,7 +41,7 @@ torch::Tensor StGcnBlockImpl::forward(torch::Tensor x, const torch::Tensor& A) {
 StGcnImpl::StGcnImpl(const StGcnOptions& o, const SkeletonLayout& layout) : opt(o), num_joints(layout.num_joints) {
   A = register_buffer("A", stgcn_graph(layout));
   const int64_t k = A.size(0), b = o.base_channels;
-  data_bn = register_module("data_bn", torch::nn::BatchNorm1d(o.in_channels * num_joints));
+  data_bn = register_module("data_bn", BatchNorm1d(o.in_channels * num_joints));
   auto nets = register_module("st_gcn_networks", torch::nn::ModuleList());
   struct Spec {
     int64_t in, out, stride;

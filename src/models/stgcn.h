@@ -6,6 +6,7 @@
 
 #include "common/skeleton_layout.h"
 #include "models/classifier.h"
+#include "models/sync_norm.h"
 
 namespace ne::models {
 
@@ -36,7 +37,7 @@ struct StGcnImpl : ClassifierImpl {
   StGcnOptions opt;
   int64_t num_joints;
   torch::Tensor A;
-  torch::nn::BatchNorm1d data_bn{nullptr};
+  BatchNorm1d data_bn{nullptr};
   std::vector<StGcnBlock> blocks;
   std::vector<torch::Tensor> edge_importance;
   torch::nn::Conv2d fcn{nullptr};

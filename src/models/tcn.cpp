@@ -15,7 +15,7 @@ UnitTcnImpl::UnitTcnImpl(int64_t in, int64_t out, int64_t kernel, int64_t stride
   conv = register_module("conv", torch::nn::Conv2d(torch::nn::Conv2dOptions(in, out, {kernel, 1})
                                                         .padding({pad, 0})
                                                         .stride({stride, 1})));
-  bn = register_module("bn", torch::nn::BatchNorm2d(out));
+  bn = register_module("bn", BatchNorm2d(out));
   conv_init(conv);
   bn_init(bn, 1.0);
 }
@@ -37,7 +37,7 @@ TemporalConvImpl::TemporalConvImpl(int64_t in, int64_t out, int64_t kernel, int6
                                                         .dilation({dilation, 1})
                                                         .bias(!separate_bias)));
   if (separate_bias) bias = register_parameter("bias", torch::zeros({1, out, 1, 1}));
-  bn = register_module("bn", torch::nn::BatchNorm2d(out));
+  bn = register_module("bn", BatchNorm2d(out));
 }
 
 torch::Tensor TemporalConvImpl::forward(torch::Tensor x) {
@@ -71,16 +71,16 @@ MsTcnImpl::MsTcnImpl(int64_t channels_, int64_t stride_, bool separate_bias)
   const int64_t bc = branch_channels;
   const int64_t dil[2] = {1, 2};
   for (int64_t d : dil) {
-    torch::nn::Sequential s(torch::nn::Conv2d(torch::nn::Conv2dOptions(channels, bc, 1)), torch::nn::BatchNorm2d(bc),
+    torch::nn::Sequential s(torch::nn::Conv2d(torch::nn::Conv2dOptions(channels, bc, 1)), BatchNorm2d(bc),
                             torch::nn::ReLU(), TemporalConv(bc, bc, 5, stride, d, separate_bias));
     branches->push_back(s);
   }
   branches->push_back(torch::nn::Sequential(
-      torch::nn::Conv2d(torch::nn::Conv2dOptions(channels, bc, 1)), torch::nn::BatchNorm2d(bc), torch::nn::ReLU(),
+      torch::nn::Conv2d(torch::nn::Conv2dOptions(channels, bc, 1)), BatchNorm2d(bc), torch::nn::ReLU(),
       torch::nn::MaxPool2d(torch::nn::MaxPool2dOptions({3, 1}).stride({stride, 1}).padding({1, 0})),
-      torch::nn::BatchNorm2d(bc)));
+      BatchNorm2d(bc)));
   branches->push_back(torch::nn::Sequential(
-      torch::nn::Conv2d(torch::nn::Conv2dOptions(channels, bc, 1).stride({stride, 1})), torch::nn::BatchNorm2d(bc)));
+      torch::nn::Conv2d(torch::nn::Conv2dOptions(channels, bc, 1).stride({stride, 1})), BatchNorm2d(bc)));
   register_module("branches", branches);
   mstcn_weights_init(*this);
 }
@@ -97,11 +97,11 @@ torch::Tensor MsTcnImpl::forward(torch::Tensor x) {
   const bool fold = !is_training();
   const int64_t bc = branch_channels;
   std::vector<torch::Tensor> ws, bs;
-  std::vector<torch::nn::BatchNorm2dImpl*> bn1(4);
+  std::vector<BatchNorm2dImpl*> bn1(4);
   for (size_t i = 0; i < 4; ++i) {
     auto* seq = branches[i]->as<torch::nn::SequentialImpl>();
     auto* c = seq->ptr(0)->as<torch::nn::Conv2dImpl>();
-    bn1[i] = seq->ptr(1)->as<torch::nn::BatchNorm2dImpl>();
+    bn1[i] = seq->ptr(1)->as<BatchNorm2dImpl>();
     if (fold) {
       auto [w, b] = fold_bn(c->weight, c->bias, *bn1[i]);
       ws.push_back(w);
@@ -126,7 +126,7 @@ torch::Tensor MsTcnImpl::forward(torch::Tensor x) {
       outs[i] = fold ? tc->forward_folded(yb) : tc->forward(yb);
     } else {
       yb = fold ? max3_time(yb, stride) : torch::max_pool2d(yb, {3, 1}, {stride, 1}, {1, 0});
-      outs[i] = seq->ptr(4)->as<torch::nn::BatchNorm2dImpl>()->forward(yb);
+      outs[i] = seq->ptr(4)->as<BatchNorm2dImpl>()->forward(yb);
     }
   }
   auto y3 = y.narrow(1, 3 * bc, bc);

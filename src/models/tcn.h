@@ -3,6 +3,7 @@
 // the unit-level residual), TemporalConv and the multi-scale temporal convolution (MSTCN).
 // State-dict names follow the official modules (conv.*, bn.*, branches.<i>.<j>.*).
 #include <torch/torch.h>
+#include "models/sync_norm.h"
 
 namespace ne::models {
 
@@ -11,7 +12,7 @@ struct UnitTcnImpl : torch::nn::Module {
   UnitTcnImpl(int64_t in, int64_t out, int64_t kernel, int64_t stride);
   torch::Tensor forward(torch::Tensor x);
   torch::nn::Conv2d conv{nullptr};
-  torch::nn::BatchNorm2d bn{nullptr};
+  BatchNorm2d bn{nullptr};
   int64_t stride, pad;
 };
 TORCH_MODULE(UnitTcn);
@@ -25,7 +26,7 @@ struct TemporalConvImpl : torch::nn::Module {
   torch::Tensor forward_folded(const torch::Tensor& x);
   torch::Tensor bias;  // only with separate_bias
   torch::nn::Conv2d conv{nullptr};
-  torch::nn::BatchNorm2d bn{nullptr};
+  BatchNorm2d bn{nullptr};
   int64_t stride, pad, dilation;
 };
 TORCH_MODULE(TemporalConv);

@@ -31,7 +31,7 @@ torch::Tensor TcnGcnUnitImpl::forward(torch::Tensor x) {
   return torch::relu_(y);
 }
 
-torch::Tensor apply_data_bn(torch::nn::BatchNorm1d& bn, const torch::Tensor& x) {
+torch::Tensor apply_data_bn(BatchNorm1d& bn, const torch::Tensor& x) {
   TORCH_CHECK(x.dim() == 5, "expected input (N, C, T, V, M), got ", x.sizes());
   const int64_t n = x.size(0), c = x.size(1), t = x.size(2), v = x.size(3), m = x.size(4);
   TORCH_CHECK(bn->options.num_features() == m * v * c, "input (N, C, T, V, M) = ", x.sizes(), " does not fit data_bn with ",
@@ -44,7 +44,7 @@ torch::Tensor apply_data_bn(torch::nn::BatchNorm1d& bn, const torch::Tensor& x) 
 TrunkClassifierImpl::TrunkClassifierImpl(const TrunkOptions& o, const GcnMaker& gcn) : opt(o) {
   NE_CHECK(o.base_channels >= 4 && o.base_channels % 4 == 0, ConfigError,
            "base_channels must be a positive multiple of 4, got {}", o.base_channels);
-  data_bn = register_module("data_bn", torch::nn::BatchNorm1d(o.persons * o.in_channels * o.num_joints));
+  data_bn = register_module("data_bn", BatchNorm1d(o.persons * o.in_channels * o.num_joints));
   const int64_t b = o.base_channels;
   struct Spec {
     int64_t in, out, stride;

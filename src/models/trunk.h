@@ -11,6 +11,7 @@
 #include "models/classifier.h"
 #include "models/ctrgc.h"
 #include "models/tcn.h"
+#include "models/sync_norm.h"
 
 namespace ne::models {
 
@@ -46,13 +47,13 @@ struct TrunkClassifierImpl : ClassifierImpl {
   torch::Tensor classify(torch::Tensor features) override;   // (N, 4*base) -> (N, K)
   int64_t feature_dim() const override { return 4 * opt.base_channels; }
   TrunkOptions opt;
-  torch::nn::BatchNorm1d data_bn{nullptr};
+  BatchNorm1d data_bn{nullptr};
   std::vector<TcnGcnUnit> layers;
   torch::nn::Dropout drop_out{nullptr};
   torch::nn::Linear fc{nullptr};
 };
 
 // (N, C, T, V, M) -> data_bn over M*V*C -> (N*M, C, T, V)
-torch::Tensor apply_data_bn(torch::nn::BatchNorm1d& bn, const torch::Tensor& x);
+torch::Tensor apply_data_bn(BatchNorm1d& bn, const torch::Tensor& x);
 
 }  // namespace ne::models

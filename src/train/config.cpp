@@ -106,6 +106,9 @@ void TrainConfig::validate() const {
            "method.forget_rate \"auto\" estimates the noise rate after the warm-up: set method.warmup_epochs >= 1 "
            "(--warmup-epochs)");
   NE_CHECK(method.num_gradual >= 1, ConfigError, "num_gradual must be >= 1");
+  NE_CHECK(method.small_loss_groups >= 1 && batch_size % method.small_loss_groups == 0, ConfigError,
+           "method.small_loss_groups must be >= 1 and divide the batch size {}, got {}", batch_size,
+           method.small_loss_groups);
   NE_CHECK(method.warmup_epochs >= 0, ConfigError, "method.warmup_epochs must be >= 0");
   NE_CHECK(device == "cpu" || device.rfind("cuda", 0) == 0, ConfigError, "device must be cpu or cuda[:i], got '{}'", device);
   NE_CHECK(schedule.warmup_epochs >= 0, ConfigError, "schedule.warmup_epochs must be >= 0, got {}", schedule.warmup_epochs);

@@ -122,11 +122,15 @@ struct MethodConfig {
   int num_gradual = 10;        // T_k
   int warmup_epochs = 0;       // co-teaching: epochs on every sample (forget rate 0) before the ramp
   double exponent = 1.0;       // c
+  // co-teaching: the small-loss rule within G interleaved groups of each batch (rows g, g+G, ...),
+  // each keeping its own int((1 - R(T)) * B/G): what G processes with batch B/G each do (the
+  // per-process rule), so one process can reproduce a G-process run. 1: the whole batch.
+  int small_loss_groups = 1;
   double lr_u = 1.0, lr_v = 10.0, sop_balance = 0.0, sop_consistency = 0.0;  // SOP
   template <class S, class V>
   static void fields(S& s, V&& v) {
     v("name", s.name), v("forget_rate", s.forget_rate), v("num_gradual", s.num_gradual),
-        v("warmup_epochs", s.warmup_epochs), v("exponent", s.exponent), v("lr_u", s.lr_u), v("lr_v", s.lr_v),
+        v("warmup_epochs", s.warmup_epochs), v("exponent", s.exponent), v("small_loss_groups", s.small_loss_groups), v("lr_u", s.lr_u), v("lr_v", s.lr_v),
         v("sop_balance", s.sop_balance), v("sop_consistency", s.sop_consistency);
   }
 };

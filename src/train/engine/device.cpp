@@ -3,6 +3,7 @@
 #include "train/engine/device.h"
 
 #include "common/error.h"
+#include "dist/world.h"
 
 namespace ne::train {
 
@@ -13,6 +14,8 @@ torch::Device parse_device(const std::string& s) {
            "--device {}: CUDA is not available in this build or on this machine (LibTorch {}); use --device cpu", s,
            TORCH_VERSION);
   torch::Device d(s);
+  // one process per GPU: a multi-process job's plain "cuda" is the GPU of LOCAL_RANK
+  if (!d.has_index() && dist::active()) d = torch::Device(torch::kCUDA, static_cast<c10::DeviceIndex>(dist::local_rank()));
   NE_CHECK(!d.has_index() || d.index() < static_cast<int>(torch::cuda::device_count()), ConfigError,
            "--device {}: only {} CUDA device(s)", s, torch::cuda::device_count());
   return d;

@@ -13,6 +13,7 @@
 #include "common/rng.h"
 #include "common/seed_streams.h"
 #include "common/signal.h"
+#include "dist/world.h"
 #include "train/engine/device.h"
 #include "train/engine/evaluator.h"
 #include "train/engine/loaders.h"
@@ -94,7 +95,9 @@ void Trainer::prepare(Run& r) {
                                   "to start over",
                                   r.dir.string()));
   fs::ensure_dir(r.dir);
-  r.lock = std::make_unique<RunLock>(r.dir);  // before anything in the directory is written
+  // multi-process jobs: rank 0 holds the lock and writes every output (fs::output_suppressed on
+  // the others); every rank reads the same state.pt on resume
+  if (dist::is_writer()) r.lock = std::make_unique<RunLock>(r.dir);  // before anything in the directory is written
   json::write_file(r.dir / "config.json", cfg.to_json());
 
   r.modalities = setup_.modalities.empty() ? std::vector<data::Modality>{cfg.modality} : setup_.modalities;
@@ -106,8 +109,18 @@ void Trainer::prepare(Run& r) {
 
   r.method = (setup_.factory ? setup_.factory : MethodFactory(make_method))(cfg, *r.ds, r.device);
   r.method->set_skip_non_finite(cfg.nan_policy == NanPolicy::skip_batch);
+  if (dist::active()) {  // every process starts from rank 0's networks
+    std::vector<torch::Tensor> state;
+    for (int k = 0; k < r.method->num_nets(); ++k) {
+      for (auto& p : r.method->net_module(k).parameters()) state.push_back(p);
+      for (auto& b : r.method->net_module(k).buffers()) state.push_back(b);
+    }
+    dist::broadcast(state);
+  }
   auto topt = loader_options(cfg, true, modalities);
   topt.subset = repeated(r.train_idx, cfg.data.repeat);
+  topt.shard_rank = dist::rank();  // this process's share of every epoch (one shard without a job)
+  topt.shard_count = dist::world_size();
   r.method->adjust_train_loader(topt);
   r.train_loader = std::make_unique<data::Loader>(train_split, meta.layout, topt, r.labels);
   if (!r.vs.val.empty()) {
@@ -136,6 +149,13 @@ void Trainer::prepare(Run& r) {
               "{} epochs, device {}, {} threads",
               cfg.name, r.method->name(), models::backbone_name(cfg.model.backbone), data::modality_name(cfg.modality), r.train_idx.size(), r.vs.val.size(),
               r.ds->split("test").size(), r.ctx->batches_per_epoch, cfg.epochs, cfg.device, torch::get_num_threads());
+  if (dist::active())
+    NE_LOG_INFO("[train] {}: {} processes, batch {} per process = global batch {}, {} batches/epoch per process, "
+                "BatchNorm {}", dist::describe(), dist::world_size(), cfg.batch_size, cfg.batch_size * dist::world_size(),
+                r.ctx->batches_per_epoch, dist::sync_bn() ? "synchronised" : "per process");
+  if (dist::lr_scale() != 1.0)
+    NE_LOG_INFO("[train] --scale-lr: learning rate x{} ({} -> {})", dist::lr_scale(), cfg.optim.lr,
+                cfg.optim.lr * dist::lr_scale());
   r.notify([&](TrainObserver& o) { o.on_start(*r.ctx, r.st.epoch); });
 }
 
@@ -158,8 +178,9 @@ TrainOutcome Trainer::run() {
     r.st.next_batch = 0;
     r.st.sums = EpochSums{};
     checkpoint(r);
+    dist::barrier();  // rank 0's files of this epoch exist before any rank goes on
     r.st.epoch = e;  // the for-increment moves to e + 1
-    if (interrupted()) {
+    if (dist::active() ? dist::any(interrupted()) : interrupted()) {
       outcome.interrupted = true;
       return outcome;
     }
@@ -169,6 +190,16 @@ TrainOutcome Trainer::run() {
                            {"backbone", cfg.model.backbone}, {"epochs", cfg.epochs}};
   r.notify([&](TrainObserver& o) { o.on_finish(*r.ctx, result); });
   json::write_file(r.dir / "result.json", result);
+  if (!ro_.rank_weights_dir.empty()) {  // testing: bypasses the rank > 0 write suppression on purpose
+    std::vector<torch::Tensor> all;
+    for (int k = 0; k < r.method->num_nets(); ++k) {
+      for (auto& p : r.method->net_module(k).parameters()) all.push_back(p.detach().cpu());
+      for (auto& b : r.method->net_module(k).buffers()) all.push_back(b.detach().cpu());
+    }
+    fs::ensure_dir(ro_.rank_weights_dir);
+    torch::save(all, (ro_.rank_weights_dir / fmt::format("rank{}.pt", dist::rank())).string());
+  }
+  dist::barrier();
   outcome.result = result;
   return outcome;
 }
@@ -177,7 +208,8 @@ bool Trainer::train_epoch(Run& r, int e) {
   const auto& cfg = cfg_;
   const auto lr = lr_at(cfg.optim, cfg.schedule, cfg.epochs, e);
   const auto nb = r.ctx->batches_per_epoch;
-  r.method->begin_epoch(e, lr.lr, lr.beta1);
+  const double scale = dist::lr_scale();  // --scale-lr: the rate times the number of processes
+  r.method->begin_epoch(e, lr.lr * scale, lr.beta1);
   if (r.st.next_batch == 0) r.method->reset_epoch_stats();
   r.method->set_train(true);
   r.train_loader->start_epoch(e, r.st.next_batch);
@@ -186,9 +218,11 @@ bool Trainer::train_epoch(Run& r, int e) {
   const double secs_before = r.st.sums.seconds;
   auto elapsed = [&] { return secs_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   while (auto b = r.train_loader->next()) {
-    if (per_iteration(cfg.schedule)) r.method->set_lr(lr_at(cfg.optim, cfg.schedule, cfg.epochs, e, double(b->batch_index) / nb).lr);
+    if (per_iteration(cfg.schedule)) r.method->set_lr(scale * lr_at(cfg.optim, cfg.schedule, cfg.epochs, e, double(b->batch_index) / nb).lr);
     // dropout and any sampling inside a step: a function of (seed, epoch, batch), so resume is exact
-    torch::manual_seed(derive_seed(cfg.seed, (static_cast<std::uint64_t>(e) << 32) + b->batch_index));
+    // (and of the process: rank 0, as a single process, keeps the plain stream)
+    const auto step_seed = derive_seed(cfg.seed, (static_cast<std::uint64_t>(e) << 32) + b->batch_index);
+    torch::manual_seed(dist::rank() == 0 ? step_seed : derive_seed(step_seed, static_cast<std::uint64_t>(dist::rank())));
     if (ro_.nan_at_step >= 0 && e * nb + b->batch_index == ro_.nan_at_step) {
       b->x.at(0) = b->x.at(0).clone();
       b->x.at(0).view(-1)[0] = std::numeric_limits<float>::quiet_NaN();
@@ -213,10 +247,13 @@ bool Trainer::train_epoch(Run& r, int e) {
     r.notify([&](TrainObserver& o) { o.on_step(*r.ctx, sr); });
     const bool periodic = cfg.checkpoint_every_steps > 0 && r.st.next_batch % cfg.checkpoint_every_steps == 0 &&
                           r.st.next_batch < nb;
-    if (periodic || interrupted()) {
+    // a signal to any process stops every process at the same step
+    const bool stop_now = dist::active() ? dist::any(interrupted()) : interrupted();
+    if (periodic || stop_now) {
       r.st.sums.seconds = elapsed();
       checkpoint(r);
-      if (interrupted()) {
+      dist::barrier();
+      if (stop_now) {
         NE_LOG_INFO("[train] interrupted at epoch {} batch {}: checkpoint written to {}; continue with --resume", e + 1,
                     r.st.next_batch, (r.dir / "state.pt").string());
         return false;
@@ -224,6 +261,24 @@ bool Trainer::train_epoch(Run& r, int e) {
     }
   }
   r.st.sums.seconds = elapsed();
+  if (dist::active()) {  // the epoch's sums over every process (the metrics describe the global batch)
+    auto& sm = r.st.sums;
+    auto t = torch::tensor({sm.loss, double(sm.samples), double(sm.correct), double(sm.steps), double(sm.skipped)},
+                           torch::kDouble);
+    dist::allreduce_sum(t);
+    sm.loss = t[0].item<double>();
+    sm.samples = static_cast<std::int64_t>(t[1].item<double>());
+    sm.correct = static_cast<std::int64_t>(t[2].item<double>());
+    sm.steps = static_cast<std::int64_t>(t[3].item<double>()) / dist::world_size();  // steps per process
+    sm.skipped = static_cast<std::int64_t>(t[4].item<double>()) / dist::world_size();
+    r.method->reduce_epoch_stats();
+    if (!dist::sync_bn()) {  // per-process BatchNorm: rank 0's running statistics for everyone (as DDP)
+      std::vector<torch::Tensor> bufs;
+      for (int k = 0; k < r.method->num_nets(); ++k)
+        for (auto& b : r.method->net_module(k).buffers()) bufs.push_back(b);
+      dist::broadcast(bufs);
+    }
+  }
   NE_CHECK(r.st.sums.steps > 0 || r.st.sums.skipped == 0, Error,
            "epoch {}: every batch ({}) had a non-finite loss or gradient and was skipped; stopped with the last good "
            "checkpoint {} kept", e + 1, r.st.sums.skipped, (r.dir / "state.pt").string());
@@ -237,7 +292,7 @@ EpochReport Trainer::evaluate_epoch(Run& r, int e) {
   r.method->set_train(false);
   EpochReport rep;
   rep.epoch = e;
-  rep.line = {{"epoch", e}, {"lr", lr.lr}, {"train_loss", sm.loss / std::max<std::int64_t>(1, sm.samples)},
+  rep.line = {{"epoch", e}, {"lr", lr.lr * dist::lr_scale()}, {"train_loss", sm.loss / std::max<std::int64_t>(1, sm.samples)},
               {"train_acc", double(sm.correct) / std::max<std::int64_t>(1, sm.samples)},
               {"samples_per_s", sm.samples / std::max(1e-9, sm.seconds)}, {"epoch_s", sm.seconds}};
   if (sm.skipped > 0) rep.line["skipped_batches"] = sm.skipped;

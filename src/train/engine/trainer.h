@@ -35,6 +35,9 @@ struct RunOptions {
   bool overwrite = false;  // start over in an existing run directory
   std::int64_t abort_after_steps = 0;  // testing crash recovery: SIGKILL itself after this many steps
   std::int64_t nan_at_step = -1;       // testing --nan-policy: one NaN in the input of this step (epoch * batches + batch)
+  // testing multi-process runs: every rank writes its final networks' parameters and buffers to
+  // <dir>/rank<R>.pt (a torch::save'd tensor list), rank 0 included
+  std::filesystem::path rank_weights_dir;
 };
 
 using MethodFactory = std::function<std::unique_ptr<Method>(const TrainConfig&, const data::Dataset&, torch::Device)>;

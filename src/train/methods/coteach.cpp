@@ -3,6 +3,7 @@
 #include "train/methods/coteach.h"
 
 #include "common/error.h"
+#include "dist/world.h"
 #include "train/engine/lr_schedule.h"
 
 namespace ne::train {
@@ -14,18 +15,35 @@ torch::Tensor small_loss_indices(const torch::Tensor& losses, double forget_rate
   return order.narrow(0, 0, std::max<std::int64_t>(keep, 1));
 }
 
-CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2, double forget_rate) {
+CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2, double forget_rate, int groups) {
   CoTeachLosses r;
-  r.keep1 = small_loss_indices(ce1, forget_rate);
-  r.keep2 = small_loss_indices(ce2, forget_rate);
-  r.loss1 = ce1.index_select(0, r.keep2).mean();
-  r.loss2 = ce2.index_select(0, r.keep1).mean();
+  if (groups <= 1) {
+    r.keep1 = small_loss_indices(ce1, forget_rate);
+    r.keep2 = small_loss_indices(ce2, forget_rate);
+    r.loss1 = ce1.index_select(0, r.keep2).mean();
+    r.loss2 = ce2.index_select(0, r.keep1).mean();
+    return r;
+  }
+  std::vector<torch::Tensor> k1, k2, l1, l2;
+  for (int g = 0; g < groups; ++g) {
+    auto rows = torch::arange(g, ce1.size(0), groups, torch::TensorOptions().dtype(torch::kLong).device(ce1.device()));
+    auto c1 = ce1.index_select(0, rows), c2 = ce2.index_select(0, rows);
+    auto s1 = small_loss_indices(c1, forget_rate), s2 = small_loss_indices(c2, forget_rate);
+    k1.push_back(rows.index_select(0, s1));
+    k2.push_back(rows.index_select(0, s2));
+    l1.push_back(c1.index_select(0, s2).mean());
+    l2.push_back(c2.index_select(0, s1).mean());
+  }
+  r.keep1 = torch::cat(k1);
+  r.keep2 = torch::cat(k2);
+  r.loss1 = torch::stack(l1).mean();
+  r.loss2 = torch::stack(l2).mean();
   return r;
 }
 
 CoTeachMethod::CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, double tau, torch::Device d)
     : ClassifierMethod(spec, cfg, 2, d), tau_(tau), num_gradual_(cfg.method.num_gradual), exponent_(cfg.method.exponent),
-      warmup_(cfg.method.warmup_epochs) {}
+      warmup_(cfg.method.warmup_epochs), groups_(cfg.method.small_loss_groups) {}
 
 double CoTeachMethod::forget_rate(int epoch) const { return forget_rate_at(tau_, num_gradual_, exponent_, epoch, warmup_); }
 
@@ -35,7 +53,7 @@ StepStats CoTeachMethod::train_step(const data::Batch& b, int epoch) {
   auto clean = b.y.eq(b.y_true).to(device_);
   auto l1 = nets_[0]->forward(x), l2 = nets_[1]->forward(x);
   auto ce1 = per_sample_ce(l1, y), ce2 = per_sample_ce(l2, y);
-  auto [loss1, loss2, keep1, keep2] = coteach_losses(ce1, ce2, forget_rate(epoch));
+  auto [loss1, loss2, keep1, keep2] = coteach_losses(ce1, ce2, forget_rate(epoch), groups_);
   StepStats s;
   s.skipped = !backward_and_step(loss1 + loss2, {opts_[0].get(), opts_[1].get()});
   s.samples = y.size(0);
@@ -52,6 +70,8 @@ StepStats CoTeachMethod::train_step(const data::Batch& b, int epoch) {
 }
 
 void CoTeachMethod::reset_epoch_stats() { stats_.zero_(); }
+
+void CoTeachMethod::reduce_epoch_stats() { dist::allreduce_sum(stats_); }
 
 void CoTeachMethod::save(torch::serialize::OutputArchive& ar) {
   ClassifierMethod::save(ar);

@@ -19,7 +19,9 @@ torch::Tensor small_loss_indices(const torch::Tensor& losses, double forget_rate
 struct CoTeachLosses {
   torch::Tensor loss1, loss2, keep1, keep2;
 };
-CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2, double forget_rate);
+// groups > 1: the rule within each of `groups` interleaved groups (rows g, g + groups, ...), each
+// network's loss the mean over groups of its group losses (method.small_loss_groups).
+CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2, double forget_rate, int groups = 1);
 
 class CoTeachMethod : public ClassifierMethod {
  public:
@@ -27,6 +29,7 @@ class CoTeachMethod : public ClassifierMethod {
   std::string name() const override { return "coteach"; }
   StepStats train_step(const data::Batch& b, int epoch) override;
   void reset_epoch_stats() override;
+  void reduce_epoch_stats() override;
   void save(torch::serialize::OutputArchive& ar) override;
   void load(torch::serialize::InputArchive& ar) override;
   // forget_rate, tau, and per network the kept fraction and the kept samples' precision against
@@ -41,6 +44,7 @@ class CoTeachMethod : public ClassifierMethod {
   int num_gradual_;
   double exponent_;
   int warmup_;
+  int groups_;
   // this epoch: samples seen, and per network samples kept and how many of them are clean
   torch::Tensor stats_ = torch::zeros({5}, torch::kLong);  // seen, kept1, kept2, clean1, clean2
 };

@@ -2,14 +2,25 @@
 
 #include "train/methods/method.h"
 
+#include "dist/world.h"
 #include "train/config.h"
 
 namespace ne::train {
 
 bool Method::backward_and_step(const torch::Tensor& loss, std::initializer_list<torch::optim::Optimizer*> opts) {
   for (auto* o : opts) o->zero_grad();
-  if (!torch::isfinite(loss.detach()).all().item<bool>()) return false;
+  const bool finite = torch::isfinite(loss.detach()).all().item<bool>();
+  // every process of a multi-process job steps or skips together (a non-finite loss anywhere
+  // skips the step everywhere; with --nan-policy stop every process then stops)
+  if (dist::active() ? dist::any(!finite) : !finite) return false;
   loss.backward();
+  if (dist::active()) {
+    std::vector<torch::Tensor> params;
+    for (auto* o : opts)
+      for (auto& g : o->param_groups())
+        for (auto& p : g.params()) params.push_back(p);
+    dist::average_gradients(params);  // identical gradients everywhere: the checks below agree
+  }
   if (skip_non_finite_) {
     std::vector<torch::Tensor> finite;
     for (auto* o : opts)

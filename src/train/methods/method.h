@@ -54,6 +54,9 @@ class Method {
   // estimate it is then given (method.forget_rate "auto": engine/noise_rate_observer.h).
   virtual bool uses_noise_rate() const { return false; }
   virtual void set_noise_rate(double) {}
+  // Multi-process jobs: sums the epoch's statistics over processes (dist::allreduce_sum) before
+  // epoch_info() reports them, so the metrics describe the global batch.
+  virtual void reduce_epoch_stats() {}
   // Extra per-epoch metrics (e.g. co-teaching's forget rate and kept-set precision).
   virtual nlohmann::json epoch_info(int /*epoch*/) const { return nlohmann::json::object(); }
   // Writes network k as a deployable checkpoint / restores it in place from one.
@@ -65,7 +68,8 @@ class Method {
 
  protected:
   // The end of every train_step: clears the optimisers' gradients, then, when the loss is finite,
-  // back-propagates it and steps every optimiser. A non-finite loss (or, with skipping on, a
+  // back-propagates it, averages the gradients over the processes of a multi-process job
+  // (dist/world.h; every process's loss is its local batch's mean) and steps every optimiser. A non-finite loss (or, with skipping on, a
   // non-finite gradient) changes no weight and no optimiser state. Returns false then.
   bool backward_and_step(const torch::Tensor& loss, std::initializer_list<torch::optim::Optimizer*> opts);
 

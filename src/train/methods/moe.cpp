@@ -6,6 +6,7 @@
 #include "common/fs.h"
 #include "common/log.h"
 #include "common/seed_streams.h"
+#include "dist/world.h"
 #include "models/checkpoint_io.h"
 
 namespace ne::train {
@@ -80,6 +81,13 @@ void MoeMethod::begin_epoch(int, double lr, double) { set_lr(lr); }
 void MoeMethod::reset_epoch_stats() {
   weight_sum_.zero_();
   weight_count_ = 0;
+}
+
+void MoeMethod::reduce_epoch_stats() {
+  auto t = torch::cat({weight_sum_.to(torch::kDouble), torch::tensor({double(weight_count_)}, torch::kDouble)});
+  dist::allreduce_sum(t);
+  weight_sum_ = t.narrow(0, 0, 3).to(torch::kFloat);
+  weight_count_ = static_cast<std::int64_t>(t[3].item<double>());
 }
 
 void MoeMethod::set_lr(double lr) { set_optimizer_lr(*opt_, lr, 0.9); }

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 
+#include "dist/world.h"
 #include "common/error.h"
 #include "common/fs.h"
 #include "common/json_util.h"
@@ -67,6 +68,7 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
     NE_LOG_INFO("[run] generating the synthetic dataset in {}", dataset);
     data::write_synth_dataset(*pc.synth, dataset);
   }
+  dist::barrier();  // multi-process jobs: rank 0 wrote it (the others' writes are suppressed)
   data::Dataset ds(dataset);
 
   // 2. noise
@@ -76,6 +78,7 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
     no = *pc.noise;
     labels = ensure_noisy_labels(ds, no);
   }
+  dist::barrier();
 
   // 3. stage configs: base <- train <- per-stage overrides
   TrainConfig base;

@@ -4,6 +4,7 @@
 
 #include <chrono>
 
+#include "dist/world.h"
 #include "common/error.h"
 #include "common/json_util.h"
 #include "common/log.h"
@@ -22,6 +23,7 @@ nlohmann::json without_inert_keys(nlohmann::json j) {
 }  // namespace
 
 nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOutcome(const RunOptions&)>& run) {
+  dist::barrier();  // multi-process jobs: every rank sees rank 0's finished files before deciding
   const auto id_path = s.dir / s.identity_file;
   const bool same = std::filesystem::exists(id_path) &&
                     without_inert_keys(json::read_file(id_path)) == without_inert_keys(s.identity);

@@ -1,0 +1,159 @@
+// Multi-process data parallelism through the binary: 2 processes on 127.0.0.1 with Gloo.
+//  - co-teaching with --sync-bn: both ranks end with bit-identical networks, equal (1e-5) to one
+//    process with the global batch and the same per-group small-loss rule (method.small_loss_groups);
+//  - `select` over 2 processes writes the same clean index set as 1 process;
+//  - a rank killed mid-run makes the other exit non-zero within --dist-timeout.
+#include <catch2/catch.hpp>
+
+#include <torch/torch.h>
+
+#include <chrono>
+#include <fstream>
+#include <random>
+
+#include "common/fs.h"
+#include "test_util.h"
+
+namespace {
+
+namespace stdfs = std::filesystem;
+
+int free_port() {
+  std::random_device rd;
+  return 20000 + static_cast<int>(rd() % 20000);
+}
+
+std::string slurp(const stdfs::path& p) { return stdfs::exists(p) ? ne::fs::read_text(p) : std::string(); }
+
+// Launches `world` processes of `noiseerasar ARGS` as torchrun would (RANK, WORLD_SIZE, ...), waits
+// for all; returns each rank's exit code, logs in dir/rank<R>.log.
+std::vector<int> launch(int world, const std::string& args, const stdfs::path& dir) {
+  const int port = free_port();
+  std::string script = "cd " + dir.string() + "\n";
+  for (int r = 0; r < world; ++r)
+    script += "( RANK=" + std::to_string(r) + " WORLD_SIZE=" + std::to_string(world) + " LOCAL_RANK=" +
+              std::to_string(r) + " MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(port) + " " + NE_BINARY +
+              " " + args + " > rank" + std::to_string(r) + ".log 2>&1; echo $? > rank" + std::to_string(r) + ".rc ) & ";
+  script += "wait";
+  std::ofstream(dir / "launch.sh") << script << "\n";
+  std::system(("bash " + (dir / "launch.sh").string()).c_str());
+  std::vector<int> rc;
+  for (int r = 0; r < world; ++r) {
+    auto s = slurp(dir / ("rank" + std::to_string(r) + ".rc"));
+    rc.push_back(s.empty() ? -1 : std::stoi(s));
+  }
+  return rc;
+}
+
+std::vector<torch::Tensor> load_list(const stdfs::path& p) {
+  std::vector<torch::Tensor> v;
+  torch::load(v, p.string());
+  return v;
+}
+
+std::string tiny_dataset() {
+  return ne::test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 8 --frames 48 --min-length 32 --seed 3");
+}
+
+// co-teaching, tiny ST-GCN (CTR-GCN's max-pool branch makes gradients depend on the batch size's
+// last bits on still frames: test_sync_norm.cpp), forget rate tau from the start, no dropout, one
+// step per epoch (114 training samples, global batch 112). Why one step: training on these tiny
+// batches amplifies any float reordering exponentially, so more steps measure chaos, not the
+// engine: one process with 1 thread against the same process with 2 threads already differs by
+// 8e-5 after 4 steps and 2e-2 after 14 (lr 0.05); the 2-process run differs by 5e-6 after 2 steps.
+std::string coteach_args(const std::string& ds, const std::string& out, int batch, int groups) {
+  return "train --dataset " + ds + " --noise 0.4 --method coteach --backbone stgcn --base-channels 8 --window 16 --epochs 2 "
+         "--batch-size " + std::to_string(batch) + " --set method.num_gradual=1 --set method.small_loss_groups=" +
+         std::to_string(groups) + " --lr 0.05 --val-fraction 0.1 --seed 5 --name ct --out " + out + " --quiet";
+}
+
+}  // namespace
+
+TEST_CASE("distributed: 2 Gloo processes with --sync-bn train co-teaching as 1 process with the global batch",
+          "[smoke][dist]") {
+  ne::test::TempDir tmp("ne-dist");
+  const auto ds = tiny_dataset();
+  // one process, global batch 112, the small-loss rule per group of 56 (what each of 2 processes does)
+  const auto one = ne::test::run_cli(coteach_args(ds, (tmp / "one").string(), 112, 2) + " --test-rank-weights " +
+                                     (tmp / "w1").string());
+  REQUIRE(one.code == 0);
+  auto rc = launch(2, coteach_args(ds, (tmp / "two").string(), 56, 1) + " --sync-bn --dist-timeout 120 --test-rank-weights " +
+                          (tmp / "w2").string(), tmp.path);
+  INFO(slurp(tmp / "rank0.log") << slurp(tmp / "rank1.log"));
+  REQUIRE(rc == std::vector<int>{0, 0});
+
+  const auto r0 = load_list(tmp / "w2" / "rank0.pt"), r1 = load_list(tmp / "w2" / "rank1.pt");
+  const auto s1 = load_list(tmp / "w1" / "rank0.pt");
+  REQUIRE(r0.size() == r1.size());
+  REQUIRE(r0.size() == s1.size());
+  double worst = 0;
+  for (std::size_t i = 0; i < r0.size(); ++i) {
+    CHECK(torch::equal(r0[i], r1[i]));  // the same averaged gradients, the same steps
+    worst = std::max(worst, (r0[i].to(torch::kDouble) - s1[i].to(torch::kDouble)).abs().max().item<double>());
+  }
+  // not bit-equal to one process: the batch statistics and gradient sums add in another order
+  INFO("largest difference to the 1-process run: " << worst);
+  CHECK(worst < 1e-5);
+  CHECK(worst > 0);  // the two runs are not the same code path (a 0 would mean the test compares nothing)
+
+  // only rank 0 wrote the run; its metrics describe the global batch, as the 1-process run's
+  CHECK(stdfs::exists(tmp / "two" / "ct" / "result.json"));
+  const auto m1 = slurp(tmp / "one" / "ct" / "metrics.jsonl"), m2 = slurp(tmp / "two" / "ct" / "metrics.jsonl");
+  auto last_line = [](const std::string& s) {
+    auto t = s.substr(0, s.find_last_not_of('\n') + 1);
+    return nlohmann::json::parse(t.substr(t.find_last_of('\n') + 1));
+  };
+  const auto l1 = last_line(m1), l2 = last_line(m2);
+  CHECK(l1["kept_fraction"] == l2["kept_fraction"]);
+  CHECK(l1["kept_precision"] == l2["kept_precision"]);
+  CHECK(std::abs(l1["train_loss"].get<double>() - l2["train_loss"].get<double>()) < 1e-5);
+  CHECK(l1["val_acc"] == l2["val_acc"]);
+  CHECK_THAT(slurp(tmp / "rank0.log") + ne::test::run_cli("train --help").output, Catch::Contains("--sync-bn"));
+
+  SECTION("select over 2 processes keeps the same clean set as 1 process") {
+    const auto expert = (tmp / "two" / "ct" / "expert.pt").string();
+    auto sel = [&](const std::string& out) {
+      return "select --dataset " + ds + " --labels symmetric-0.40-seed1 --joint " + expert +
+             " --keep 0.6 --set test_batch_size=16 --select-out " + out + " --quiet";
+    };
+    // a test batch of 16 gives several batches, so each process scores a different share
+    const auto single = ne::test::run_cli(sel((tmp / "sel1").string()));
+    REQUIRE(single.code == 0);
+    auto src = launch(2, sel((tmp / "sel2").string()) + " --dist-timeout 120", tmp.path);
+    INFO(slurp(tmp / "rank0.log") << slurp(tmp / "rank1.log"));
+    REQUIRE(src == std::vector<int>{0, 0});
+    CHECK(slurp(tmp / "sel1" / "clean_indices.npy") == slurp(tmp / "sel2" / "clean_indices.npy"));
+    CHECK_FALSE(slurp(tmp / "sel2" / "clean_indices.npy").empty());
+    auto j1 = nlohmann::json::parse(slurp(tmp / "sel1" / "select_report.json"));
+    auto j2 = nlohmann::json::parse(slurp(tmp / "sel2" / "select_report.json"));
+    CHECK(j1["union"] == j2["union"]);
+  }
+}
+
+TEST_CASE("distributed: a killed rank makes the other exit non-zero within the timeout", "[smoke][dist]") {
+  ne::test::TempDir tmp("ne-dist-kill");
+  const auto ds = tiny_dataset();
+  const int port = free_port();
+  const std::string args = "train --dataset " + ds + " --base-channels 8 --window 16 --epochs 200 --batch-size 4 "
+                           "--name k --out " + (tmp / "runs").string() + " --dist-timeout 30";
+  auto env = [&](int r) {
+    return "RANK=" + std::to_string(r) + " WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(port) + " ";
+  };
+  // rank 1 is killed once rank 0 reports its first epoch; then rank 0's exit is timed
+  const std::string script =
+      "cd " + tmp.path.string() + "\n" + env(0) + NE_BINARY + " " + args + " > rank0.log 2>&1 &\np0=$!\n" + env(1) +
+      NE_BINARY + " " + args + " > rank1.log 2>&1 &\np1=$!\n"
+      "for i in $(seq 1 600); do grep -q 'epoch 1/200' runs/k/log.txt 2>/dev/null && break; sleep 0.2; done\n"
+      "kill -9 $p1\nt0=$(date +%s.%N)\nwait $p0\nrc=$?\nt1=$(date +%s.%N)\n"
+      "echo \"$rc $(echo \"$t1 - $t0\" | bc)\" > result\n";
+  std::ofstream(tmp / "kill.sh") << script;
+  std::system(("bash " + (tmp / "kill.sh").string()).c_str());
+  const auto res = slurp(tmp / "result");
+  INFO(res << "\n" << slurp(tmp / "rank0.log"));
+  REQUIRE(!res.empty());
+  const int rc = std::stoi(res.substr(0, res.find(' ')));
+  const double secs = std::stod(res.substr(res.find(' ') + 1));
+  CHECK(rc == 1);
+  CHECK(secs < 30 + 10);
+  CHECK_THAT(slurp(tmp / "rank0.log"), Catch::Contains("[dist]") && Catch::Contains("another process of the job exited"));
+}
