@@ -144,16 +144,74 @@ TEST_CASE("distributed: a killed rank makes the other exit non-zero within the t
       "cd " + tmp.path.string() + "\n" + env(0) + NE_BINARY + " " + args + " > rank0.log 2>&1 &\np0=$!\n" + env(1) +
       NE_BINARY + " " + args + " > rank1.log 2>&1 &\np1=$!\n"
       "for i in $(seq 1 600); do grep -q 'epoch 1/200' runs/k/log.txt 2>/dev/null && break; sleep 0.2; done\n"
-      "kill -9 $p1\nt0=$(date +%s.%N)\nwait $p0\nrc=$?\nt1=$(date +%s.%N)\n"
-      "echo \"$rc $(echo \"$t1 - $t0\" | bc)\" > result\n";
+      "kill -9 $p1\nt0=$(date +%s%N)\nwait $p0\nrc=$?\nt1=$(date +%s%N)\n"
+      "echo \"$rc $(( (t1 - t0) / 1000000 ))\" > result\n";  // milliseconds
   std::ofstream(tmp / "kill.sh") << script;
   std::system(("bash " + (tmp / "kill.sh").string()).c_str());
   const auto res = slurp(tmp / "result");
   INFO(res << "\n" << slurp(tmp / "rank0.log"));
   REQUIRE(!res.empty());
   const int rc = std::stoi(res.substr(0, res.find(' ')));
-  const double secs = std::stod(res.substr(res.find(' ') + 1));
+  const double secs = std::stod(res.substr(res.find(' ') + 1)) / 1000.0;
   CHECK(rc == 1);
   CHECK(secs < 30 + 10);
   CHECK_THAT(slurp(tmp / "rank0.log"), Catch::Contains("[dist]") && Catch::Contains("another process of the job exited"));
+}
+
+TEST_CASE("distributed: --scale-lr multiplies the learning rate by the number of processes", "[smoke][dist]") {
+  ne::test::TempDir tmp("ne-dist-lr");
+  const auto ds = tiny_dataset();
+  auto args = [&](const std::string& name, const std::string& extra) {
+    return "train --dataset " + ds + " --backbone stgcn --base-channels 8 --window 16 --epochs 1 --batch-size 28 "
+           "--name " + name + " --out " + (tmp / "runs").string() + " --dist-timeout 120 " + extra;
+  };
+  auto first_lr = [&](const std::string& name) {
+    const auto text = slurp(tmp / "runs" / name / "metrics.jsonl");
+    return nlohmann::json::parse(text.substr(0, text.find('\n')))["lr"].get<double>();
+  };
+  REQUIRE(launch(2, args("plain", ""), tmp.path) == std::vector<int>{0, 0});
+  REQUIRE(launch(2, args("scaled", "--scale-lr"), tmp.path) == std::vector<int>{0, 0});
+  CHECK(first_lr("scaled") == Approx(2 * first_lr("plain")));
+  CHECK_THAT(slurp(tmp / "rank0.log"), Catch::Contains("--scale-lr: learning rate x2"));
+  // the configuration keeps the base rate (a resume or a 1-process rerun sees the same config)
+  const auto cp = nlohmann::json::parse(slurp(tmp / "runs" / "plain" / "config.json"));
+  const auto cs = nlohmann::json::parse(slurp(tmp / "runs" / "scaled" / "config.json"));
+  CHECK(cp["optim"]["lr"] == cs["optim"]["lr"]);
+}
+
+TEST_CASE("distributed: SIGINT to one rank stops both at the same step; --resume on both ends as an uninterrupted run",
+          "[smoke][dist]") {
+  ne::test::TempDir tmp("ne-dist-resume");
+  const auto ds = tiny_dataset();
+  auto args = [&](const std::string& out, const std::string& extra) {
+    return "train --dataset " + ds + " --noise 0.4 --method coteach --backbone stgcn --base-channels 8 --window 16 "
+           "--epochs 3 --batch-size 28 --name r --out " + (tmp / out).string() + " --dist-timeout 120 " + extra;
+  };
+  REQUIRE(launch(2, args("full", "--test-rank-weights " + (tmp / "wf").string()), tmp.path) == std::vector<int>{0, 0});
+  // interrupted: SIGINT to rank 0 only, once it has finished epoch 1
+  const int port = free_port();
+  auto env = [&](int r) {
+    return "RANK=" + std::to_string(r) + " WORLD_SIZE=2 MASTER_ADDR=127.0.0.1 MASTER_PORT=" + std::to_string(port) + " ";
+  };
+  const std::string script =
+      "cd " + tmp.path.string() + "\n" + env(0) + NE_BINARY + " " + args("cut", "") + " > cut0.log 2>&1 &\np0=$!\n" +
+      env(1) + NE_BINARY + " " + args("cut", "") + " > cut1.log 2>&1 &\np1=$!\n"
+      "for i in $(seq 1 600); do grep -q 'epoch 1/3' cut/r/log.txt 2>/dev/null && break; sleep 0.1; done\n"
+      "kill -INT $p0\nwait $p0; echo $? > cut0.rc\nwait $p1; echo $? > cut1.rc\n";
+  std::ofstream(tmp / "cut.sh") << script;
+  std::system(("bash " + (tmp / "cut.sh").string()).c_str());
+  INFO(slurp(tmp / "cut0.log") << slurp(tmp / "cut1.log"));
+  CHECK(slurp(tmp / "cut0.rc") == "130\n");
+  CHECK(slurp(tmp / "cut1.rc") == "130\n");  // the other rank stopped with it, not by a timeout
+  REQUIRE(stdfs::exists(tmp / "cut" / "r" / "state.pt"));
+  REQUIRE_FALSE(stdfs::exists(tmp / "cut" / "r" / "result.json"));
+  REQUIRE(launch(2, args("cut", "--resume --test-rank-weights " + (tmp / "wc").string()), tmp.path) ==
+          std::vector<int>{0, 0});
+  const auto a = load_list(tmp / "wf" / "rank0.pt"), b = load_list(tmp / "wc" / "rank0.pt"),
+             c = load_list(tmp / "wc" / "rank1.pt");
+  REQUIRE(a.size() == b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    CHECK(torch::equal(a[i], b[i]));
+    CHECK(torch::equal(b[i], c[i]));
+  }
 }
