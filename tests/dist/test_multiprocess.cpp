@@ -179,7 +179,7 @@ TEST_CASE("distributed: --scale-lr multiplies the learning rate by the number of
   CHECK(cp["optim"]["lr"] == cs["optim"]["lr"]);
 }
 
-TEST_CASE("distributed: SIGINT to one rank stops both at the same step; --resume on both ends as an uninterrupted run",
+TEST_CASE("distributed: SIGINT to one rank stops both at the same step, and --resume on both ends as an uninterrupted run",
           "[smoke][dist]") {
   ne::test::TempDir tmp("ne-dist-resume");
   const auto ds = tiny_dataset();
