@@ -234,13 +234,15 @@ void average_gradients(const std::vector<torch::Tensor>& params, std::int64_t bu
   if (!active() || params.empty()) return;
   // a parameter no process used keeps an undefined gradient (the optimiser then skips it, weight
   // decay included, as in one process); one that some process used counts as zeros elsewhere
-  auto used = torch::zeros({static_cast<std::int64_t>(params.size())}, torch::kFloat);
-  for (std::size_t i = 0; i < params.size(); ++i) used[i] = params[i].grad().defined() ? 1.0f : 0.0f;
+  std::vector<float> defined;
+  for (const auto& p : params) defined.push_back(p.grad().defined() ? 1.0f : 0.0f);
+  auto used = torch::tensor(defined);
   allreduce_sum(used);
+  const auto u = used.accessor<float, 1>();
   std::vector<torch::Tensor> grads;
   for (std::size_t i = 0; i < params.size(); ++i) {
     const auto& p = params[i];
-    if (used[i].item<float>() == 0) continue;
+    if (u[i] == 0) continue;
     if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
     grads.push_back(p.grad());
   }

@@ -77,6 +77,18 @@ std::vector<std::int64_t> training_positions(const ValSplit& vs, const std::vect
   return out;
 }
 
+// The networks' parameters and/or buffers, in a fixed order (the same on every process).
+std::vector<torch::Tensor> net_tensors(Method& m, bool params, bool buffers) {
+  std::vector<torch::Tensor> out;
+  for (int k = 0; k < m.num_nets(); ++k) {
+    if (params)
+      for (auto& p : m.net_module(k).parameters()) out.push_back(p);
+    if (buffers)
+      for (auto& b : m.net_module(k).buffers()) out.push_back(b);
+  }
+  return out;
+}
+
 }  // namespace
 
 void Trainer::prepare(Run& r) {
@@ -109,14 +121,7 @@ void Trainer::prepare(Run& r) {
 
   r.method = (setup_.factory ? setup_.factory : MethodFactory(make_method))(cfg, *r.ds, r.device);
   r.method->set_skip_non_finite(cfg.nan_policy == NanPolicy::skip_batch);
-  if (dist::active()) {  // every process starts from rank 0's networks
-    std::vector<torch::Tensor> state;
-    for (int k = 0; k < r.method->num_nets(); ++k) {
-      for (auto& p : r.method->net_module(k).parameters()) state.push_back(p);
-      for (auto& b : r.method->net_module(k).buffers()) state.push_back(b);
-    }
-    dist::broadcast(state);
-  }
+  if (dist::active()) dist::broadcast(net_tensors(*r.method, true, true));  // every process starts from rank 0's networks
   auto topt = loader_options(cfg, true, modalities);
   topt.subset = repeated(r.train_idx, cfg.data.repeat);
   topt.shard_rank = dist::rank();  // this process's share of every epoch (one shard without a job)
@@ -192,10 +197,7 @@ TrainOutcome Trainer::run() {
   json::write_file(r.dir / "result.json", result);
   if (!ro_.rank_weights_dir.empty()) {  // testing: bypasses the rank > 0 write suppression on purpose
     std::vector<torch::Tensor> all;
-    for (int k = 0; k < r.method->num_nets(); ++k) {
-      for (auto& p : r.method->net_module(k).parameters()) all.push_back(p.detach().cpu());
-      for (auto& b : r.method->net_module(k).buffers()) all.push_back(b.detach().cpu());
-    }
+    for (auto& t : net_tensors(*r.method, true, true)) all.push_back(t.detach().cpu());
     fs::ensure_dir(ro_.rank_weights_dir);
     torch::save(all, (ro_.rank_weights_dir / fmt::format("rank{}.pt", dist::rank())).string());
   }
@@ -272,12 +274,8 @@ bool Trainer::train_epoch(Run& r, int e) {
     sm.steps = static_cast<std::int64_t>(t[3].item<double>()) / dist::world_size();  // steps per process
     sm.skipped = static_cast<std::int64_t>(t[4].item<double>()) / dist::world_size();
     r.method->reduce_epoch_stats();
-    if (!dist::sync_bn()) {  // per-process BatchNorm: rank 0's running statistics for everyone (as DDP)
-      std::vector<torch::Tensor> bufs;
-      for (int k = 0; k < r.method->num_nets(); ++k)
-        for (auto& b : r.method->net_module(k).buffers()) bufs.push_back(b);
-      dist::broadcast(bufs);
-    }
+    // per-process BatchNorm: rank 0's running statistics for everyone (as DDP)
+    if (!dist::sync_bn()) dist::broadcast(net_tensors(*r.method, false, true));
   }
   NE_CHECK(r.st.sums.steps > 0 || r.st.sums.skipped == 0, Error,
            "epoch {}: every batch ({}) had a non-finite loss or gradient and was skipped; stopped with the last good "
