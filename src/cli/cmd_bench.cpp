@@ -34,7 +34,10 @@ int run_bench(int argc, char** argv) {
       cxxopts::value<std::string>())(
       "procs", "N >= 2: training throughput of N processes (a Gloo job on 127.0.0.1; --threads and --batch per "
       "process) against 1 process with N x threads and batch N x B", cxxopts::value<int>()->default_value("1"))(
-      "sync-bn", "with --procs: synchronised BatchNorm");
+      "sync-bn", "with --procs: synchronised BatchNorm")(
+      "no-overlap", "with --procs: average the gradients after backward instead of while it runs")(
+      "bucket-cap-mb", "with --procs: gradient all-reduce bucket size in MiB (as train's)",
+      cxxopts::value<double>()->default_value("25"));
   add_model_options(opts);
   add_common(opts);
   cxxopts::ParseResult r;
@@ -63,10 +66,20 @@ int run_bench(int argc, char** argv) {
   // a process of `bench --procs` (or of any launcher): gradients averaged over the job each step
   dist::Options dopt;
   dopt.sync_bn = r.count("sync-bn") > 0;
+  dopt.bucket_cap_mb = r["bucket-cap-mb"].as<double>();
   dist::init(dist::read_launch_env(), dopt, r["device"].as<std::string>().rfind("cuda", 0) == 0);
   if (dist::sync_bn()) models::set_norm_reducer([](torch::Tensor& t) { dist::allreduce_sum(t); });
   models::BenchOptions bo;
-  if (dist::active()) bo.after_backward = [](const std::vector<torch::Tensor>& p) { dist::average_gradients(p); };
+  const bool overlap = r.count("no-overlap") == 0;
+  if (dist::active())
+    bo.backward = [overlap](const torch::Tensor& loss, const std::vector<torch::Tensor>& p) {
+      if (overlap) {
+        dist::backward_and_average(loss, p);
+      } else {
+        loss.backward();
+        dist::average_gradients(p);
+      }
+    };
   bo.spec = model_spec_from(r);
   bo.batch = r["batch"].as<int>();
   bo.frames = r["frames"].as<int>();
@@ -98,6 +111,11 @@ int run_bench(int argc, char** argv) {
                           {"macs_per_sample", macs},   {"malloc", malloc_mode}, {"steps", steps},
                           {"topo", topo_path}};
       j["peak_cuda_mb"] = nullptr;  // not exposed by this LibTorch build's C++ API
+      if (dist::active() && res.mode == "train") {
+        const auto [early, buckets] = dist::last_overlap();
+        j["overlap"] = overlap ? nlohmann::json{{"buckets_started_during_backward", early}, {"buckets", buckets}}
+                               : nlohmann::json("off (--no-overlap)");
+      }
       std::cout << j.dump() << std::endl;
     }
     return 0;

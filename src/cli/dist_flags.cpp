@@ -16,7 +16,10 @@ void add_dist_flags(cxxopts::Options& opts) {
       "dist-timeout", "seconds a process waits for the others (rendezvous and every collective) before it fails",
       cxxopts::value<int>()->default_value("300"))(
       "sync-bn", "BatchNorm statistics over the global batch (default: per process, as PyTorch DDP)")(
-      "scale-lr", "multiply the learning rate by the number of processes (linear scaling with the global batch)");
+      "scale-lr", "multiply the learning rate by the number of processes (linear scaling with the global batch)")(
+      "bucket-cap-mb", "gradient all-reduce bucket size in MiB (as DDP's bucket_cap_mb; the first bucket at most 1 MiB); "
+      "each bucket starts as soon as backward has its gradients",
+      cxxopts::value<double>()->default_value("25"));
 }
 
 void init_distributed(const cxxopts::ParseResult& r, const std::string& device) {
@@ -26,6 +29,7 @@ void init_distributed(const cxxopts::ParseResult& r, const std::string& device) 
   o.timeout_s = r["dist-timeout"].as<int>();
   o.sync_bn = r.count("sync-bn") > 0;
   o.scale_lr = r.count("scale-lr") > 0;
+  o.bucket_cap_mb = r["bucket-cap-mb"].as<double>();
   dist::init(env, o, device.rfind("cuda", 0) == 0);
   if (!dist::active()) return;
   if (!dist::is_writer()) {

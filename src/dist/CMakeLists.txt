@@ -1,6 +1,6 @@
 # ne_dist: multi-process data parallelism on c10d (TCPStore, ProcessGroupGloo / ProcessGroupNCCL)
 # and the torch-free launcher-environment parser (torchrun, SLURM).
-add_library(ne_dist STATIC launch_env.cpp world.cpp ${PROJECT_SOURCE_DIR}/cmake/pch_anchor.cpp)
+add_library(ne_dist STATIC launch_env.cpp world.cpp grad_reducer.cpp ${PROJECT_SOURCE_DIR}/cmake/pch_anchor.cpp)
 target_link_libraries(ne_dist PUBLIC ne_common)
 ne_use_torch_pch(ne_dist)
 # world.cpp includes the c10d headers and its own defines: compiled without the shared PCH

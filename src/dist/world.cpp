@@ -2,6 +2,8 @@
 
 #include "dist/world.h"
 
+#include "dist/grad_reducer.h"
+
 #include <chrono>
 #include <map>
 
@@ -80,6 +82,8 @@ void init(const LaunchEnv& env, const Options& o, bool cuda) {
   NE_CHECK(o.backend == "auto" || o.backend == "gloo" || o.backend == "nccl", ConfigError,
            "--dist-backend must be auto, gloo or nccl, got '{}'", o.backend);
   NE_CHECK(o.timeout_s > 0, ConfigError, "--dist-timeout must be positive, got {}", o.timeout_s);
+  NE_CHECK(o.bucket_cap_mb > 0 && o.bucket_cap_mb <= 4096, ConfigError, "--bucket-cap-mb must be in (0, 4096], got {}",
+           o.bucket_cap_mb);
   if (!env.distributed()) return;
   w.backend = o.backend == "auto" ? (cuda ? "nccl" : "gloo") : o.backend;
   NE_CHECK(w.backend != "nccl" || cuda, ConfigError, "--dist-backend nccl needs --device cuda");
@@ -277,6 +281,57 @@ void average_gradients(const std::vector<torch::Tensor>& params, std::int64_t bu
     unflatten(flats[k], grads, groups[k]);
   }
 }
+
+namespace {
+std::pair<int, int> g_last_overlap{0, 0};
+}
+
+void backward_and_average(const torch::Tensor& loss, const std::vector<torch::Tensor>& params, std::int64_t bucket_bytes) {
+  if (!active() || params.empty()) {
+    loss.backward();
+    return;
+  }
+  if (bucket_bytes <= 0)
+    bucket_bytes = std::max<std::int64_t>(1, static_cast<std::int64_t>(world().opts.bucket_cap_mb * (1 << 20)));
+  // which gradients exist anywhere, agreed before backward so every process builds the same buckets
+  const auto local = params_in_graph(loss, params);
+  auto flags = torch::zeros({static_cast<std::int64_t>(local.size())});
+  for (std::size_t i = 0; i < local.size(); ++i)
+    if (local[i]) flags[static_cast<std::int64_t>(i)] = 1.0f;
+  allreduce_sum(flags);
+  const auto f = flags.accessor<float, 1>();
+  std::vector<bool> used(local.size());
+  for (std::size_t i = 0; i < local.size(); ++i) used[i] = f[static_cast<std::int64_t>(i)] > 0;
+  GradReducer reducer(params, used, bucket_bytes, std::min<std::int64_t>(bucket_bytes, 1LL << 20), world_size(),
+                      [](int, torch::Tensor& flat) -> std::function<void()> {
+    std::vector<torch::Tensor> one{flat};
+    c10::intrusive_ptr<c10d::Work> work;
+    try {
+#ifdef NE_HAVE_GLOO
+      if (world().gloo) work = world().gloo->allreduce(one);
+#endif
+#ifdef NE_HAVE_NCCL
+      if (world().nccl) work = world().nccl->allreduce(one);
+#endif
+    } catch (const c10::Error& e) {
+      fail("gradient allreduce", e.what_without_backtrace());
+    }
+    NE_CHECK(work, Error, "[dist] gradient allreduce: no process group");
+    return [work]() {
+      try {
+        work->wait();
+      } catch (const c10::Error& e) {
+        fail("gradient allreduce", e.what_without_backtrace());
+      } catch (const std::exception& e) {
+        fail("gradient allreduce", e.what());
+      }
+    };
+  });
+  reducer.backward(loss);
+  g_last_overlap = {reducer.launched_early(), reducer.buckets()};
+}
+
+std::pair<int, int> last_overlap() { return g_last_overlap; }
 
 void broadcast(const std::vector<torch::Tensor>& tensors, int root) {
   if (!active() || tensors.empty()) return;

@@ -9,6 +9,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "dist/launch_env.h"
@@ -20,6 +21,7 @@ struct Options {
   int timeout_s = 300;           // rendezvous and every collective
   bool sync_bn = false;          // BatchNorm statistics over the global batch (models/sync_norm.h)
   bool scale_lr = false;         // the learning rate times the number of processes (linear scaling)
+  double bucket_cap_mb = 25;     // gradient all-reduce buckets (backward_and_average)
 };
 
 // Joins the job (rendezvous at env.master_addr:master_port); a no-op for a world of one.
@@ -45,6 +47,15 @@ bool any(bool flag);
 // most `bucket_bytes` (not one call per tensor). A gradient undefined on every process stays
 // undefined; one undefined on some processes counts as zeros there.
 void average_gradients(const std::vector<torch::Tensor>& params, std::int64_t bucket_bytes = 25LL << 20);
+// loss.backward() with the same averaging overlapped with it (dist/grad_reducer.h): each bucket's
+// all-reduce starts as soon as backward has produced its gradients. Equals loss.backward() followed
+// by average_gradients(params) (the same sums; buckets in reverse parameter order). Without a job:
+// loss.backward().
+// bucket_bytes <= 0: Options::bucket_cap_mb.
+void backward_and_average(const torch::Tensor& loss, const std::vector<torch::Tensor>& params,
+                          std::int64_t bucket_bytes = 0);
+// buckets of the last backward_and_average that started before backward had ended, and all of them
+std::pair<int, int> last_overlap();
 // In place: every rank ends with root's values (flattened per dtype and device).
 void broadcast(const std::vector<torch::Tensor>& tensors, int root = 0);
 // Each rank's `rows` (same trailing shape and dtype on every rank, any number of rows), in rank order.

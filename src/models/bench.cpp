@@ -74,8 +74,11 @@ BenchReport run_bench(const BenchOptions& o) {
     torch::optim::SGD opt(model->parameters(), torch::optim::SGDOptions(0.01).momentum(0.9).nesterov(true).weight_decay(4e-4));
     timed("train", [&] {
       opt.zero_grad();
-      torch::nn::functional::cross_entropy(model->forward(x), labels).backward();
-      if (o.after_backward) o.after_backward(model->parameters());
+      auto loss = torch::nn::functional::cross_entropy(model->forward(x), labels);
+      if (o.backward)
+        o.backward(loss, model->parameters());
+      else
+        loss.backward();
       opt.step();
     }, 3.0);
   }

@@ -15,9 +15,9 @@ struct BenchOptions {
   std::string mode = "both";   // infer | train | both
   std::string device = "cpu";
   std::string profile;         // per-operator trace prefix (empty: none)
-  // between backward and the optimiser step of every training step (a multi-process benchmark's
-  // gradient all-reduce)
-  std::function<void(const std::vector<torch::Tensor>&)> after_backward;
+  // replaces loss.backward() in every training step (a multi-process benchmark's backward with
+  // its gradient all-reduce)
+  std::function<void(const torch::Tensor& loss, const std::vector<torch::Tensor>& params)> backward;
 };
 
 struct BenchResult {

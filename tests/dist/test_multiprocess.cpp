@@ -2,7 +2,8 @@
 //  - co-teaching with --sync-bn: both ranks end with bit-identical networks, equal (1e-5) to one
 //    process with the global batch and the same per-group small-loss rule (method.small_loss_groups);
 //  - `select` over 2 processes writes the same clean index set as 1 process;
-//  - a rank killed mid-run makes the other exit non-zero within --dist-timeout.
+//  - a rank killed mid-run makes the other exit non-zero within --dist-timeout;
+//  - `bench --procs 2` reports gradient buckets started while backward ran.
 #include <catch2/catch.hpp>
 
 #include <torch/torch.h>
@@ -10,6 +11,7 @@
 #include <chrono>
 #include <fstream>
 #include <random>
+#include <sstream>
 
 #include "common/fs.h"
 #include "test_util.h"
@@ -77,7 +79,9 @@ TEST_CASE("distributed: 2 Gloo processes with --sync-bn train co-teaching as 1 p
   const auto one = ne::test::run_cli(coteach_args(ds, (tmp / "one").string(), 112, 2) + " --test-rank-weights " +
                                      (tmp / "w1").string());
   REQUIRE(one.code == 0);
-  auto rc = launch(2, coteach_args(ds, (tmp / "two").string(), 56, 1) + " --sync-bn --dist-timeout 120 --test-rank-weights " +
+  // 10 KiB buckets: dozens of gradient all-reduces start during backward, between the sync-bn
+  // all-reduces that backward itself makes
+  auto rc = launch(2, coteach_args(ds, (tmp / "two").string(), 56, 1) + " --sync-bn --bucket-cap-mb 0.01 --dist-timeout 120 --test-rank-weights " +
                           (tmp / "w2").string(), tmp.path);
   INFO(slurp(tmp / "rank0.log") << slurp(tmp / "rank1.log"));
   REQUIRE(rc == std::vector<int>{0, 0});
@@ -213,5 +217,36 @@ TEST_CASE("distributed: SIGINT to one rank stops both at the same step, and --re
   for (std::size_t i = 0; i < a.size(); ++i) {
     CHECK(torch::equal(a[i], b[i]));
     CHECK(torch::equal(b[i], c[i]));
+  }
+}
+
+TEST_CASE("distributed: bench --procs 2 starts gradient buckets while backward runs, or after it with --no-overlap",
+          "[smoke][dist]") {
+  const std::string args = "bench --procs 2 --backbone stgcn --width 8 --frames 16 --batch 4 --steps 2 --warmup 1 "
+                           "--bucket-cap-mb 0.01 --json";
+  for (const bool overlap : {true, false}) {
+    const auto r = ne::test::run_cli(args + (overlap ? "" : " --no-overlap"));
+    INFO(r.output);
+    REQUIRE(r.code == 0);
+    nlohmann::json j;
+    std::istringstream lines(r.output);
+    for (std::string line; std::getline(lines, line);) {
+      auto one = nlohmann::json::parse(line, nullptr, false);
+      if (!one.is_discarded() && one.is_object() && one.contains("procs")) j = one;
+    }
+    REQUIRE(j.is_object());
+    REQUIRE(j["multi"]["per_rank"].size() == 2);
+    CHECK(j["scaling"].get<double>() > 0);
+    for (const auto& rank : j["multi"]["per_rank"]) {
+      if (overlap) {
+        // ST-GCN width 8 in 10 KiB buckets: 28 here, all but the last started before backward had
+        // produced every gradient
+        CHECK(rank["overlap"]["buckets"].get<int>() >= 4);
+        CHECK(rank["overlap"]["buckets_started_during_backward"].get<int>() >= 1);
+        CHECK(rank["overlap"]["buckets_started_during_backward"].get<int>() < rank["overlap"]["buckets"].get<int>());
+      } else {
+        CHECK(rank["overlap"] == "off (--no-overlap)");
+      }
+    }
   }
 }

@@ -13,13 +13,16 @@ bool Method::backward_and_step(const torch::Tensor& loss, std::initializer_list<
   // every process of a multi-process job steps or skips together (a non-finite loss anywhere
   // skips the step everywhere; with --nan-policy stop every process then stops)
   if (dist::active() ? dist::any(!finite) : !finite) return false;
-  loss.backward();
   if (dist::active()) {
     std::vector<torch::Tensor> params;
     for (auto* o : opts)
       for (auto& g : o->param_groups())
         for (auto& p : g.params()) params.push_back(p);
-    dist::average_gradients(params);  // identical gradients everywhere: the checks below agree
+    // gradients averaged over the job while backward runs: identical everywhere, so the checks
+    // below agree
+    dist::backward_and_average(loss, params);
+  } else {
+    loss.backward();
   }
   if (skip_non_finite_) {
     std::vector<torch::Tensor> finite;
