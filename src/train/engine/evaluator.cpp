@@ -5,7 +5,7 @@
 #include "common/error.h"
 #include "common/fs.h"
 #include "common/npy.h"
-#include "dist/world.h"
+#include "train/engine/shard_scoring.h"
 
 namespace ne::train {
 
@@ -39,52 +39,16 @@ EvalResult score_tensor_metrics(const torch::Tensor& scores, const torch::Tensor
   return r;
 }
 
-namespace {
-
-// A multi-process job scores disjoint batches on each process; every process then holds every
-// row, in the loader's order (each batch lies wholly in one process; rows keep their order).
-void gather_rows(torch::Tensor& scores, torch::Tensor& index, torch::Tensor& labels, torch::Tensor& batch) {
-  const auto K = scores.size(1);
-  auto packed = torch::cat({scores.to(torch::kDouble), index.to(torch::kDouble).unsqueeze(1),
-                            labels.to(torch::kDouble).unsqueeze(1), batch.to(torch::kDouble).unsqueeze(1)}, 1);
-  auto all = torch::cat(dist::all_gather_rows(packed));
-  auto order = std::get<1>(all.select(1, K + 2).sort(/*stable=*/true, 0, false));
-  all = all.index_select(0, order);
-  scores = all.narrow(1, 0, K).to(torch::kFloat).contiguous();
-  index = all.select(1, K).to(torch::kLong).contiguous();
-  labels = all.select(1, K + 1).to(torch::kLong).contiguous();
-  batch = all.select(1, K + 2).to(torch::kLong).contiguous();
-}
-
-}  // namespace
-
 EvalResult evaluate(data::Loader& loader, const PredictFn& predict, int K, bool against_true) {
-  std::vector<torch::Tensor> scores, index, labels, batch;
-  if (dist::active()) loader.set_batch_shard(dist::rank(), dist::world_size());
-  {
-    torch::NoGradGuard ng;
-    loader.start_epoch(0);
-    while (auto b = loader.next()) {
-      scores.push_back(predict(*b).to(torch::kCPU).to(torch::kFloat));
-      index.push_back(b->index);
-      labels.push_back(against_true ? b->y_true : b->y);
-      batch.push_back(torch::full({b->index.size(0)}, b->batch_index, torch::kLong));
-    }
-  }
-  torch::Tensor s, i, l, bi;
-  if (scores.empty()) {  // a process with no batch (fewer batches than processes)
-    s = torch::empty({0, K}, torch::kFloat);
-    i = l = bi = torch::empty({0}, torch::kLong);
-  } else {
-    s = torch::cat(scores), i = torch::cat(index), l = torch::cat(labels), bi = torch::cat(batch);
-  }
-  if (dist::active()) {
-    loader.set_batch_shard(0, 1);
-    gather_rows(s, i, l, bi);
-  }
-  NE_CHECK(s.size(0) > 0, Error, "evaluation loader produced no batches");
-  auto r = score_tensor_metrics(s, l, K);
-  r.index = i;
+  // rows: K scores, the split position, the label evaluated against
+  const auto rows = score_all(loader, [&](const data::Batch& b) {
+    return torch::cat({predict(b).to(torch::kCPU).to(torch::kDouble), b.index.to(torch::kDouble).unsqueeze(1),
+                       (against_true ? b.y_true : b.y).to(torch::kDouble).unsqueeze(1)}, 1);
+  }, K + 2);
+  NE_CHECK(rows.size(0) > 0, Error, "evaluation loader produced no batches");
+  auto r = score_tensor_metrics(rows.narrow(1, 0, K).to(torch::kFloat).contiguous(),
+                                rows.select(1, K + 1).to(torch::kLong).contiguous(), K);
+  r.index = rows.select(1, K).to(torch::kLong).contiguous();
   return r;
 }
 

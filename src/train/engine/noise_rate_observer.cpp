@@ -8,6 +8,7 @@
 #include "common/rng.h"
 #include "common/seed_streams.h"
 #include "train/engine/loaders.h"
+#include "train/engine/shard_scoring.h"
 
 namespace ne::train {
 
@@ -22,28 +23,25 @@ TrainingPredictions training_predictions(const TrainContext& ctx, const std::vec
   for (auto p : positions) out.given.push_back(ctx.train_labels.at(p));
   const int nets = ctx.method.num_nets();
   ctx.method.set_train(false);
-  torch::NoGradGuard ng;
-  loader.start_epoch(0);
-  std::size_t row = 0;
-  while (auto b = loader.next()) {
+  // rows: the nets' mean class probabilities, their mean loss against the given label
+  const auto rows = score_all(loader, [&](const data::Batch& b) {
     torch::Tensor p, l;
     for (int k = 0; k < nets; ++k) {
-      auto logits = ctx.method.predict(*b, k).to(torch::kCPU).to(torch::kFloat);
-      auto ce = torch::nn::functional::cross_entropy(logits, b->y,
+      auto logits = ctx.method.predict(b, k).to(torch::kCPU).to(torch::kFloat);
+      auto ce = torch::nn::functional::cross_entropy(logits, b.y,
                                                      torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kNone));
       auto sm = torch::softmax(logits, 1);
       p = k == 0 ? sm : p + sm;
       l = k == 0 ? ce : l + ce;
     }
-    p = (p / nets).contiguous();
-    l = (l / nets).to(torch::kDouble).contiguous();
-    const auto n = p.size(0);
-    NE_CHECK(row + n <= positions.size(), Error, "noise-rate estimate: more rows than training samples");
-    std::copy(p.data_ptr<float>(), p.data_ptr<float>() + n * K, out.probs.begin() + row * K);
-    std::copy(l.data_ptr<double>(), l.data_ptr<double>() + n, out.losses.begin() + row);
-    row += n;
-  }
-  NE_CHECK(row == positions.size(), Error, "noise-rate estimate: scored {} of {} training samples", row, positions.size());
+    return torch::cat({(p / nets).to(torch::kDouble), (l / nets).to(torch::kDouble).unsqueeze(1)}, 1);
+  }, K + 1);
+  NE_CHECK(rows.size(0) == static_cast<std::int64_t>(positions.size()), Error,
+           "noise-rate estimate: scored {} of {} training samples", rows.size(0), positions.size());
+  const auto probs = rows.narrow(1, 0, K).to(torch::kFloat).contiguous();
+  const auto losses = rows.select(1, K).contiguous();
+  std::copy(probs.data_ptr<float>(), probs.data_ptr<float>() + probs.numel(), out.probs.begin());
+  std::copy(losses.data_ptr<double>(), losses.data_ptr<double>() + losses.numel(), out.losses.begin());
   return out;
 }
 

@@ -8,6 +8,7 @@
 #include "common/seed_streams.h"
 #include "dist/world.h"
 #include "models/checkpoint_io.h"
+#include "train/engine/shard_scoring.h"
 
 namespace ne::train {
 namespace {
@@ -26,6 +27,7 @@ MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const Skeleton
              "moe: expert {} takes {} input channels, expert {} takes {}: the three experts must come from one dataset",
              paths[k].string(), loaded.first.in_channels, paths[0].string(), channels);
     channels = loaded.first.in_channels;
+    num_classes_ = loaded.first.num_classes;
     ex[k] = loaded.second;
   }
   models::GateOptions go;
@@ -46,16 +48,18 @@ MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const Skeleton
 }
 
 void MoeMethod::build_cache(data::Loader& loader) {
-  torch::NoGradGuard ng;
   moe_->train(false);
-  loader.start_epoch(0);
-  while (auto b = loader.next()) {
-    auto lj = moe_->experts[0]->forward(b->x[0].to(device_));
-    auto lb = moe_->experts[1]->forward(b->x[1].to(device_));
-    auto lm = moe_->experts[2]->forward(b->x[2].to(device_));
-    auto all = torch::stack({lj, lb, lm}, 1).to(torch::kCPU);
-    for (std::int64_t i = 0; i < b->index.size(0); ++i) cache_[b->index[i].item<std::int64_t>()] = all[i];
-  }
+  // rows: the split position, then the three experts' logits (a multi-process job shares the work)
+  const auto rows = score_all(loader, [&](const data::Batch& b) {
+    auto lj = moe_->experts[0]->forward(b.x[0].to(device_));
+    auto lb = moe_->experts[1]->forward(b.x[1].to(device_));
+    auto lm = moe_->experts[2]->forward(b.x[2].to(device_));
+    return torch::cat({b.index.to(torch::kDouble).unsqueeze(1), torch::stack({lj, lb, lm}, 1).reshape({lj.size(0), -1})
+                                                                     .to(torch::kCPU).to(torch::kDouble)}, 1);
+  }, 1 + 3 * num_classes_);
+  for (std::int64_t i = 0; i < rows.size(0); ++i)
+    cache_[static_cast<std::int64_t>(rows[i][0].item<double>())] =
+        rows[i].narrow(0, 1, 3 * num_classes_).to(torch::kFloat).reshape({3, num_classes_});
   NE_LOG_INFO("[moe] cached expert logits for {} samples (experts frozen, un-augmented)", cache_.size());
 }
 

@@ -53,6 +53,7 @@ class MoeMethod : public Method {
   models::MoeOutput fused(const data::Batch& b, bool use_cache);
   MoeConfig mc_;
   torch::Device device_;
+  std::int64_t num_classes_ = 0;
   models::MoE moe_{nullptr};
   std::unique_ptr<torch::optim::Optimizer> opt_;
   std::map<std::int64_t, torch::Tensor> cache_;  // dataset index -> (3, K) expert logits
