@@ -209,6 +209,16 @@ TEST_CASE("distributed: SIGINT to one rank stops both at the same step, and --re
   CHECK(slurp(tmp / "cut1.rc") == "130\n");  // the other rank stopped with it, not by a timeout
   REQUIRE(stdfs::exists(tmp / "cut" / "r" / "state.pt"));
   REQUIRE_FALSE(stdfs::exists(tmp / "cut" / "r" / "result.json"));
+  // a checkpoint written mid-epoch by 2 processes is refused to 1 process, naming why (each
+  // process's place in its shard depends on the number of processes)
+  if (slurp(tmp / "cut0.log").find("interrupted at epoch 2 batch 1") != std::string::npos) {
+    stdfs::copy(tmp / "cut", tmp / "cut-copy", stdfs::copy_options::recursive);
+    const auto one = ne::test::run_cli(args("cut-copy", "--resume"));
+    CHECK(one.code != 0);
+    CHECK_THAT(one.output, Catch::Contains("written mid-epoch (epoch 2 batch 1) by a job of 2 process(es)"));
+  } else {
+    WARN("the interrupt did not land mid-epoch 2 this time; the 1-process refusal was not checked");
+  }
   REQUIRE(launch(2, args("cut", "--resume --test-rank-weights " + (tmp / "wc").string()), tmp.path) ==
           std::vector<int>{0, 0});
   const auto a = load_list(tmp / "wf" / "rank0.pt"), b = load_list(tmp / "wc" / "rank0.pt"),
@@ -217,6 +227,25 @@ TEST_CASE("distributed: SIGINT to one rank stops both at the same step, and --re
   for (std::size_t i = 0; i < a.size(); ++i) {
     CHECK(torch::equal(a[i], b[i]));
     CHECK(torch::equal(b[i], c[i]));
+  }
+  // the interrupted epoch's metrics count every process's steps once, before and after the cut
+  auto lines = [&](const std::string& run) {
+    std::vector<nlohmann::json> v;
+    std::istringstream in(slurp(tmp / run / "r" / "metrics.jsonl"));
+    for (std::string l; std::getline(in, l);)
+      if (!l.empty()) v.push_back(nlohmann::json::parse(l));
+    return v;
+  };
+  const auto mf = lines("full"), mc = lines("cut");
+  REQUIRE(mf.size() == 3);
+  REQUIRE(mc.size() == 3);
+  for (std::size_t e = 0; e < 3; ++e) {
+    INFO("epoch " << e << ": " << mf[e].dump() << " vs " << mc[e].dump());
+    CHECK(mf[e]["train_acc"] == mc[e]["train_acc"]);
+    CHECK(std::abs(mf[e]["train_loss"].get<double>() - mc[e]["train_loss"].get<double>()) < 1e-12);
+    CHECK(mf[e]["kept_fraction"] == mc[e]["kept_fraction"]);
+    CHECK(mf[e]["kept_precision"] == mc[e]["kept_precision"]);
+    CHECK(mf[e]["val_acc"] == mc[e]["val_acc"]);
   }
 }
 

@@ -2,6 +2,8 @@
 
 #include "train/engine/train_state.h"
 
+#include "dist/world.h"
+
 #include "models/checkpoint_io.h"
 #include "common/error.h"
 #include "common/fs.h"
@@ -50,7 +52,8 @@ void save_state(const std::filesystem::path& dir, Method& m, const LoopState& st
   }
   m.save(ar);
   nlohmann::json j = {{"format_version", kStateVersion}, {"epoch", st.epoch},    {"next_batch", st.next_batch},
-                      {"sums", st.sums.to_json()},       {"observers", st.observers}, {"config", resumable_config(cfg)}};
+                      {"sums", st.sums.to_json()},       {"observers", st.observers}, {"config", resumable_config(cfg)},
+                      {"processes", dist::world_size()}};
   ar.write("state", c10::IValue(j.dump()));
   const auto path = dir / "state.pt";
   models::save_archive_atomic(ar, path);
@@ -84,6 +87,12 @@ LoopState load_state(const std::filesystem::path& dir, Method& m, const TrainCon
   LoopState st;
   st.epoch = j.at("epoch");
   st.next_batch = j.at("next_batch");
+  // mid-epoch, every process's position in its shard of the epoch depends on the number of processes
+  const int saved_procs = j.value("processes", 1);
+  NE_CHECK(st.next_batch == 0 || saved_procs == dist::world_size(), CheckpointError,
+           "{}: written mid-epoch (epoch {} batch {}) by a job of {} process(es); resume it with {} (this job has {}), "
+           "or from an epoch's end", path.string(), st.epoch + 1, st.next_batch, saved_procs, saved_procs,
+           dist::world_size());
   st.sums = EpochSums::from_json(j.at("sums"));
   st.observers = j.at("observers");
   return st;

@@ -89,6 +89,29 @@ std::vector<torch::Tensor> net_tensors(Method& m, bool params, bool buffers) {
   return out;
 }
 
+// In place on every process: the partial epoch's sums (steps and skipped batches summed, not per
+// process) and the method's epoch statistics, over every process.
+void reduce_partial_epoch(EpochSums& sm, Method& m) {
+  auto t = torch::tensor({sm.loss, double(sm.samples), double(sm.correct), double(sm.steps), double(sm.skipped)},
+                         torch::kDouble);
+  dist::allreduce_sum(t);
+  sm.loss = t[0].item<double>();
+  sm.samples = static_cast<std::int64_t>(t[1].item<double>());
+  sm.correct = static_cast<std::int64_t>(t[2].item<double>());
+  sm.steps = static_cast<std::int64_t>(t[3].item<double>());
+  sm.skipped = static_cast<std::int64_t>(t[4].item<double>());
+  m.reduce_epoch_stats();
+}
+
+// A process other than rank 0 after a reduction: rank 0 holds the sums so far (the elapsed
+// seconds stay: they are per process).
+void clear_partial_epoch(EpochSums& sm, Method& m) {
+  const double secs = sm.seconds;
+  sm = EpochSums{};
+  sm.seconds = secs;
+  m.reset_epoch_stats();
+}
+
 }  // namespace
 
 void Trainer::prepare(Run& r) {
@@ -148,6 +171,8 @@ void Trainer::prepare(Run& r) {
     r.notify([&](TrainObserver& o) {
       if (!o.name().empty() && r.st.observers.contains(o.name())) o.load(r.st.observers.at(o.name()));
     });
+    // mid-epoch: state.pt holds the partial epoch's sums over every process; rank 0 carries them
+    if (dist::rank() > 0 && r.st.next_batch > 0) clear_partial_epoch(r.st.sums, *r.method);
     NE_LOG_INFO("[train] resuming {} at epoch {} batch {}", r.dir.string(), r.st.epoch + 1, r.st.next_batch);
   }
   NE_LOG_INFO("[train] {}: method {} backbone {} modality {}, {} train / {} val / {} test samples, {} batches/epoch, "
@@ -253,7 +278,12 @@ bool Trainer::train_epoch(Run& r, int e) {
     const bool stop_now = dist::active() ? dist::any(interrupted()) : interrupted();
     if (periodic || stop_now) {
       r.st.sums.seconds = elapsed();
+      // a multi-process job: rank 0 saves the partial epoch's sums over every process, and from
+      // here on holds them while the others count afresh, so the epoch's final reduction (and a
+      // resume from this checkpoint) counts every step once
+      if (dist::active()) reduce_partial_epoch(r.st.sums, *r.method);
       checkpoint(r);
+      if (dist::active() && dist::rank() > 0) clear_partial_epoch(r.st.sums, *r.method);
       dist::barrier();
       if (stop_now) {
         NE_LOG_INFO("[train] interrupted at epoch {} batch {}: checkpoint written to {}; continue with --resume", e + 1,
@@ -264,16 +294,9 @@ bool Trainer::train_epoch(Run& r, int e) {
   }
   r.st.sums.seconds = elapsed();
   if (dist::active()) {  // the epoch's sums over every process (the metrics describe the global batch)
-    auto& sm = r.st.sums;
-    auto t = torch::tensor({sm.loss, double(sm.samples), double(sm.correct), double(sm.steps), double(sm.skipped)},
-                           torch::kDouble);
-    dist::allreduce_sum(t);
-    sm.loss = t[0].item<double>();
-    sm.samples = static_cast<std::int64_t>(t[1].item<double>());
-    sm.correct = static_cast<std::int64_t>(t[2].item<double>());
-    sm.steps = static_cast<std::int64_t>(t[3].item<double>()) / dist::world_size();  // steps per process
-    sm.skipped = static_cast<std::int64_t>(t[4].item<double>()) / dist::world_size();
-    r.method->reduce_epoch_stats();
+    reduce_partial_epoch(r.st.sums, *r.method);
+    r.st.sums.steps /= dist::world_size();  // steps per process
+    r.st.sums.skipped /= dist::world_size();
     // per-process BatchNorm: rank 0's running statistics for everyone (as DDP)
     if (!dist::sync_bn()) dist::broadcast(net_tensors(*r.method, false, true));
   }
