@@ -8,6 +8,7 @@
 #include "common/json_util.h"
 #include "dist/world.h"
 #include "common/error.h"
+#include "common/threads.h"
 #include "train/pipeline/pipeline.h"
 
 namespace ne::cli {
@@ -20,7 +21,11 @@ int run_run(int argc, char** argv) {
       "out", "runs directory (overrides the config's \"out\")", cxxopts::value<std::string>())(
       "fresh", "rerun every stage instead of skipping finished ones")(
       "seed", "run one seed S of the config: noise and training seed S, run name <name>-seedS",
-      cxxopts::value<std::uint64_t>());
+      cxxopts::value<std::uint64_t>())(
+      "jobs", "the independent training stages (ce, SOP, each modality's co-teaching) J at a time as child "
+      "processes, the --threads split between them (1: one after another)", cxxopts::value<int>()->default_value("1"))(
+      "only-stage", "run the dataset and noise steps and this one training stage, then stop (what --jobs runs)",
+      cxxopts::value<std::string>());
   add_dist_flags(opts);
   add_common(opts);
   cxxopts::ParseResult r;
@@ -32,6 +37,10 @@ int run_run(int argc, char** argv) {
   po.fresh = r.count("fresh") > 0;
   if (r.count("seed")) po.seed = r["seed"].as<std::uint64_t>();
   NE_CHECK(!r.count("seed") || po.seed > 0, ConfigError, "--seed must be >= 1");
+  po.jobs = r["jobs"].as<int>();
+  NE_CHECK(po.jobs >= 1, ConfigError, "--jobs must be >= 1, got {}", po.jobs);
+  po.threads = resolve_threads(r["threads"].as<int>());
+  if (r.count("only-stage")) po.only_stage = r["only-stage"].as<std::string>();
   {  // the device of the config's train section picks the default backend
     const auto j = json::read_file(po.config);
     std::string device = "cpu";
@@ -39,8 +48,10 @@ int run_run(int argc, char** argv) {
       device = j["train"]["device"].get<std::string>();
     init_distributed(r, device);
   }
+  NE_CHECK(po.jobs == 1 || !dist::active(), ConfigError, "--jobs runs stages as child processes; not inside a "
+           "multi-process job");
   auto summary = train::run_pipeline(po);
-  if (dist::is_writer()) std::cout << train::format_summary_md(summary);
+  if (dist::is_writer() && po.only_stage.empty()) std::cout << train::format_summary_md(summary);
   return 0;
 }
 

@@ -1,12 +1,8 @@
 #include "experiments/grid.h"
 
-#include <fcntl.h>
-#include <spawn.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <algorithm>
-#include <cerrno>
 #include <cstring>
 #include <chrono>
 #include <csignal>
@@ -14,10 +10,10 @@
 #include <deque>
 #include <fstream>
 #include <map>
-#include <thread>
 
 #include <fmt/format.h>
 
+#include "common/child_process.h"
 #include "common/error.h"
 #include "common/fs.h"
 #include "common/json_util.h"
@@ -25,7 +21,6 @@
 #include "common/signal.h"
 #include "common/threads.h"
 
-extern char** environ;
 
 namespace ne::experiments {
 namespace {
@@ -44,20 +39,6 @@ std::string now_iso() {
   return buf;
 }
 
-// The line that says why a cell failed: the last line of its log naming an error, else the last line.
-std::string last_error_line(const sfs::path& log) {
-  std::ifstream f(log);
-  std::string line, last, last_error;
-  while (std::getline(f, line)) {
-    if (line.empty()) continue;
-    last = line;
-    if (line.find("error") != std::string::npos || line.find("Error") != std::string::npos) last_error = line;
-  }
-  std::string s = last_error.empty() ? last : last_error;
-  if (s.size() > 400) s = s.substr(0, 400) + "...";
-  return s;
-}
-
 void write_status(const GridCell& c, const sfs::path& out, const json& j) {
   fs::ensure_dir(cell_dir(c, out));
   ne::json::write_file(status_path(c, out), j);
@@ -66,35 +47,10 @@ void write_status(const GridCell& c, const sfs::path& out, const json& j) {
 pid_t spawn_cell(const GridCell& c, const GridRunOptions& o, int threads) {
   const auto dir = cell_dir(c, o.out);
   fs::ensure_dir(dir);
-  const std::string log = (dir / "grid.log").string();
   std::vector<std::string> args = {o.executable.string(), "run", "--config", config_path(c, o.out).string(), "--threads",
                                    std::to_string(threads)};
   for (const auto& a : o.extra_args) args.push_back(a);
-  std::vector<char*> argv;
-  for (auto& a : args) argv.push_back(a.data());
-  argv.push_back(nullptr);
-
-  posix_spawn_file_actions_t fa;
-  posix_spawn_file_actions_init(&fa);
-  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
-  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
-  posix_spawnattr_t attr;
-  posix_spawnattr_init(&attr);
-  // its own process group: a Ctrl-C reaches only the grid, which forwards exactly one SIGINT
-  // (a second one would make the cell exit without its checkpoint)
-  posix_spawnattr_setpgroup(&attr, 0);
-  sigset_t def;
-  sigemptyset(&def);
-  sigaddset(&def, SIGINT);
-  sigaddset(&def, SIGTERM);
-  posix_spawnattr_setsigdefault(&attr, &def);
-  posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGDEF);
-  pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0], &fa, &attr, argv.data(), environ);
-  posix_spawn_file_actions_destroy(&fa);
-  posix_spawnattr_destroy(&attr);
-  NE_CHECK(rc == 0, Error, "grid: could not start {} for cell {}: {}", args[0], c.name, std::strerror(rc));
-  return pid;
+  return spawn_logged(args, dir / "grid.log", "grid: cell " + c.name);
 }
 
 std::string format_minutes(double s) { return s > 0 ? fmt::format("{:.1f} min", s / 60) : "-"; }
@@ -221,14 +177,10 @@ GridRunResult run_grid(const GridConfig& g, const GridRunOptions& o, const std::
                   (cell_dir(c, o.out) / "grid.log").string());
       write_grid_status(g, o.out);
     }
-    int wst = 0;
-    const pid_t pid = ::waitpid(-1, &wst, WNOHANG);
-    if (pid == 0 || (pid < 0 && errno == EINTR)) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      continue;
-    }
-    if (pid < 0) break;  // no children left
-    auto it = running.find(pid);
+    const auto ended = poll_child();
+    if (!ended) continue;
+    if (ended->pid < 0) break;  // no children left
+    auto it = running.find(ended->pid);
     if (it == running.end()) continue;
     auto r = std::move(it->second);
     running.erase(it);
@@ -237,7 +189,7 @@ GridRunResult run_grid(const GridConfig& g, const GridRunOptions& o, const std::
     st.erase("pid");
     st["finished"] = now_iso();
     st["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - r.t0).count();
-    const int code = WIFEXITED(wst) ? WEXITSTATUS(wst) : 128 + WTERMSIG(wst);
+    const int code = ended->code;
     st["exit_code"] = code;
     const bool summary = sfs::exists(cell_dir(c, o.out) / "summary.json");
     if (code == 0 && summary) {
@@ -252,7 +204,7 @@ GridRunResult run_grid(const GridConfig& g, const GridRunOptions& o, const std::
     } else {
       st["state"] = "failed";
       st["error"] = code == 0 ? std::string("exited 0 without writing summary.json")
-                    : WIFSIGNALED(wst) ? fmt::format("killed by signal {}", WTERMSIG(wst))
+                    : ended->signal ? fmt::format("killed by signal {}", ended->signal)
                                        : last_error_line(cell_dir(c, o.out) / "grid.log");
       ++res.failed;
       NE_LOG_WARN("[grid] cell {} {}: FAILED (exit {}): {} (log {})", c.index, c.name, code, st["error"].get<std::string>(),

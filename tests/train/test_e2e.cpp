@@ -193,6 +193,51 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeli
   REQUIRE(again.output.find("stage coteach-motion: done already") != std::string::npos);
 }
 
+TEST_CASE("run --jobs 2: the independent stages as child processes give the summary of one after another",
+          "[smoke][pipeline]") {
+  const auto ds = easy_dataset();
+  const auto cfg = workdir() / "tiny-jobs.json";
+  {
+    std::ofstream f(cfg);
+    f << R"({"name": "tj", "dataset": ")" << ds << R"(",
+      "noise": {"type": "symmetric", "ratio": 0.5, "seed": 4},
+      "methods": ["ce", "sop", "noiseerasar"],
+      "train": {"epochs": 1, "batch_size": 16, "model": {"base_channels": 8}, "data": {"window": 16, "min_crop": 16},
+                "schedule": {"kind": "step", "warmup_epochs": 0, "steps": [1]}},
+      "coteach": {"method": {"num_gradual": 1}},
+      "moe": {"train": {"epochs": 1, "batch_size": 16}, "cache_experts": true, "gate_base_channels": 8}})";
+  }
+  // one thread everywhere (ctest sets NE_THREADS=1): the same numbers in a child as in one process
+  const auto seq = test::run_cli("run --threads 1 --config " + cfg.string() + " --out " + (workdir() / "seq").string());
+  INFO(seq.output);
+  REQUIRE(seq.code == 0);
+  const auto par = test::run_cli("run --threads 1 --jobs 2 --config " + cfg.string() + " --out " + (workdir() / "par").string());
+  INFO(par.output);
+  REQUIRE(par.code == 0);
+  for (const std::string stage : {"ce-joint", "baselines", "coteach-joint", "coteach-bone", "coteach-motion"}) {
+    CHECK(par.output.find("stage " + stage + ": started in a child process") != std::string::npos);
+    CHECK(std::filesystem::exists(workdir().path / "par/tj" / (stage + ".log")));
+    // the pass after the children finds their stages done (the baselines stage is SOP here)
+    const auto trained = stage == "baselines" ? std::string("sop-joint") : stage;
+    CHECK(par.output.find("stage " + trained + ": done already") != std::string::npos);
+  }
+  const auto a = json::read_file(workdir().path / "seq/tj/summary.json");
+  const auto b = json::read_file(workdir().path / "par/tj/summary.json");
+  REQUIRE(a["rows"].size() == b["rows"].size());
+  for (std::size_t i = 0; i < a["rows"].size(); ++i) {
+    INFO(a["rows"][i].dump() << " vs " << b["rows"][i].dump());
+    CHECK(a["rows"][i]["method"] == b["rows"][i]["method"]);
+    CHECK(a["rows"][i]["top1"] == b["rows"][i]["top1"]);
+    CHECK(a["rows"][i]["top5"] == b["rows"][i]["top5"]);
+  }
+  CHECK(a["selection"] == b["selection"]);
+  // a stage name the config does not run is refused
+  const auto bad = test::run_cli("run --config " + cfg.string() + " --out " + (workdir() / "par").string() +
+                                 " --only-stage coteach-elbow");
+  CHECK(bad.code != 0);
+  CHECK_THAT(bad.output, Catch::Contains("--only-stage coteach-elbow"));
+}
+
 TEST_CASE("a run directory in use by a live process is refused, naming the holder", "[smoke][lock]") {
   const auto ds = tiny_dataset();
   const auto dir = workdir().path / "runs-lock/busy";

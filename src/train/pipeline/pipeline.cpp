@@ -20,6 +20,7 @@
 #include "train/engine/loaders.h"
 #include "train/engine/device.h"
 #include "train/pipeline/moe_finetuner.h"
+#include "train/pipeline/parallel_stages.h"
 #include "train/pipeline/noise_labels.h"
 #include "train/pipeline/pipeline_config.h"
 #include "train/select/selector.h"
@@ -102,26 +103,57 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
     if (pc.methods.empty() ? pc.runs(m) : std::find(pc.methods.begin(), pc.methods.end(), m) != pc.methods.end())
       summary["coords"]["methods"].push_back(m);
 
+  BaselinesSection bl = pc.baselines.value_or(BaselinesSection{});
+  bl.methods = pc.baseline_methods();
+  const bool npc = std::find(bl.methods.begin(), bl.methods.end(), BaselineKind::npc) != bl.methods.end();
+  // --jobs: the training stages that need nothing but the labels run at once in child processes
+  // (NPC calibrates the ce expert, so the baselines wait for it when NPC is among them)
+  std::vector<std::string> in_children;  // stages already run (fresh if asked) by --jobs children
+  if (po.only_stage.empty() && po.jobs > 1 && !dist::active()) {
+    std::vector<std::string> independent;
+    if (pc.runs(RunMethod::ce)) independent.push_back("ce-joint");
+    if (!bl.methods.empty() && !npc) independent.push_back("baselines");
+    if (pc.runs(RunMethod::noiseerasar))
+      for (const auto& m : modalities) independent.push_back("coteach-" + m);
+    if (independent.size() > 1) {
+      run_stages_in_parallel(po, root, independent, std::min<int>(po.jobs, independent.size()),
+                             std::max(1, po.threads / std::min<int>(po.jobs, independent.size())));
+      in_children = independent;  // the pass below finds them done
+    }
+  }
+  auto fresh_for = [&](const std::string& stage) {
+    return po.fresh && std::find(in_children.begin(), in_children.end(), stage) == in_children.end();
+  };
+  auto want = [&](const std::string& stage) { return po.only_stage.empty() || po.only_stage == stage; };
+  auto only_done = [&](const nlohmann::json& res) {
+    return nlohmann::json{{"only_stage", po.only_stage}, {"result", res}};
+  };
+
   TrainConfig ce = base;
   ce.name = "ce-joint";
   ce.method.name = MethodKind::ce;
   ce.modality = data::Modality::joint;
   ce.merge_json(pc.baseline, what + ": baseline");
-  if (pc.runs(RunMethod::ce)) {
-    auto ce_res = run_train_stage(ce, po.fresh, [&](const RunOptions& ro) { return run_training(ce, ro); });
+  if (pc.runs(RunMethod::ce) && want(ce.name)) {
+    auto ce_res = run_train_stage(ce, fresh_for(ce.name), [&](const RunOptions& ro) { return run_training(ce, ro); });
+    if (!po.only_stage.empty()) return only_done(ce_res);
     summary["wall_s"][ce.name] = ce_res.value("wall_s", 0.0);
     summary["rows"].push_back(row("ce", "joint", ce_res["best_val"], "best-val"));
     summary["rows"].push_back(row("ce", "joint", ce_res["last"], "last"));
   }
-  BaselinesSection bl = pc.baselines.value_or(BaselinesSection{});
-  bl.methods = pc.baseline_methods();
-  if (!bl.methods.empty())  // SOP / NPC (issue 6), see baselines_stage.h
-    for (auto& r : run_baselines_stage(bl, base, root / ce.name / "expert.pt", po.fresh, what)) {
+  if (!bl.methods.empty() && want("baselines")) {  // SOP / NPC (issue 6), see baselines_stage.h
+    auto rows = run_baselines_stage(bl, base, root / ce.name / "expert.pt", fresh_for("baselines"), what);
+    if (!po.only_stage.empty()) return only_done(rows);
+    for (auto& r : rows) {
       if (r.contains("wall_s")) summary["wall_s"][r["method"].get<std::string>() + "-joint"] = r["wall_s"];
       r.erase("wall_s");
       summary["rows"].push_back(r);
     }
-  if (!pc.runs(RunMethod::noiseerasar)) return finish(root, summary);
+  }
+  if (!pc.runs(RunMethod::noiseerasar)) {
+    NE_CHECK(po.only_stage.empty(), ConfigError, "--only-stage {}: {} runs no such stage", po.only_stage, what);
+    return finish(root, summary);
+  }
 
   std::vector<std::filesystem::path> experts;
   std::vector<torch::Tensor> stream_scores;
@@ -133,7 +165,9 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
     ct.method.name = MethodKind::coteach;
     ct.modality = pc.modalities[k];
     ct.merge_json(pc.coteach, what + ": coteach");
-    auto res = run_train_stage(ct, po.fresh, [&](const RunOptions& ro) { return run_training(ct, ro); });
+    if (!want(ct.name)) continue;
+    auto res = run_train_stage(ct, fresh_for(ct.name), [&](const RunOptions& ro) { return run_training(ct, ro); });
+    if (!po.only_stage.empty()) return only_done(res);
     summary["rows"].push_back(row("coteach", m, res["expert"], res["selected"]));
     summary["wall_s"][ct.name] = res.value("wall_s", 0.0);
     experts.push_back(root / ct.name / "expert.pt");
@@ -141,6 +175,9 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
     const auto& test = ds.split("test");
     stream_scores.push_back(load_scores(root / ct.name / "test_scores.npy", test.size(), ds.meta().num_classes));
   }
+
+  NE_CHECK(po.only_stage.empty(), ConfigError, "--only-stage {}: {} runs no such training stage (ce-joint, baselines, "
+           "coteach-<modality>)", po.only_stage, what);
 
   // 4. ensemble of the co-teaching experts (the weights chosen by expert_checkpoint)
   const std::string sel_cfg_expert = to_string(base.expert_checkpoint);

@@ -15,9 +15,12 @@ struct PipelineOptions {
   std::string out_override;        // --out
   bool fresh = false;              // --fresh: rerun every stage
   std::uint64_t seed = 0;          // --seed S (> 0): noise and training seed S, run name "<name>-seedS"
+  int jobs = 1;                    // --jobs J: the independent training stages J at a time (parallel_stages.h)
+  int threads = 1;                 // the threads to split between them
+  std::string only_stage;          // --only-stage NAME: prepare, run that training stage, stop (a --jobs child)
 };
 
-// Returns summary.json's content.
+// Returns summary.json's content ({"only_stage": NAME, "result": ...} with only_stage).
 nlohmann::json run_pipeline(const PipelineOptions& po);
 // Formats summary.json as the Markdown table written to summary.md.
 std::string format_summary_md(const nlohmann::json& summary);
