@@ -4,4 +4,4 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash tools/build.sh
-./build/noiseerasar run --config configs/demo.json "$@"
+./build/noiseerasar run --config configs/demo.json --jobs 2 "$@"
