@@ -73,12 +73,7 @@ int run_bench(int argc, char** argv) {
   const bool overlap = r.count("no-overlap") == 0;
   if (dist::active())
     bo.backward = [overlap](const torch::Tensor& loss, const std::vector<torch::Tensor>& p) {
-      if (overlap) {
-        dist::backward_and_average(loss, p);
-      } else {
-        loss.backward();
-        dist::average_gradients(p);
-      }
+      dist::backward_and_average(loss, p, 0, overlap);
     };
   bo.spec = model_spec_from(r);
   bo.batch = r["batch"].as<int>();

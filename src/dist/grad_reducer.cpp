@@ -105,10 +105,11 @@ void GradReducer::arrive(std::size_t param, const torch::Tensor& grad) {
   }
   --bk.pending;
   --pending_total_;
-  launch_ready(false);
+  if (overlap_) launch_ready(false);
 }
 
-void GradReducer::backward(const torch::Tensor& loss) {
+void GradReducer::backward(const torch::Tensor& loss, bool overlap) {
+  overlap_ = overlap;
   const auto local = reachable(loss, params_);
   next_ = 0;
   pending_total_ = 0;
@@ -138,7 +139,7 @@ void GradReducer::backward(const torch::Tensor& loss) {
     for (auto k : bk.members)
       if (local[k])
         hooks.emplace_back(k, params_[k].register_hook([this, k](const torch::Tensor& g) { arrive(k, g); }));
-  launch_ready(false);  // buckets that get no gradient here
+  if (overlap_) launch_ready(false);  // buckets that get no gradient here
   try {
     loss.backward();
   } catch (...) {

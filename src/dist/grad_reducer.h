@@ -33,7 +33,8 @@ class GradReducer {
 
   // loss.backward(); then every used gradient is (sum over the processes) / divisor, including
   // the gradient it had before (accumulation) and zeros where this process gave it none.
-  void backward(const torch::Tensor& loss);
+  // overlap false: every bucket starts after backward (for comparison).
+  void backward(const torch::Tensor& loss, bool overlap = true);
 
   int buckets() const { return static_cast<int>(buckets_.size()); }
   // buckets of the last backward() that started while some gradient was still to come
@@ -57,6 +58,7 @@ class GradReducer {
   double divisor_;
   Launch launch_;
   int next_ = 0, pending_total_ = 0, launched_early_ = 0;
+  bool overlap_ = true;
   std::mutex mu_;
 };
 

@@ -234,59 +234,12 @@ void unflatten(const torch::Tensor& flat, const std::vector<torch::Tensor>& ts, 
 
 }  // namespace
 
-void average_gradients(const std::vector<torch::Tensor>& params, std::int64_t bucket_bytes) {
-  if (!active() || params.empty()) return;
-  // a parameter no process used keeps an undefined gradient (the optimiser then skips it, weight
-  // decay included, as in one process); one that some process used counts as zeros elsewhere
-  std::vector<float> defined;
-  for (const auto& p : params) defined.push_back(p.grad().defined() ? 1.0f : 0.0f);
-  auto used = torch::tensor(defined);
-  allreduce_sum(used);
-  const auto u = used.accessor<float, 1>();
-  std::vector<torch::Tensor> grads;
-  for (std::size_t i = 0; i < params.size(); ++i) {
-    const auto& p = params[i];
-    if (u[i] == 0) continue;
-    if (!p.grad().defined()) p.mutable_grad() = torch::zeros_like(p);
-    grads.push_back(p.grad());
-  }
-  if (grads.empty()) return;
-  // all buckets in flight at once, then waited for in order
-  const auto groups = buckets(grads, bucket_bytes);
-  std::vector<torch::Tensor> flats;
-  for (const auto& g : groups) flats.push_back(flatten(grads, g));
-  const double n = world_size();
-  {
-    std::vector<c10::intrusive_ptr<c10d::Work>> works;
-    try {
-      for (auto& f : flats) {
-        std::vector<torch::Tensor> one{f};
-#ifdef NE_HAVE_GLOO
-        if (world().gloo) works.push_back(world().gloo->allreduce(one));
-#endif
-#ifdef NE_HAVE_NCCL
-        if (world().nccl) works.push_back(world().nccl->allreduce(one));
-#endif
-      }
-      for (auto& wk : works) wk->wait();
-    } catch (const c10::Error& e) {
-      fail("gradient allreduce", e.what_without_backtrace());
-    } catch (const std::exception& e) {
-      fail("gradient allreduce", e.what());
-    }
-  }
-  torch::NoGradGuard ng;
-  for (std::size_t k = 0; k < groups.size(); ++k) {
-    flats[k].div_(n);
-    unflatten(flats[k], grads, groups[k]);
-  }
-}
-
 namespace {
 std::pair<int, int> g_last_overlap{0, 0};
 }
 
-void backward_and_average(const torch::Tensor& loss, const std::vector<torch::Tensor>& params, std::int64_t bucket_bytes) {
+void backward_and_average(const torch::Tensor& loss, const std::vector<torch::Tensor>& params, std::int64_t bucket_bytes,
+                          bool overlap) {
   if (!active() || params.empty()) {
     loss.backward();
     return;
@@ -327,7 +280,7 @@ void backward_and_average(const torch::Tensor& loss, const std::vector<torch::Te
       }
     };
   });
-  reducer.backward(loss);
+  reducer.backward(loss, overlap);
   g_last_overlap = {reducer.launched_early(), reducer.buckets()};
 }
 

@@ -43,17 +43,14 @@ void allreduce_sum(std::vector<torch::Tensor>& tensors);
 void allreduce_sum(torch::Tensor& t);
 // True on every rank when `flag` is true on any rank.
 bool any(bool flag);
-// Every gradient of `params` replaced by its mean over ranks, reduced in flattened buckets of at
-// most `bucket_bytes` (not one call per tensor). A gradient undefined on every process stays
-// undefined; one undefined on some processes counts as zeros there.
-void average_gradients(const std::vector<torch::Tensor>& params, std::int64_t bucket_bytes = 25LL << 20);
-// loss.backward() with the same averaging overlapped with it (dist/grad_reducer.h): each bucket's
-// all-reduce starts as soon as backward has produced its gradients. Equals loss.backward() followed
-// by average_gradients(params) (the same sums; buckets in reverse parameter order). Without a job:
+// loss.backward(), then every gradient of `params` replaced by its mean over the processes,
+// reduced in flattened buckets (not one call per tensor) whose all-reduce starts as soon as
+// backward has produced their gradients (dist/grad_reducer.h; overlap false: after backward, for
+// comparison). A gradient undefined on every process stays undefined; one undefined on some
+// processes counts as zeros there. bucket_bytes <= 0: Options::bucket_cap_mb. Without a job:
 // loss.backward().
-// bucket_bytes <= 0: Options::bucket_cap_mb.
 void backward_and_average(const torch::Tensor& loss, const std::vector<torch::Tensor>& params,
-                          std::int64_t bucket_bytes = 0);
+                          std::int64_t bucket_bytes = 0, bool overlap = true);
 // buckets of the last backward_and_average that started before backward had ended, and all of them
 std::pair<int, int> last_overlap();
 // In place: every rank ends with root's values (flattened per dtype and device).

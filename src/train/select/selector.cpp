@@ -7,6 +7,7 @@
 
 #include "common/error.h"
 #include "dist/world.h"
+#include "train/engine/shard_scoring.h"
 #include "common/json_util.h"
 #include "common/log.h"
 #include "common/npy.h"
@@ -66,34 +67,27 @@ nlohmann::json Selector::run() {
   data::Loader loader(split, ds.meta().layout, lo, noisy);
   const auto N = split.size();
   std::vector<std::vector<float>> losses(mods.size(), std::vector<float>(N, 0.f));
-  // a multi-process job scores disjoint batches per process and gathers (index, losses) rows, so
+  // a multi-process job scores disjoint batches per process and gathers the rows (score_all), so
   // every process selects from every sample's loss, as one process does
   const int W = dist::world_size();
-  loader.set_batch_shard(dist::rank(), W);
   Progress prog("[select] scoring", (loader.batches_per_epoch() + W - 1 - dist::rank()) / W);
-  {
-    torch::NoGradGuard ng;
-    loader.start_epoch(0);
-    std::int64_t done = 0, seen = 0;
-    std::vector<torch::Tensor> rows;  // (B, 1 + modalities): index, then each expert's loss
-    while (auto b = loader.next()) {
-      auto y = b->y.to(device);
-      std::vector<torch::Tensor> cols{b->index.to(torch::kDouble).unsqueeze(1)};
-      for (std::size_t m = 0; m < mods.size(); ++m)
-        cols.push_back(per_sample_ce(nets[m]->forward(b->x[m].to(device)), y).to(torch::kCPU).to(torch::kDouble).unsqueeze(1));
-      rows.push_back(torch::cat(cols, 1));
-      seen += b->index.size(0);
-      prog.update(++done, seen, "");
-    }
-    auto mine = rows.empty() ? torch::empty({0, static_cast<std::int64_t>(1 + mods.size())}, torch::kDouble) : torch::cat(rows);
-    auto all = torch::cat(dist::all_gather_rows(mine));
-    auto a = all.accessor<double, 2>();
-    for (std::int64_t r = 0; r < all.size(0); ++r)
-      for (std::size_t m = 0; m < mods.size(); ++m)
-        losses[m][static_cast<std::int64_t>(a[r][0])] = static_cast<float>(a[r][1 + m]);
-    prog.finish(fmt::format("{} samples x {} experts{}", all.size(0), mods.size(),
-                            W > 1 ? fmt::format(" ({} scored here)", seen) : std::string()));
-  }
+  std::int64_t done = 0, seen = 0;
+  // rows: the split position, then each expert's loss
+  const auto all = score_all(loader, [&](const data::Batch& b) {
+    auto y = b.y.to(device);
+    std::vector<torch::Tensor> cols{b.index.to(torch::kDouble).unsqueeze(1)};
+    for (std::size_t m = 0; m < mods.size(); ++m)
+      cols.push_back(per_sample_ce(nets[m]->forward(b.x[m].to(device)), y).to(torch::kCPU).to(torch::kDouble).unsqueeze(1));
+    seen += b.index.size(0);
+    prog.update(++done, seen, "");
+    return torch::cat(cols, 1);
+  }, static_cast<std::int64_t>(1 + mods.size()));
+  auto a = all.accessor<double, 2>();
+  for (std::int64_t r = 0; r < all.size(0); ++r)
+    for (std::size_t m = 0; m < mods.size(); ++m)
+      losses[m][static_cast<std::int64_t>(a[r][0])] = static_cast<float>(a[r][1 + m]);
+  prog.finish(fmt::format("{} samples x {} experts{}", all.size(0), mods.size(),
+                          W > 1 ? fmt::format(" ({} scored here)", seen) : std::string()));
   std::vector<std::vector<std::int64_t>> per;
   auto clean = union_of_smallest(losses, keep, &per);
   const auto& truth = split.labels();
