@@ -31,6 +31,7 @@ int run_eval(int argc, char** argv) {
   if (!parse(opts, argc, argv, r)) return 0;
   NE_CHECK(r.count("ckpt"), ConfigError, "--ckpt is required");
   auto cfg = train_config_from_flags(r);
+  if (dump_config_if_asked(r, cfg.to_json())) return 0;
   data::Dataset ds(cfg.dataset);
   const auto device = train::parse_device(cfg.device);
   const auto& sp = ds.split(r["split"].as<std::string>());

@@ -40,6 +40,16 @@ int run_moe(int argc, char** argv) {
   mc.cache_experts = r.count("cache-experts") > 0;
   mc.fuse = models::parse_moe_fuse(r["fuse"].as<std::string>());
   mc.gate_base_channels = r["gate-width"].as<int>();
+  auto resolved = cfg.to_json();
+  resolved["moe"] = {{"joint", mc.joint.string()},
+                     {"bone", mc.bone.string()},
+                     {"motion", mc.motion.string()},
+                     {"clean", r.count("clean") ? r["clean"].as<std::string>() : std::string()},
+                     {"unfreeze_experts", mc.unfreeze_experts},
+                     {"cache_experts", mc.cache_experts},
+                     {"fuse", mc.fuse},
+                     {"gate_base_channels", mc.gate_base_channels}};
+  if (dump_config_if_asked(r, resolved)) return 0;
   std::vector<std::int64_t> clean;
   if (r.count("clean")) clean = npy::load<std::int64_t>(r["clean"].as<std::string>());
   train::RunOptions ro;

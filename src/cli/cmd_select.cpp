@@ -38,6 +38,11 @@ int run_select(int argc, char** argv) {
   if (r.count("keep")) sc.keep = r["keep"].as<double>();
   NE_CHECK(r.count("select-out"), ConfigError, "--select-out is required");
   sc.out_dir = r["select-out"].as<std::string>();
+  auto resolved = cfg.to_json();
+  nlohmann::json experts = nlohmann::json::object();
+  for (std::size_t i = 0; i < sc.experts.size(); ++i) experts[data::modality_name(sc.modalities[i])] = sc.experts[i].string();
+  resolved["select"] = {{"experts", experts}, {"keep", sc.keep}, {"select_out", sc.out_dir.string()}};
+  if (dump_config_if_asked(r, resolved)) return 0;
   auto rep = train::Selector(cfg, sc).run();
   if (dist::is_writer()) std::cout << rep.dump(2) << std::endl;
   return 0;

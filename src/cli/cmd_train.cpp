@@ -45,10 +45,7 @@ int run_train(int argc, char** argv) {
     cfg.name = fmt::format("{}-{}-{}{}", train::to_string(cfg.method.name), models::backbone_name(cfg.model.backbone),
                            data::modality_name(cfg.modality),
                            cfg.labels.empty() ? "-clean" : "-" + cfg.labels);
-  if (r.count("dump-config")) {
-    std::cout << cfg.to_json().dump(2) << std::endl;
-    return 0;
-  }
+  if (dump_config_if_asked(r, cfg.to_json())) return 0;
   train::RunOptions ro;
   ro.resume = r.count("resume") > 0;
   ro.overwrite = r.count("overwrite") > 0;

@@ -1,6 +1,7 @@
 #include "cli/train_flags.h"
 
 #include <filesystem>
+#include <iostream>
 
 #include "common/error.h"
 #include "common/json_util.h"
@@ -65,6 +66,12 @@ void apply_set(train::TrainConfig& cfg, const std::string& kv) {
     start = dot + 1;
   }
   cfg.merge_json(patch, "--set " + kv);
+}
+
+bool dump_config_if_asked(const cxxopts::ParseResult& r, const nlohmann::json& resolved) {
+  if (!r.count("dump-config")) return false;
+  std::cout << resolved.dump(2) << std::endl;
+  return true;
 }
 
 std::string default_dataset() { return data::ensure_default_synth_dataset(); }

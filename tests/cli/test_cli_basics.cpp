@@ -133,3 +133,37 @@ TEST_CASE("CLI: synth, info and noise: label files, report, test split untouched
     REQUIRE_THAT(st.output, Catch::Contains("sym40.npy"));
   }
 }
+
+TEST_CASE("CLI: --dump-config prints the resolved config and exits before any work (train, moe, select, eval)",
+          "[smoke][cli]") {
+  test::TempDir d("cli-dump-config");
+  const auto runs = d / "runs";
+  const std::string common = " --dataset " + (d / "no-dataset-needed").string() + " --out " + runs.string() +
+                             " --set optim.lr=0.025 --epochs 3 --dump-config";
+  auto parse = [](const test::RunResult& r) {
+    INFO(r.output);
+    REQUIRE(r.code == 0);
+    return nlohmann::json::parse(r.output.substr(r.output.find('{')));
+  };
+  auto t = parse(test::run_cli("train --method coteach --modality bone" + common));
+  REQUIRE(t["optim"]["lr"].get<double>() == 0.025);
+  REQUIRE(t["epochs"].get<int>() == 3);
+  REQUIRE(t["method"]["name"] == "coteach");
+  auto m = parse(test::run_cli("moe --joint j.pt --bone b.pt --motion m.pt --clean c.npy --unfreeze-experts --fuse probs"
+                               " --gate-width 8" + common));
+  REQUIRE(m["optim"]["lr"].get<double>() == 0.025);
+  REQUIRE(m["moe"]["bone"] == "b.pt");
+  REQUIRE(m["moe"]["clean"] == "c.npy");
+  REQUIRE(m["moe"]["unfreeze_experts"].get<bool>());
+  REQUIRE(m["moe"]["fuse"] == "probs");
+  REQUIRE(m["moe"]["gate_base_channels"].get<int>() == 8);
+  auto s = parse(test::run_cli("select --joint j.pt --motion m.pt --keep 0.3 --select-out " + (d / "sel").string() + common));
+  REQUIRE(s["select"]["experts"].size() == 2);
+  REQUIRE(s["select"]["experts"]["motion"] == "m.pt");
+  REQUIRE(s["select"]["keep"].get<double>() == 0.3);
+  auto e = parse(test::run_cli("eval --ckpt x.pt" + common));
+  REQUIRE(e["epochs"].get<int>() == 3);
+  // nothing was trained, selected or written
+  REQUIRE_FALSE(sfs::exists(runs));
+  REQUIRE_FALSE(sfs::exists(d / "sel"));
+}
