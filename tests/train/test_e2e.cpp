@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <iterator>
 #include <set>
 
 #include "common/json_util.h"
@@ -191,6 +192,26 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeli
   REQUIRE(again.code == 0);
   REQUIRE(again.output.find("stage moe: done already") != std::string::npos);
   REQUIRE(again.output.find("stage coteach-motion: done already") != std::string::npos);
+  // a changed MoE option (not part of the MoE's training config) reruns the MoE stage alone
+  {
+    std::string text;
+    {
+      std::ifstream in(cfg);
+      text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+    const std::string from = R"("cache_experts": true,)";
+    REQUIRE(text.find(from) != std::string::npos);
+    text.replace(text.find(from), from.size(), R"("cache_experts": true, "fuse": "probs",)");
+    std::ofstream(workdir() / "tiny-probs.json") << text;
+  }
+  auto probs = test::run_cli("run --config " + (workdir() / "tiny-probs.json").string() + " --out " +
+                             (workdir() / "pipe").string());
+  INFO(probs.output);
+  REQUIRE(probs.code == 0);
+  REQUIRE(probs.output.find("stage coteach-motion: done already") != std::string::npos);
+  REQUIRE(probs.output.find("stage moe: starting") != std::string::npos);
+  REQUIRE(json::read_file(root / "moe/result.json")["fuse"] == "probs");
+  REQUIRE(json::read_file(root / "moe/moe_config.json")["moe"]["fuse"] == "probs");
 }
 
 TEST_CASE("run --jobs 2: the independent stages as child processes give the summary of one after another",

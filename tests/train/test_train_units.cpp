@@ -4,9 +4,13 @@
 
 #include <set>
 
+#include "test_util.h"
+
 #include "common/error.h"
 #include "train/config.h"
+#include "common/json_util.h"
 #include "train/pipeline/ensemble.h"
+#include "train/pipeline/stage_runner.h"
 #include "train/engine/evaluator.h"
 #include "train/engine/lr_schedule.h"
 #include "train/methods/coteach.h"
@@ -177,4 +181,47 @@ TEST_CASE("ensemble weights chosen on validation: keep the prior unless a grid p
   auto w2 = choose_ensemble_weights(same, y, {0.6, 0.6, 0.4}, 10, &acc);
   REQUIRE(w2 == std::vector<double>{0.6, 0.6, 0.4});
   REQUIRE(acc == Approx(1.0));
+}
+
+TEST_CASE("a finished stage whose stored config lacks a key added since is still done; a changed value reruns it",
+          "[unit][pipeline]") {
+  test::TempDir d("stage-identity");
+  TrainConfig c;
+  c.epochs = 7;
+  c.out = d.path.string();
+  c.name = "st";
+  // the stage as an older binary left it: no small_loss_groups / nan_policy keys (defaults 1 / stop)
+  auto stored = c.to_json();
+  stored["method"].erase("small_loss_groups");
+  stored.erase("nan_policy");
+  REQUIRE(stored != c.to_json());
+  REQUIRE(complete_train_config(stored) == c.to_json());
+  const auto dir = d.path / "st";
+  std::filesystem::create_directories(dir);
+  json::write_file(dir / "config.json", stored);
+  json::write_file(dir / "result.json", nlohmann::json{{"top1", 0.5}});
+  json::write_file(dir / "expert.pt", nlohmann::json::object());  // only its presence counts here
+  int ran = 0;
+  auto fake = [&](const RunOptions& ro) {
+    ++ran;
+    REQUIRE(ro.overwrite);  // no state.pt: starts over
+    TrainOutcome o;
+    o.run_dir = dir;
+    o.result = {{"top1", 0.75}};
+    return o;
+  };
+  REQUIRE(run_train_stage(c, false, fake)["top1"] == 0.5);
+  REQUIRE(ran == 0);
+  // a stored value that differs from today's (a key it has): not the same stage
+  stored["method"]["small_loss_groups"] = 2;
+  json::write_file(dir / "config.json", stored);
+  REQUIRE(run_train_stage(c, false, fake)["top1"] == 0.75);
+  REQUIRE(ran == 1);
+  // a stored config with a key today's does not know cannot be read: the stage starts over
+  stored = c.to_json();
+  stored["frobnicate"] = 1;
+  REQUIRE_THROWS_AS(complete_train_config(stored), ConfigError);
+  json::write_file(dir / "config.json", stored);
+  REQUIRE(run_train_stage(c, false, fake)["top1"] == 0.75);
+  REQUIRE(ran == 2);
 }

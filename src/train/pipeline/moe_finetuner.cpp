@@ -2,8 +2,10 @@
 
 #include "train/pipeline/moe_finetuner.h"
 
+#include "common/config_fields.h"
 #include "common/json_util.h"
 #include "common/log.h"
+#include "dist/world.h"
 
 namespace ne::train {
 
@@ -22,12 +24,18 @@ TrainConfig moe_defaults(TrainConfig c) {
   return c;
 }
 
+nlohmann::json moe_identity(const TrainConfig& cfg, const MoeConfig& mc) {
+  return {{"train", cfg.to_json()}, {"moe", config::section_to_json(mc)}};
+}
+
 TrainOutcome MoeFineTuner::run(const RunOptions& ro) {
   const auto& cfg = cfg_;
   const auto& mc = mc_;
   const auto& clean = clean_;
   const std::vector<data::Modality> mods = {data::Modality::joint, data::Modality::bone, data::Modality::motion};
   auto factory = [&](const TrainConfig& c, const data::Dataset& ds, torch::Device d) -> std::unique_ptr<Method> {
+    // the Trainer has made the run directory and written config.json; the MoE options beside it
+    if (dist::is_writer()) json::write_file(std::filesystem::path(c.out) / c.name / "moe_config.json", moe_identity(c, mc));
     auto m = std::make_unique<MoeMethod>(mc, c, ds.meta().layout, ds.meta().persons, d);
     if (mc.cache_experts) {
       auto lo = loader_options(c, false, mods);

@@ -12,6 +12,10 @@ namespace ne::train {
 
 // The reference recipe (moe.yaml): SGD Nesterov, lr 0.01, wd 5e-4, 10 epochs, batch 32.
 TrainConfig moe_defaults(TrainConfig base);
+// What makes two MoE stages the same: the training config and the MoE options (not the expert
+// paths, which are wiring; a pipeline compares the experts' times instead). MoeFineTuner writes
+// it to <run dir>/moe_config.json.
+nlohmann::json moe_identity(const TrainConfig& cfg, const MoeConfig& mc);
 class MoeFineTuner {
  public:
   MoeFineTuner(TrainConfig cfg, MoeConfig mc, std::vector<std::int64_t> clean)

@@ -6,6 +6,7 @@
 #include <chrono>
 
 #include "dist/world.h"
+#include "common/config_fields.h"
 #include "common/error.h"
 #include "common/fs.h"
 #include "common/json_util.h"
@@ -250,7 +251,21 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   mc.bone = experts[1];
   mc.motion = experts[2];
   moe.merge_json(pc.moe.train, what + ": moe.train");
-  auto moe_res = run_train_stage(moe, po.fresh, [&](const RunOptions& ro) { return MoeFineTuner(moe, mc, clean).run(ro); });
+  // the stage is the same when its training config and MoE options are (a changed
+  // moe.unfreeze_experts, fuse or gate reruns it) and no expert or clean set is newer than it
+  Stage moe_stage;
+  moe_stage.name = moe.name;
+  moe_stage.dir = root / moe.name;
+  moe_stage.identity = moe_identity(moe, mc);
+  moe_stage.identity_file = "moe_config.json";
+  moe_stage.complete = [](const nlohmann::json& stored) {
+    MoeConfig m;
+    config::merge_section(m, stored.at("moe"), "stored MoE options");
+    return nlohmann::json{{"train", complete_train_config(stored.at("train"))}, {"moe", config::section_to_json(m)}};
+  };
+  moe_stage.inputs = experts;
+  moe_stage.inputs.push_back(sc.out_dir / "clean_indices.npy");
+  auto moe_res = run_stage(moe_stage, po.fresh, [&](const RunOptions& ro) { return MoeFineTuner(moe, mc, clean).run(ro); });
   summary["wall_s"]["moe"] = moe_res.value("wall_s", 0.0);
   summary["rows"].push_back(row("noiseerasar", "joint+bone+motion", moe_res["best_val"], "best-val"));
   summary["rows"].push_back(row("noiseerasar", "joint+bone+motion", moe_res["last"], "last"));

@@ -25,8 +25,17 @@ nlohmann::json without_inert_keys(nlohmann::json j) {
 nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOutcome(const RunOptions&)>& run) {
   dist::barrier();  // multi-process jobs: every rank sees rank 0's finished files before deciding
   const auto id_path = s.dir / s.identity_file;
-  const bool same = std::filesystem::exists(id_path) &&
-                    without_inert_keys(json::read_file(id_path)) == without_inert_keys(s.identity);
+  bool same = false;
+  if (std::filesystem::exists(id_path)) {
+    auto stored = json::read_file(id_path);
+    try {
+      if (s.complete) stored = s.complete(stored);
+      same = without_inert_keys(stored) == without_inert_keys(s.identity);
+    } catch (const std::exception& e) {
+      NE_LOG_INFO("[run] stage {}: {} is not a config of today's ({}): the stage starts over", s.name,
+                  id_path.string(), e.what());
+    }
+  }
   bool done = !fresh && same;
   for (const auto& o : s.outputs) done = done && std::filesystem::exists(s.dir / o);
   if (done)
@@ -49,12 +58,19 @@ nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOu
   return out.result;
 }
 
+nlohmann::json complete_train_config(const nlohmann::json& stored) {
+  TrainConfig c;
+  c.merge_json(stored, "stored stage config");
+  return c.to_json();
+}
+
 nlohmann::json run_train_stage(const TrainConfig& cfg, bool fresh,
                                const std::function<TrainOutcome(const RunOptions&)>& run) {
   Stage s;
   s.name = cfg.name;
   s.dir = std::filesystem::path(cfg.out) / cfg.name;
   s.identity = cfg.to_json();
+  s.complete = complete_train_config;
   return run_stage(s, fresh, run);
 }
 

@@ -23,11 +23,17 @@ struct Stage {
   std::string identity_file = "config.json";
   std::vector<std::string> outputs = {"result.json", "expert.pt"};
   std::vector<std::filesystem::path> inputs;  // e.g. the checkpoint NPC calibrates
+  // Fills the keys a stored identity lacks with today's defaults before comparing (a key added to
+  // the config since the stage ran has the default that does what the stage did then); a stored
+  // identity it cannot read counts as different. Unset: compared as stored.
+  std::function<nlohmann::json(const nlohmann::json&)> complete;
 };
 
 // Returns result.json's content (read back when skipped).
 nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOutcome(const RunOptions&)>& run);
-// A training stage of `cfg` (identity: its config.json).
+// A TrainConfig's JSON with every key it lacks set to its default.
+nlohmann::json complete_train_config(const nlohmann::json& stored);
+// A training stage of `cfg` (identity: its config.json, completed by complete_train_config).
 nlohmann::json run_train_stage(const TrainConfig& cfg, bool fresh,
                                const std::function<TrainOutcome(const RunOptions&)>& run);
 
