@@ -24,7 +24,9 @@ int run_eval(int argc, char** argv) {
                                  "confusion matrix, scores");
   opts.add_options("eval")("ckpt", "checkpoint (classifier .pt, or a run's moe expert.pt with --moe)", cxxopts::value<std::string>())(
       "moe", "the checkpoint is a CM-MoE")("split", "split", cxxopts::value<std::string>()->default_value("test"))(
-      "eval-out", "write scores.npy, confusion.csv and metrics.json here", cxxopts::value<std::string>());
+      "eval-out", "write scores.npy, confusion.csv and metrics.json here", cxxopts::value<std::string>())(
+      "each-expert", "with --moe: also each of the MoE's own experts alone (as trained with the gate, or frozen); "
+      "--eval-out gets scores_joint.npy, scores_bone.npy, scores_motion.npy");
   add_train_flags(opts);
   add_common(opts);
   cxxopts::ParseResult r;
@@ -36,7 +38,9 @@ int run_eval(int argc, char** argv) {
   const auto device = train::parse_device(cfg.device);
   const auto& sp = ds.split(r["split"].as<std::string>());
   const int K = ds.meta().num_classes;
+  NE_CHECK(!r.count("each-expert") || r.count("moe"), ConfigError, "--each-expert needs --moe");
   train::EvalResult res;
+  std::vector<std::pair<std::string, train::EvalResult>> each;  // --each-expert
   if (r.count("moe")) {
     auto moe = train::load_moe(r["ckpt"].as<std::string>(), device);
     data::Loader l(sp, ds.meta().layout,
@@ -44,6 +48,13 @@ int run_eval(int argc, char** argv) {
     res = train::evaluate(l, [&](const data::Batch& b) {
       return moe->forward(b.x[0].to(device), b.x[1].to(device), b.x[2].to(device)).logits;
     }, K, true);
+    if (r.count("each-expert")) {
+      const char* names[3] = {"joint", "bone", "motion"};
+      for (int k = 0; k < 3; ++k)
+        each.emplace_back(names[k], train::evaluate(l, [&](const data::Batch& b) {
+          return moe->experts[k]->forward(b.x[k].to(device));
+        }, K, true));
+    }
   } else {
     auto [spec, net] = models::load_classifier(r["ckpt"].as<std::string>(), device);
     NE_CHECK(spec.num_classes == K, ConfigError, "{} has {} classes, the dataset {}", r["ckpt"].as<std::string>(),
@@ -58,12 +69,17 @@ int run_eval(int argc, char** argv) {
     std::cout << fmt::format("  class {:>3} {:<28} {:6.2f}%\n", c,
                              c < static_cast<int>(ds.meta().class_names.size()) ? ds.meta().class_names[c] : "",
                              100 * res.per_class[c]);
+  for (const auto& [name, e] : each)
+    std::cout << fmt::format("  expert {:<6} alone: top-1 {:.2f}%  top-5 {:.2f}%\n", name, 100 * e.top1, 100 * e.top5);
   if (r.count("eval-out")) {
     std::filesystem::path out = r["eval-out"].as<std::string>();
     fs::ensure_dir(out);
     train::write_scores(out / "scores.npy", res.scores);
+    for (const auto& [name, e] : each) train::write_scores(out / fmt::format("scores_{}.npy", name), e.scores);
     train::write_confusion_csv(out / "confusion.csv", res, ds.meta().class_names);
-    json::write_file(out / "metrics.json", res.to_json());
+    auto metrics = res.to_json();
+    for (const auto& [name, e] : each) metrics["experts"][name] = {{"top1", e.top1}, {"top5", e.top5}};
+    json::write_file(out / "metrics.json", metrics);
   }
   return 0;
 }

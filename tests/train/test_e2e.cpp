@@ -212,6 +212,23 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeli
   REQUIRE(probs.output.find("stage moe: starting") != std::string::npos);
   REQUIRE(json::read_file(root / "moe/result.json")["fuse"] == "probs");
   REQUIRE(json::read_file(root / "moe/moe_config.json")["moe"]["fuse"] == "probs");
+  // eval --moe --each-expert: the MoE's own (here frozen) experts score the test split alone as
+  // the co-teaching stages' experts did
+  const auto ev = workdir() / "eval-each";
+  auto each = test::run_cli("eval --moe --each-expert --ckpt " + (root / "moe/expert.pt").string() + " --config " +
+                            (root / "coteach-joint/config.json").string() + " --eval-out " + ev.string());
+  INFO(each.output);
+  REQUIRE(each.code == 0);
+  REQUIRE_THAT(each.output, Catch::Contains("expert bone   alone: top-1"));
+  for (const char* mod : {"joint", "bone", "motion"}) {
+    INFO(mod);
+    auto mine = npy::load<float>(ev / (std::string("scores_") + mod + ".npy"));
+    auto stage = npy::load<float>(root / (std::string("coteach-") + mod + "/test_scores.npy"));
+    REQUIRE(mine.size() == stage.size());
+    for (std::size_t i = 0; i < mine.size(); ++i) REQUIRE(mine[i] == Approx(stage[i]).margin(1e-5));
+  }
+  REQUIRE(json::read_file(ev / "metrics.json")["experts"].size() == 3);
+  REQUIRE(test::run_cli("eval --each-expert --ckpt " + (root / "moe/expert.pt").string()).code != 0);
 }
 
 TEST_CASE("run --jobs 2: the independent stages as child processes give the summary of one after another",

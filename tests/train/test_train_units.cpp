@@ -183,7 +183,7 @@ TEST_CASE("ensemble weights chosen on validation: keep the prior unless a grid p
   REQUIRE(acc == Approx(1.0));
 }
 
-TEST_CASE("a finished stage whose stored config lacks a key added since is still done; a changed value reruns it",
+TEST_CASE("a finished stage whose stored config lacks a key added since is still done, a changed value reruns it",
           "[unit][pipeline]") {
   test::TempDir d("stage-identity");
   TrainConfig c;
@@ -224,4 +224,23 @@ TEST_CASE("a finished stage whose stored config lacks a key added since is still
   json::write_file(dir / "config.json", stored);
   REQUIRE(run_train_stage(c, false, fake)["top1"] == 0.75);
   REQUIRE(ran == 2);
+  // a stage that starts over (another config) and is interrupted after writing its identity, as
+  // the Trainer does at its start, is not taken for done next time: the earlier outputs went first
+  stored = c.to_json();
+  stored["epochs"] = 99;
+  json::write_file(dir / "config.json", stored);
+  json::write_file(dir / "expert.pt", nlohmann::json::object());
+  json::write_file(dir / "state.pt", nlohmann::json::object());
+  REQUIRE(std::filesystem::exists(dir / "result.json"));
+  auto interrupted = [&](const RunOptions&) -> TrainOutcome {
+    json::write_file(dir / "config.json", c.to_json());
+    throw Error("interrupted");
+  };
+  REQUIRE_THROWS_AS(run_train_stage(c, false, interrupted), Error);
+  REQUIRE_FALSE(std::filesystem::exists(dir / "result.json"));
+  REQUIRE_FALSE(std::filesystem::exists(dir / "expert.pt"));
+  REQUIRE_FALSE(std::filesystem::exists(dir / "state.pt"));
+  json::write_file(dir / "expert.pt", nlohmann::json::object());
+  REQUIRE(run_train_stage(c, false, fake)["top1"] == 0.75);
+  REQUIRE(ran == 3);
 }

@@ -156,13 +156,16 @@ void MoeMethod::export_net(int, const std::filesystem::path& path) {
   moe_->save(m);
   ar.write("moe", m);
   models::save_archive_atomic(ar, path);
-  // the expert specs are needed to rebuild the module: keep copies of the expert checkpoints
+  // the expert specs are needed to rebuild the module: keep copies of the expert checkpoints,
+  // written once per process (not kept from an earlier run in the directory, whose experts may
+  // have been other networks)
   const std::filesystem::path src[3] = {mc_.joint, mc_.bone, mc_.motion};
   const char* names[3] = {"joint", "bone", "motion"};
   for (int k = 0; k < 3; ++k) {
     auto dst = path.parent_path() / fmt::format("expert_{}.pt", names[k]);
-    if (!std::filesystem::exists(dst)) fs::copy_atomic(src[k], dst);
+    if (!expert_copies_written_ || !std::filesystem::exists(dst)) fs::copy_atomic(src[k], dst);
   }
+  expert_copies_written_ = true;
 }
 
 void MoeMethod::restore_net(int, const std::filesystem::path& path) {

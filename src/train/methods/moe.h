@@ -59,6 +59,7 @@ class MoeMethod : public Method {
   std::map<std::int64_t, torch::Tensor> cache_;  // dataset index -> (3, K) expert logits
   torch::Tensor weight_sum_ = torch::zeros({3});  // this epoch's gate weights, summed
   std::int64_t weight_count_ = 0;
+  bool expert_copies_written_ = false;  // this process has copied the input experts beside its checkpoints
 };
 
 // A saved MoE (gate + experts): load for evaluation.

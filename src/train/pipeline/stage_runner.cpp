@@ -49,6 +49,15 @@ nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOu
   ro.resume = !fresh && same && std::filesystem::exists(s.dir / "state.pt");
   ro.overwrite = !ro.resume;
   NE_LOG_INFO("[run] stage {}: {}", s.name, ro.resume ? "resuming" : "starting");
+  // starting over: an earlier run's outputs and resume state go first, so that this run, if it is
+  // interrupted, is never taken for done (its identity is written at its start) and never
+  // resumed from another run's state
+  if (ro.overwrite && dist::is_writer()) {
+    std::error_code ec;
+    std::filesystem::remove(s.dir / "result.json", ec);
+    std::filesystem::remove(s.dir / "state.pt", ec);
+    for (const auto& o : s.outputs) std::filesystem::remove(s.dir / o, ec);
+  }
   const auto t0 = std::chrono::steady_clock::now();
   auto out = run(ro);
   NE_CHECK(!out.interrupted, Error, "interrupted during stage {}: rerun the same command to continue", s.name);
