@@ -6,6 +6,7 @@
 #include "cli/command.h"
 #include "cli/dist_flags.h"
 #include "cli/train_flags.h"
+#include "common/config_fields.h"
 #include "common/error.h"
 #include "common/npy.h"
 #include "train/pipeline/moe_finetuner.h"
@@ -41,14 +42,11 @@ int run_moe(int argc, char** argv) {
   mc.fuse = models::parse_moe_fuse(r["fuse"].as<std::string>());
   mc.gate_base_channels = r["gate-width"].as<int>();
   auto resolved = cfg.to_json();
-  resolved["moe"] = {{"joint", mc.joint.string()},
-                     {"bone", mc.bone.string()},
-                     {"motion", mc.motion.string()},
-                     {"clean", r.count("clean") ? r["clean"].as<std::string>() : std::string()},
-                     {"unfreeze_experts", mc.unfreeze_experts},
-                     {"cache_experts", mc.cache_experts},
-                     {"fuse", mc.fuse},
-                     {"gate_base_channels", mc.gate_base_channels}};
+  resolved["moe"] = config::section_to_json(mc);  // the options; the wiring beside them
+  resolved["moe"].update({{"joint", mc.joint.string()},
+                          {"bone", mc.bone.string()},
+                          {"motion", mc.motion.string()},
+                          {"clean", r.count("clean") ? r["clean"].as<std::string>() : std::string()}});
   if (dump_config_if_asked(r, resolved)) return 0;
   std::vector<std::int64_t> clean;
   if (r.count("clean")) clean = npy::load<std::int64_t>(r["clean"].as<std::string>());

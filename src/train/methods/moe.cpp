@@ -163,7 +163,7 @@ void MoeMethod::export_net(int, const std::filesystem::path& path) {
   const char* names[3] = {"joint", "bone", "motion"};
   for (int k = 0; k < 3; ++k) {
     auto dst = path.parent_path() / fmt::format("expert_{}.pt", names[k]);
-    if (!expert_copies_written_ || !std::filesystem::exists(dst)) fs::copy_atomic(src[k], dst);
+    if (!expert_copies_written_) fs::copy_atomic(src[k], dst);
   }
   expert_copies_written_ = true;
 }

@@ -6,6 +6,7 @@
 #include "common/json_util.h"
 #include "common/log.h"
 #include "dist/world.h"
+#include "train/pipeline/stage_runner.h"
 
 namespace ne::train {
 
@@ -26,6 +27,12 @@ TrainConfig moe_defaults(TrainConfig c) {
 
 nlohmann::json moe_identity(const TrainConfig& cfg, const MoeConfig& mc) {
   return {{"train", cfg.to_json()}, {"moe", config::section_to_json(mc)}};
+}
+
+nlohmann::json complete_moe_identity(const nlohmann::json& stored) {
+  MoeConfig m;
+  config::merge_section(m, stored.at("moe"), "stored MoE options");
+  return {{"train", complete_train_config(stored.at("train"))}, {"moe", config::section_to_json(m)}};
 }
 
 TrainOutcome MoeFineTuner::run(const RunOptions& ro) {

@@ -16,6 +16,8 @@ TrainConfig moe_defaults(TrainConfig base);
 // paths, which are wiring; a pipeline compares the experts' times instead). MoeFineTuner writes
 // it to <run dir>/moe_config.json.
 nlohmann::json moe_identity(const TrainConfig& cfg, const MoeConfig& mc);
+// A stored moe_config.json with the keys it lacks set to today's defaults (see Stage::complete).
+nlohmann::json complete_moe_identity(const nlohmann::json& stored);
 class MoeFineTuner {
  public:
   MoeFineTuner(TrainConfig cfg, MoeConfig mc, std::vector<std::int64_t> clean)

@@ -6,7 +6,6 @@
 #include <chrono>
 
 #include "dist/world.h"
-#include "common/config_fields.h"
 #include "common/error.h"
 #include "common/fs.h"
 #include "common/json_util.h"
@@ -258,11 +257,7 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   moe_stage.dir = root / moe.name;
   moe_stage.identity = moe_identity(moe, mc);
   moe_stage.identity_file = "moe_config.json";
-  moe_stage.complete = [](const nlohmann::json& stored) {
-    MoeConfig m;
-    config::merge_section(m, stored.at("moe"), "stored MoE options");
-    return nlohmann::json{{"train", complete_train_config(stored.at("train"))}, {"moe", config::section_to_json(m)}};
-  };
+  moe_stage.complete = complete_moe_identity;
   moe_stage.inputs = experts;
   moe_stage.inputs.push_back(sc.out_dir / "clean_indices.npy");
   auto moe_res = run_stage(moe_stage, po.fresh, [&](const RunOptions& ro) { return MoeFineTuner(moe, mc, clean).run(ro); });
