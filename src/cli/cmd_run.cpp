@@ -25,7 +25,9 @@ int run_run(int argc, char** argv) {
       "jobs", "the independent training stages (ce, SOP, each modality's co-teaching) J at a time as child "
       "processes, the --threads split between them (1: one after another)", cxxopts::value<int>()->default_value("1"))(
       "only-stage", "run the dataset and noise steps and this one training stage, then stop (what --jobs runs)",
-      cxxopts::value<std::string>());
+      cxxopts::value<std::string>())(
+      "parallel-nets", "co-teaching stages: the pair's two networks side by side on two threads, same numbers: auto "
+      "(when 2 x threads fits the cores; off in --jobs children) | on | off", cxxopts::value<std::string>());
   add_dist_flags(opts);
   add_common(opts);
   cxxopts::ParseResult r;
@@ -40,6 +42,7 @@ int run_run(int argc, char** argv) {
   po.jobs = r["jobs"].as<int>();
   NE_CHECK(po.jobs >= 1, ConfigError, "--jobs must be >= 1, got {}", po.jobs);
   po.threads = resolve_threads(r["threads"].as<int>());
+  if (r.count("parallel-nets")) po.parallel_nets = train::parse_parallel_nets(r["parallel-nets"].as<std::string>());
   if (r.count("only-stage")) po.only_stage = r["only-stage"].as<std::string>();
   {  // the device of the config's train section picks the default backend
     const auto j = json::read_file(po.config);

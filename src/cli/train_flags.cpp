@@ -42,6 +42,8 @@ void add_train_flags(cxxopts::Options& opts) {
       "checkpoint-every", "also checkpoint every N steps inside an epoch", cxxopts::value<int>())(
       "nan-policy", "a step with a NaN/Inf loss: stop (keep the last checkpoint) | skip-batch (update nothing, go on)",
       cxxopts::value<std::string>())(
+      "parallel-nets", "co-teaching: the pair's two networks side by side on two threads, same numbers: auto (when "
+      "2 x --threads fits the cores, on the CPU) | on | off", cxxopts::value<std::string>())(
       "resume", "continue the run from its last checkpoint")("overwrite", "start the run over")(
       "dump-config", "print the resolved config and exit");
 }
@@ -109,6 +111,7 @@ train::TrainConfig train_config_from_flags(const cxxopts::ParseResult& r, train:
   if (r.count("report-test-best")) cfg.report_test_best = true;
   if (r.count("checkpoint-every")) cfg.checkpoint_every_steps = r["checkpoint-every"].as<int>();
   if (r.count("nan-policy")) cfg.nan_policy = train::parse_nan_policy(r["nan-policy"].as<std::string>());
+  if (r.count("parallel-nets")) cfg.parallel_nets = train::parse_parallel_nets(r["parallel-nets"].as<std::string>());
   if (r.count("threads")) cfg.threads = r["threads"].as<int>();
   if (cfg.dataset.empty()) cfg.dataset = default_dataset();
   return cfg;

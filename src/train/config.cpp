@@ -38,6 +38,12 @@ struct EnumNames<train::NanPolicy> {
   static constexpr std::pair<train::NanPolicy, const char*> all[] = {{train::NanPolicy::stop, "stop"},
                                                                     {train::NanPolicy::skip_batch, "skip-batch"}};
 };
+template <>
+struct EnumNames<train::ParallelNets> {
+  static constexpr const char* what = "parallel_nets";
+  static constexpr std::pair<train::ParallelNets, const char*> all[] = {
+      {train::ParallelNets::auto_, "auto"}, {train::ParallelNets::on, "on"}, {train::ParallelNets::off, "off"}};
+};
 }  // namespace ne::config
 
 namespace ne::train {
@@ -47,21 +53,25 @@ std::string to_string(OptimizerKind k) { return config::enum_name(k); }
 std::string to_string(ScheduleKind k) { return config::enum_name(k); }
 std::string to_string(ExpertCheckpoint k) { return config::enum_name(k); }
 std::string to_string(NanPolicy k) { return config::enum_name(k); }
+std::string to_string(ParallelNets k) { return config::enum_name(k); }
 MethodKind parse_method_kind(const std::string& s) { return config::enum_parse<MethodKind>(s); }
 OptimizerKind parse_optimizer_kind(const std::string& s) { return config::enum_parse<OptimizerKind>(s); }
 ScheduleKind parse_schedule_kind(const std::string& s) { return config::enum_parse<ScheduleKind>(s); }
 ExpertCheckpoint parse_expert_checkpoint(const std::string& s) { return config::enum_parse<ExpertCheckpoint>(s); }
 NanPolicy parse_nan_policy(const std::string& s) { return config::enum_parse<NanPolicy>(s); }
+ParallelNets parse_parallel_nets(const std::string& s) { return config::enum_parse<ParallelNets>(s); }
 void to_json(nlohmann::json& j, MethodKind k) { j = config::enum_name(k); }
 void to_json(nlohmann::json& j, OptimizerKind k) { j = config::enum_name(k); }
 void to_json(nlohmann::json& j, ScheduleKind k) { j = config::enum_name(k); }
 void to_json(nlohmann::json& j, ExpertCheckpoint k) { j = config::enum_name(k); }
 void to_json(nlohmann::json& j, NanPolicy k) { j = config::enum_name(k); }
+void to_json(nlohmann::json& j, ParallelNets k) { j = config::enum_name(k); }
 void from_json(const nlohmann::json& j, MethodKind& k) { k = config::enum_parse<MethodKind>(j.get<std::string>()); }
 void from_json(const nlohmann::json& j, OptimizerKind& k) { k = config::enum_parse<OptimizerKind>(j.get<std::string>()); }
 void from_json(const nlohmann::json& j, ScheduleKind& k) { k = config::enum_parse<ScheduleKind>(j.get<std::string>()); }
 void from_json(const nlohmann::json& j, ExpertCheckpoint& k) { k = config::enum_parse<ExpertCheckpoint>(j.get<std::string>()); }
 void from_json(const nlohmann::json& j, NanPolicy& k) { k = config::enum_parse<NanPolicy>(j.get<std::string>()); }
+void from_json(const nlohmann::json& j, ParallelNets& k) { k = config::enum_parse<ParallelNets>(j.get<std::string>()); }
 
 ForgetRate ForgetRate::parse(const std::string& s) {
   if (s == "auto") return {Kind::estimate, -1};

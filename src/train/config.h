@@ -31,6 +31,10 @@ enum class ExpertCheckpoint { best_val, last };
 // keeping the last good checkpoint (stop), or leave the weights and optimiser state untouched,
 // count the batch as skipped and go on (skip_batch; an epoch whose every batch is skipped stops).
 enum class NanPolicy { stop, skip_batch };
+// A pair of networks (co-teaching) on two threads side by side (engine/pair_exec.h; the numbers
+// are bit-identical either way): on, off, or auto = on when the process runs on the CPU, alone
+// (not a multi-process job), with 2 x threads <= the machine's cores and no dropout.
+enum class ParallelNets { auto_, on, off };
 
 // name <-> value; parse_* throw ConfigError naming the valid values
 std::string to_string(MethodKind k);
@@ -38,21 +42,25 @@ std::string to_string(OptimizerKind k);
 std::string to_string(ScheduleKind k);
 std::string to_string(ExpertCheckpoint k);
 std::string to_string(NanPolicy k);
+std::string to_string(ParallelNets k);
 MethodKind parse_method_kind(const std::string& s);
 OptimizerKind parse_optimizer_kind(const std::string& s);
 ScheduleKind parse_schedule_kind(const std::string& s);
 ExpertCheckpoint parse_expert_checkpoint(const std::string& s);
 NanPolicy parse_nan_policy(const std::string& s);
+ParallelNets parse_parallel_nets(const std::string& s);
 void to_json(nlohmann::json& j, MethodKind k);
 void to_json(nlohmann::json& j, OptimizerKind k);
 void to_json(nlohmann::json& j, ScheduleKind k);
 void to_json(nlohmann::json& j, ExpertCheckpoint k);
 void to_json(nlohmann::json& j, NanPolicy k);
+void to_json(nlohmann::json& j, ParallelNets k);
 void from_json(const nlohmann::json& j, MethodKind& k);
 void from_json(const nlohmann::json& j, OptimizerKind& k);
 void from_json(const nlohmann::json& j, ScheduleKind& k);
 void from_json(const nlohmann::json& j, ExpertCheckpoint& k);
 void from_json(const nlohmann::json& j, NanPolicy& k);
+void from_json(const nlohmann::json& j, ParallelNets& k);
 
 struct OptimConfig {
   OptimizerKind name = OptimizerKind::sgd;  // sgd (momentum, nesterov) | adam
@@ -165,6 +173,7 @@ struct TrainConfig {
   int log_every_steps = 0;        // plain progress lines when not on a TTY (0 = ~10 per epoch)
   ExpertCheckpoint expert_checkpoint = ExpertCheckpoint::best_val;
   NanPolicy nan_policy = NanPolicy::stop;  // --nan-policy stop|skip-batch
+  ParallelNets parallel_nets = ParallelNets::auto_;  // --parallel-nets auto|on|off (speed only)
   OptimConfig optim;
   ScheduleConfig schedule;
   DataConfig data;
@@ -177,7 +186,7 @@ struct TrainConfig {
         v("test_batch_size", s.test_batch_size), v("val_fraction", s.val_fraction), v("seed", s.seed),
         v("device", s.device), v("threads", s.threads), v("report_test_best", s.report_test_best),
         v("checkpoint_every_steps", s.checkpoint_every_steps), v("log_every_steps", s.log_every_steps),
-        v("expert_checkpoint", s.expert_checkpoint), v("nan_policy", s.nan_policy), v("optim", s.optim), v("schedule", s.schedule), v("data", s.data),
+        v("expert_checkpoint", s.expert_checkpoint), v("nan_policy", s.nan_policy), v("parallel_nets", s.parallel_nets), v("optim", s.optim), v("schedule", s.schedule), v("data", s.data),
         v("method", s.method), v("model", s.model);
   }
 

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <iterator>
 #include <set>
+#include <thread>
 
 #include "common/json_util.h"
 #include "common/npy.h"
@@ -111,6 +112,49 @@ TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights"
     ++lines;
   }
   REQUIRE(lines == 3);
+}
+
+TEST_CASE("co-teaching with its two networks on two threads gives the weights of one after the other",
+          "[smoke][coteach][parallel]") {
+  const auto ds = tiny_dataset();
+  const auto out = (workdir() / "runs").string();
+  const std::string common = " --dataset " + ds + " --noise 0.5 --method coteach --base-channels 8 --window 16 "
+                             "--batch-size 16 --epochs 2 --set schedule.warmup_epochs=1 --threads 1 --out " + out;
+  auto serial = test::run_cli("train" + common + " --name pair-serial --parallel-nets off");
+  INFO(serial.output);
+  REQUIRE(serial.code == 0);
+  REQUIRE(serial.output.find("side by side") == std::string::npos);
+  auto par = test::run_cli("train" + common + " --name pair-parallel --parallel-nets on");
+  INFO(par.output);
+  REQUIRE(par.code == 0);
+  REQUIRE(par.output.find("side by side on two threads, 1 intra-op thread(s) each") != std::string::npos);
+  for (const char* f : {"net0_last.pt", "net1_last.pt", "expert.pt"})
+    require_same_weights(workdir().path / "runs/pair-serial" / f, workdir().path / "runs/pair-parallel" / f);
+  // the per-epoch metrics too (all but the timings)
+  std::ifstream ms(workdir().path / "runs/pair-serial/metrics.jsonl"), mp(workdir().path / "runs/pair-parallel/metrics.jsonl");
+  std::string ls, lp;
+  int lines = 0;
+  while (std::getline(ms, ls)) {
+    REQUIRE(std::getline(mp, lp));
+    auto a = nlohmann::json::parse(ls), b = nlohmann::json::parse(lp);
+    for (const char* k : {"train_loss", "train_acc", "val_acc", "kept_precision", "kept_fraction"}) {
+      INFO(k);
+      REQUIRE(a.at(k) == b.at(k));
+    }
+    ++lines;
+  }
+  REQUIRE(lines == 2);
+  // auto: on with one intra-op thread where the machine has two cores or more
+  auto au = test::run_cli("train" + common + " --name pair-auto --epochs 1");
+  REQUIRE(au.code == 0);
+  REQUIRE((au.output.find("side by side") != std::string::npos) == (std::thread::hardware_concurrency() >= 2));
+  // dropout draws from one generator: two threads would draw in a random order
+  auto bad = test::run_cli("train" + common + " --name pair-dropout --parallel-nets on --set model.dropout=0.5");
+  REQUIRE(bad.code == 2);
+  REQUIRE(bad.output.find("model.dropout") != std::string::npos);
+  auto bad2 = test::run_cli("train" + common + " --name pair-bad --parallel-nets sometimes");
+  REQUIRE(bad2.code == 2);
+  REQUIRE(bad2.output.find("auto") != std::string::npos);
 }
 
 TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeline]") {

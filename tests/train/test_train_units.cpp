@@ -244,3 +244,30 @@ TEST_CASE("a finished stage whose stored config lacks a key added since is still
   REQUIRE(run_train_stage(c, false, fake)["top1"] == 0.75);
   REQUIRE(ran == 3);
 }
+
+TEST_CASE("pair executor: both halves run, the worker keeps the caller's grad mode, errors come back", "[unit][parallel]") {
+  for (bool parallel : {false, true}) {
+    INFO(parallel);
+    PairExecutor ex(parallel);
+    REQUIRE(ex.parallel() == parallel);
+    for (int rep = 0; rep < 3; ++rep) {
+      int a = 0, b = 0;
+      ex.run([&] { a = 1; }, [&] { b = 2; });
+      REQUIRE((a == 1 && b == 2));
+    }
+    bool grad_a = true, grad_b = true;
+    {
+      torch::NoGradGuard ng;
+      ex.run([&] { grad_a = torch::GradMode::is_enabled(); }, [&] { grad_b = torch::GradMode::is_enabled(); });
+    }
+    REQUIRE_FALSE(grad_a);
+    REQUIRE_FALSE(grad_b);
+    ex.run([&] { grad_a = torch::GradMode::is_enabled(); }, [&] { grad_b = torch::GradMode::is_enabled(); });
+    REQUIRE((grad_a && grad_b));
+    REQUIRE_THROWS_WITH(ex.run([] { throw std::runtime_error("from a"); }, [] {}), "from a");
+    REQUIRE_THROWS_WITH(ex.run([] {}, [] { throw std::runtime_error("from b"); }), "from b");
+    int after_a = 0, after_b = 0;
+    ex.run([&] { after_a = 1; }, [&] { after_b = 10; });  // still usable after an error
+    REQUIRE(after_a + after_b == 11);
+  }
+}

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <csignal>
 #include <limits>
+#include <thread>
 
 #include "common/error.h"
 #include "common/fs.h"
@@ -63,6 +64,22 @@ void warn_unused_steps(const TrainConfig& cfg) {
     if (step >= cfg.epochs)
       NE_LOG_WARN("[train] {}: schedule step {} never fires within {} epochs (the learning rate does not decay there)",
                   cfg.name, step, cfg.epochs);
+}
+
+// --parallel-nets: whether a pair of networks gets a thread each (ConfigError for "on" where the
+// numbers would not be reproducible).
+bool use_parallel_nets(const TrainConfig& cfg, const torch::Device& device) {
+  if (cfg.parallel_nets == ParallelNets::off) return false;
+  // dropout draws from the one global generator (in an order two threads would make random);
+  // multi-process jobs: collectives (synchronised BatchNorm) must come in one order
+  const bool reproducible = cfg.model.dropout == 0 && !dist::active();
+  if (cfg.parallel_nets == ParallelNets::on) {
+    NE_CHECK(reproducible, ConfigError, "--parallel-nets on: not with model.dropout > 0 (the two threads' draws "
+             "would come in a random order) nor inside a multi-process job; use auto or off");
+    return true;
+  }
+  const unsigned cores = std::thread::hardware_concurrency();
+  return reproducible && device.is_cpu() && cores > 0 && 2 * torch::get_num_threads() <= static_cast<int>(cores);
 }
 
 // The training positions: the validation hold-out removed, restricted to `subset`, repeated.
@@ -144,6 +161,9 @@ void Trainer::prepare(Run& r) {
 
   r.method = (setup_.factory ? setup_.factory : MethodFactory(make_method))(cfg, *r.ds, r.device);
   r.method->set_skip_non_finite(cfg.nan_policy == NanPolicy::skip_batch);
+  if (use_parallel_nets(cfg, r.device) && r.method->set_parallel_nets(true))
+    NE_LOG_INFO("[train] {}: the two networks run side by side on two threads, {} intra-op thread(s) each "
+                "(--parallel-nets; the same numbers as one after the other)", cfg.name, torch::get_num_threads());
   if (dist::active()) dist::broadcast(net_tensors(*r.method, true, true));  // every process starts from rank 0's networks
   auto topt = loader_options(cfg, true, modalities);
   topt.subset = repeated(r.train_idx, cfg.data.repeat);

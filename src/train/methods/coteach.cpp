@@ -45,17 +45,23 @@ CoTeachMethod::CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& c
     : ClassifierMethod(spec, cfg, 2, d), tau_(tau), num_gradual_(cfg.method.num_gradual), exponent_(cfg.method.exponent),
       warmup_(cfg.method.warmup_epochs), groups_(cfg.method.small_loss_groups) {}
 
+bool CoTeachMethod::set_parallel_nets(bool on) {
+  if (on != pair_->parallel()) pair_ = std::make_unique<PairExecutor>(on);
+  return true;
+}
+
 double CoTeachMethod::forget_rate(int epoch) const { return forget_rate_at(tau_, num_gradual_, exponent_, epoch, warmup_); }
 
 StepStats CoTeachMethod::train_step(const data::Batch& b, int epoch) {
   auto x = b.x.at(0).to(device_);
   auto y = b.y.to(device_);
   auto clean = b.y.eq(b.y_true).to(device_);
-  auto l1 = nets_[0]->forward(x), l2 = nets_[1]->forward(x);
+  torch::Tensor l1, l2;
+  pair_->run([&] { l1 = nets_[0]->forward(x); }, [&] { l2 = nets_[1]->forward(x); });
   auto ce1 = per_sample_ce(l1, y), ce2 = per_sample_ce(l2, y);
   auto [loss1, loss2, keep1, keep2] = coteach_losses(ce1, ce2, forget_rate(epoch), groups_);
   StepStats s;
-  s.skipped = !backward_and_step(loss1 + loss2, {opts_[0].get(), opts_[1].get()});
+  s.skipped = !backward_and_step_pair(loss1, *opts_[0], loss2, *opts_[1], *pair_);
   s.samples = y.size(0);
   s.loss = loss1.item<double>() * s.samples;
   s.correct = l1.argmax(1).eq(y).sum().item<std::int64_t>();

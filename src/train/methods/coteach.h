@@ -6,6 +6,9 @@
 // an optional warm-up of warmup_epochs on every sample.
 #include <torch/torch.h>
 
+#include <memory>
+
+#include "train/engine/pair_exec.h"
 #include "train/methods/classifier.h"
 
 namespace ne::train {
@@ -37,6 +40,8 @@ class CoTeachMethod : public ClassifierMethod {
   nlohmann::json epoch_info(int epoch) const override;
   bool uses_noise_rate() const override { return true; }
   void set_noise_rate(double tau) override { tau_ = tau; }
+  // the two networks' forwards, then backwards, side by side on two threads (same numbers)
+  bool set_parallel_nets(bool on) override;
 
  private:
   double forget_rate(int epoch) const;
@@ -45,6 +50,7 @@ class CoTeachMethod : public ClassifierMethod {
   double exponent_;
   int warmup_;
   int groups_;
+  std::unique_ptr<PairExecutor> pair_ = std::make_unique<PairExecutor>(false);
   // this epoch: samples seen, and per network samples kept and how many of them are clean
   torch::Tensor stats_ = torch::zeros({5}, torch::kLong);  // seen, kept1, kept2, clean1, clean2
 };

@@ -4,6 +4,7 @@
 
 #include "dist/world.h"
 #include "train/config.h"
+#include "train/engine/pair_exec.h"
 
 namespace ne::train {
 
@@ -24,18 +25,36 @@ bool Method::backward_and_step(const torch::Tensor& loss, std::initializer_list<
   } else {
     loss.backward();
   }
-  if (skip_non_finite_) {
-    std::vector<torch::Tensor> finite;
-    for (auto* o : opts)
-      for (auto& g : o->param_groups())
-        for (auto& p : g.params())
-          if (p.grad().defined()) finite.push_back(torch::isfinite(p.grad()).all());
-    if (!finite.empty() && !torch::stack(finite).all().item<bool>()) {
-      for (auto* o : opts) o->zero_grad();
-      return false;
-    }
-  }
+  if (!gradients_finite(opts)) return false;
   for (auto* o : opts) o->step();
+  return true;
+}
+
+bool Method::backward_and_step_pair(const torch::Tensor& loss0, torch::optim::Optimizer& opt0, const torch::Tensor& loss1,
+                                    torch::optim::Optimizer& opt1, PairExecutor& exec) {
+  if (!exec.parallel() || dist::active()) return backward_and_step(loss0 + loss1, {&opt0, &opt1});
+  opt0.zero_grad();
+  opt1.zero_grad();
+  // the sum is finite exactly when both are, as in the summed path
+  if (!torch::isfinite((loss0 + loss1).detach()).all().item<bool>()) return false;
+  exec.run([&] { loss0.backward(); }, [&] { loss1.backward(); });
+  if (!gradients_finite({&opt0, &opt1})) return false;
+  opt0.step();
+  opt1.step();
+  return true;
+}
+
+bool Method::gradients_finite(std::initializer_list<torch::optim::Optimizer*> opts) {
+  if (!skip_non_finite_) return true;
+  std::vector<torch::Tensor> finite;
+  for (auto* o : opts)
+    for (auto& g : o->param_groups())
+      for (auto& p : g.params())
+        if (p.grad().defined()) finite.push_back(torch::isfinite(p.grad()).all());
+  if (!finite.empty() && !torch::stack(finite).all().item<bool>()) {
+    for (auto* o : opts) o->zero_grad();
+    return false;
+  }
   return true;
 }
 

@@ -17,6 +17,8 @@
 
 namespace ne::train {
 
+class PairExecutor;  // engine/pair_exec.h
+
 // What one optimisation step reports (summed over the batch; the loop averages). Anything
 // method-specific (co-teaching's kept samples, SOP's u and v) the method keeps itself and
 // reports through epoch_info().
@@ -65,6 +67,10 @@ class Method {
   // --nan-policy skip-batch: backward_and_step() also leaves everything untouched when a gradient
   // is not finite (with stop, the loop ends the run at the first non-finite loss).
   void set_skip_non_finite(bool on) { skip_non_finite_ = on; }
+  // Methods that train a pair of networks (co-teaching) may run the two side by side on two
+  // threads (engine/pair_exec.h: the numbers stay bit-identical). Returns whether this method has
+  // such a pair; the others ignore the call.
+  virtual bool set_parallel_nets(bool) { return false; }
 
  protected:
   // The end of every train_step: clears the optimisers' gradients, then, when the loss is finite,
@@ -72,8 +78,15 @@ class Method {
   // (dist/world.h; every process's loss is its local batch's mean) and steps every optimiser. A non-finite loss (or, with skipping on, a
   // non-finite gradient) changes no weight and no optimiser state. Returns false then.
   bool backward_and_step(const torch::Tensor& loss, std::initializer_list<torch::optim::Optimizer*> opts);
+  // The same for two networks whose losses share no graph: loss0 + loss1 as above, but with a
+  // parallel executor each loss back-propagates on its own thread (gradients bit-identical to the
+  // summed backward). Multi-process jobs take the summed path (one gradient all-reduce).
+  bool backward_and_step_pair(const torch::Tensor& loss0, torch::optim::Optimizer& opt0, const torch::Tensor& loss1,
+                              torch::optim::Optimizer& opt1, PairExecutor& exec);
 
  private:
+  // with skipping on: false (and every gradient cleared) when a gradient is not finite
+  bool gradients_finite(std::initializer_list<torch::optim::Optimizer*> opts);
   bool skip_non_finite_ = false;
 };
 

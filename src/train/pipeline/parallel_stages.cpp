@@ -44,6 +44,8 @@ void run_stages_in_parallel(const PipelineOptions& po, const std::filesystem::pa
       if (!po.out_override.empty()) args.insert(args.end(), {"--out", po.out_override});
       if (po.seed > 0) args.insert(args.end(), {"--seed", std::to_string(po.seed)});
       if (po.fresh) args.push_back("--fresh");
+      // the children already share the cores: a pair's second thread each only on request
+      args.insert(args.end(), {"--parallel-nets", po.parallel_nets == ParallelNets::on ? "on" : "off"});
       const auto log = root / (stage + ".log");
       const pid_t pid = spawn_logged(args, log, "run: stage " + stage);
       running[pid] = {stage, std::chrono::steady_clock::now()};

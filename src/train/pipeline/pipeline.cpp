@@ -87,6 +87,7 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   base.labels = labels;
   base.out = root.string();
   base.merge_json(pc.train, what + ": train");
+  if (po.parallel_nets) base.parallel_nets = *po.parallel_nets;
   std::vector<std::string> modalities;  // the stage names' modality part
   for (auto m : pc.modalities) modalities.emplace_back(data::modality_name(m));
   nlohmann::json summary = {{"dataset", ds.meta().name}, {"dataset_dir", dataset},

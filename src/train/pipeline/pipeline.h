@@ -5,8 +5,11 @@
 // Stage-level resume: a finished stage (its outputs present, same config) is skipped on rerun;
 // an interrupted training stage continues from its checkpoint.
 #include <filesystem>
+#include <optional>
 
 #include <nlohmann/json.hpp>
+
+#include "train/config.h"
 
 namespace ne::train {
 
@@ -18,6 +21,7 @@ struct PipelineOptions {
   int jobs = 1;                    // --jobs J: the independent training stages J at a time (parallel_stages.h)
   int threads = 1;                 // the threads to split between them
   std::string only_stage;          // --only-stage NAME: prepare, run that training stage, stop (a --jobs child)
+  std::optional<ParallelNets> parallel_nets;  // --parallel-nets: every stage's parallel_nets
 };
 
 // Returns summary.json's content ({"only_stage": NAME, "result": ...} with only_stage).

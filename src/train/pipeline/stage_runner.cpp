@@ -17,6 +17,7 @@ namespace {
 nlohmann::json without_inert_keys(nlohmann::json j) {
   if (!j.is_object()) return j;
   j.erase("nan_policy");
+  j.erase("parallel_nets");  // speed only: the numbers are the same either way
   for (auto& [k, v] : j.items()) v = without_inert_keys(v);  // e.g. NPC's nested base config
   return j;
 }
