@@ -54,18 +54,24 @@ void MoEImpl::train(bool on) {
 }
 
 MoeOutput MoEImpl::forward(const torch::Tensor& joint, const torch::Tensor& bone, const torch::Tensor& motion) {
-  auto w = gate(torch::cat({joint, bone, motion}, 1));  // (N, 3)
-  torch::Tensor outs[3];
-  const torch::Tensor* in[3] = {&joint, &bone, &motion};
-  for (int k = 0; k < 3; ++k) {
-    if (frozen_) {
-      torch::NoGradGuard ng;
-      outs[k] = experts[k]->forward(*in[k]);
-    } else {
-      outs[k] = experts[k]->forward(*in[k]);
-    }
+  auto w = gate_weights(joint, bone, motion);
+  return fuse_outputs({expert_logits(0, joint), expert_logits(1, bone), expert_logits(2, motion)}, w);
+}
+
+torch::Tensor MoEImpl::gate_weights(const torch::Tensor& joint, const torch::Tensor& bone, const torch::Tensor& motion) {
+  return gate(torch::cat({joint, bone, motion}, 1));  // (N, 3)
+}
+
+torch::Tensor MoEImpl::expert_logits(int k, const torch::Tensor& x) {
+  if (frozen_) {
+    torch::NoGradGuard ng;
+    return experts[k]->forward(x);
   }
-  auto stacked = torch::stack({outs[0], outs[1], outs[2]}, 1);  // (N, 3, K)
+  return experts[k]->forward(x);
+}
+
+MoeOutput MoEImpl::fuse_outputs(const std::array<torch::Tensor, 3>& logits, const torch::Tensor& w) const {
+  auto stacked = torch::stack({logits[0], logits[1], logits[2]}, 1);  // (N, 3, K)
   torch::Tensor fused;
   if (fuse == MoeFuse::logits)
     fused = (stacked * w.unsqueeze(-1)).sum(1);

@@ -3,6 +3,8 @@
 // motion classifiers) fused by a gate that sees the concatenated 9-channel input.
 #include <torch/torch.h>
 
+#include <array>
+
 #include <string>
 
 #include "common/skeleton_layout.h"
@@ -47,6 +49,11 @@ struct MoEImpl : torch::nn::Module {
   MoEImpl(Classifier joint, Classifier bone, Classifier motion, Gate gate, MoeFuse fuse = MoeFuse::logits);
   // joint, bone, motion: (N, 3, T, V, M) each
   MoeOutput forward(const torch::Tensor& joint, const torch::Tensor& bone, const torch::Tensor& motion);
+  // forward()'s pieces, for callers that run them on different threads (the same operations):
+  // the gate's weights, expert k's logits (without autograd when frozen), and their fusion.
+  torch::Tensor gate_weights(const torch::Tensor& joint, const torch::Tensor& bone, const torch::Tensor& motion);
+  torch::Tensor expert_logits(int k, const torch::Tensor& x);
+  MoeOutput fuse_outputs(const std::array<torch::Tensor, 3>& logits, const torch::Tensor& w) const;
   // Frozen (the default): experts in eval mode with requires_grad false, kept in eval by train().
   // Unfrozen: experts train with the gate (what the reference code does).
   void set_experts_frozen(bool frozen);

@@ -89,6 +89,43 @@ TEST_CASE("moe.unfreeze_experts: experts change when on, stay bit-identical when
   }
 }
 
+TEST_CASE("MoE with the gate and joint expert beside the bone and motion experts on two threads: the same weights",
+          "[unit][moe][parallel]") {
+  test::TempDir dir("ne-moe-parallel");
+  const auto spec = tiny_spec(4, 3);
+  MoeConfig mc;
+  save_experts(dir, spec, 20, mc);
+  mc.gate_base_channels = 8;
+  mc.gate_dropout = 0.1;  // the gate draws random numbers: on the worker thread, the only one drawing
+  TrainConfig cfg;
+  cfg.optim.lr = 0.05;
+  torch::manual_seed(6);
+  const auto b = random_batch(3, {0, 1, 2, 3, 0, 1, 2, 3});
+  for (bool unfreeze : {true, false}) {
+    INFO("unfreeze " << unfreeze);
+    mc.unfreeze_experts = unfreeze;
+    std::vector<std::vector<torch::Tensor>> states;
+    for (bool parallel : {false, true}) {
+      MoeMethod m(mc, cfg, spec.layout, 1, torch::kCPU);
+      REQUIRE(m.set_parallel_nets(parallel));
+      torch::manual_seed(11);
+      m.set_train(true);
+      m.begin_epoch(0, 0.05, 0.9);
+      for (int s = 0; s < 3; ++s) REQUIRE_FALSE(m.train_step(b, 0).skipped);
+      std::vector<torch::Tensor> st;
+      for (auto& p : m.net_module(0).named_parameters(true)) st.push_back(p.value().detach().clone());
+      for (auto& q : m.net_module(0).named_buffers(true)) st.push_back(q.value().detach().clone());
+      states.push_back(st);
+    }
+    REQUIRE(states[0].size() == states[1].size());
+    REQUIRE(states[0].size() > 50);
+    for (std::size_t i = 0; i < states[0].size(); ++i) {
+      INFO("tensor " << i);
+      REQUIRE(torch::equal(states[0][i], states[1][i]));
+    }
+  }
+}
+
 TEST_CASE("moe on 2-D skeletons: the gate takes 3 x 2 channels, trains, saves and loads", "[unit][moe]") {
   test::TempDir dir("ne-moe-2d");
   auto spec = tiny_spec(3, 2);

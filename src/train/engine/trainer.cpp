@@ -162,7 +162,7 @@ void Trainer::prepare(Run& r) {
   r.method = (setup_.factory ? setup_.factory : MethodFactory(make_method))(cfg, *r.ds, r.device);
   r.method->set_skip_non_finite(cfg.nan_policy == NanPolicy::skip_batch);
   if (use_parallel_nets(cfg, r.device) && r.method->set_parallel_nets(true))
-    NE_LOG_INFO("[train] {}: the two networks run side by side on two threads, {} intra-op thread(s) each "
+    NE_LOG_INFO("[train] {}: the networks run side by side on two threads, {} intra-op thread(s) each "
                 "(--parallel-nets; the same numbers as one after the other)", cfg.name, torch::get_num_threads());
   if (dist::active()) dist::broadcast(net_tensors(*r.method, true, true));  // every process starts from rank 0's networks
   auto topt = loader_options(cfg, true, modalities);

@@ -8,7 +8,8 @@
 
 namespace ne::train {
 
-bool Method::backward_and_step(const torch::Tensor& loss, std::initializer_list<torch::optim::Optimizer*> opts) {
+bool Method::backward_and_step(const torch::Tensor& loss, std::initializer_list<torch::optim::Optimizer*> opts,
+                               const std::function<void()>& local_backward) {
   for (auto* o : opts) o->zero_grad();
   const bool finite = torch::isfinite(loss.detach()).all().item<bool>();
   // every process of a multi-process job steps or skips together (a non-finite loss anywhere
@@ -22,6 +23,8 @@ bool Method::backward_and_step(const torch::Tensor& loss, std::initializer_list<
     // gradients averaged over the job while backward runs: identical everywhere, so the checks
     // below agree
     dist::backward_and_average(loss, params);
+  } else if (local_backward) {
+    local_backward();
   } else {
     loss.backward();
   }
@@ -32,16 +35,9 @@ bool Method::backward_and_step(const torch::Tensor& loss, std::initializer_list<
 
 bool Method::backward_and_step_pair(const torch::Tensor& loss0, torch::optim::Optimizer& opt0, const torch::Tensor& loss1,
                                     torch::optim::Optimizer& opt1, PairExecutor& exec) {
-  if (!exec.parallel() || dist::active()) return backward_and_step(loss0 + loss1, {&opt0, &opt1});
-  opt0.zero_grad();
-  opt1.zero_grad();
-  // the sum is finite exactly when both are, as in the summed path
-  if (!torch::isfinite((loss0 + loss1).detach()).all().item<bool>()) return false;
-  exec.run([&] { loss0.backward(); }, [&] { loss1.backward(); });
-  if (!gradients_finite({&opt0, &opt1})) return false;
-  opt0.step();
-  opt1.step();
-  return true;
+  std::function<void()> each;
+  if (exec.parallel()) each = [&] { exec.run([&] { loss0.backward(); }, [&] { loss1.backward(); }); };
+  return backward_and_step(loss0 + loss1, {&opt0, &opt1}, each);
 }
 
 bool Method::gradients_finite(std::initializer_list<torch::optim::Optimizer*> opts) {

@@ -5,6 +5,7 @@
 #include <torch/torch.h>
 
 #include <filesystem>
+#include <functional>
 #include <initializer_list>
 #include <memory>
 #include <string>
@@ -77,10 +78,13 @@ class Method {
   // back-propagates it, averages the gradients over the processes of a multi-process job
   // (dist/world.h; every process's loss is its local batch's mean) and steps every optimiser. A non-finite loss (or, with skipping on, a
   // non-finite gradient) changes no weight and no optimiser state. Returns false then.
-  bool backward_and_step(const torch::Tensor& loss, std::initializer_list<torch::optim::Optimizer*> opts);
+  // local_backward, when given, replaces loss.backward() in a single process (e.g. back-propagating
+  // parts of the graph on two threads); multi-process jobs always take loss's one backward.
+  bool backward_and_step(const torch::Tensor& loss, std::initializer_list<torch::optim::Optimizer*> opts,
+                         const std::function<void()>& local_backward = {});
   // The same for two networks whose losses share no graph: loss0 + loss1 as above, but with a
   // parallel executor each loss back-propagates on its own thread (gradients bit-identical to the
-  // summed backward). Multi-process jobs take the summed path (one gradient all-reduce).
+  // summed backward).
   bool backward_and_step_pair(const torch::Tensor& loss0, torch::optim::Optimizer& opt0, const torch::Tensor& loss1,
                               torch::optim::Optimizer& opt1, PairExecutor& exec);
 

@@ -28,6 +28,7 @@ MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const Skeleton
              paths[k].string(), loaded.first.in_channels, paths[0].string(), channels);
     channels = loaded.first.in_channels;
     num_classes_ = loaded.first.num_classes;
+    experts_use_dropout_ = experts_use_dropout_ || loaded.first.dropout > 0;
     ex[k] = loaded.second;
   }
   models::GateOptions go;
@@ -96,12 +97,36 @@ void MoeMethod::reduce_epoch_stats() {
 
 void MoeMethod::set_lr(double lr) { set_optimizer_lr(*opt_, lr, 0.9); }
 
+bool MoeMethod::set_parallel_nets(bool on) {
+  if (experts_use_dropout_) return false;  // the experts' and the gate's draws would interleave at random
+  if (on != pair_->parallel()) pair_ = std::make_unique<PairExecutor>(on);
+  return true;
+}
+
 StepStats MoeMethod::train_step(const data::Batch& b, int) {
   auto y = b.y.to(device_);
-  auto out = fused(b, mc_.cache_experts);
+  const bool parallel = pair_->parallel() && !(mc_.cache_experts && !cache_.empty());
+  models::MoeOutput out;
+  std::array<torch::Tensor, 3> logits;
+  if (parallel) {
+    auto xj = b.x.at(0).to(device_), xb = b.x.at(1).to(device_), xm = b.x.at(2).to(device_);
+    torch::Tensor w;
+    pair_->run([&] { w = moe_->gate_weights(xj, xb, xm), logits[0] = moe_->expert_logits(0, xj); },
+               [&] { logits[1] = moe_->expert_logits(1, xb), logits[2] = moe_->expert_logits(2, xm); });
+    out = moe_->fuse_outputs(logits, w);
+  } else {
+    out = fused(b, mc_.cache_experts);
+  }
   auto loss = torch::nn::functional::cross_entropy(out.logits, y);
+  std::function<void()> split_backward;
+  if (parallel && mc_.unfreeze_experts)
+    split_backward = [&] {  // the gradients at the gate's weights and the experts' logits, then each part's backward
+      auto g = torch::autograd::grad({loss}, {out.weights, logits[0], logits[1], logits[2]});
+      pair_->run([&] { torch::autograd::backward({out.weights, logits[0]}, {g[0], g[1]}); },
+                 [&] { torch::autograd::backward({logits[1], logits[2]}, {g[2], g[3]}); });
+    };
   StepStats s;
-  s.skipped = !backward_and_step(loss, {opt_.get()});
+  s.skipped = !backward_and_step(loss, {opt_.get()}, split_backward);
   s.samples = y.size(0);
   s.loss = loss.item<double>() * s.samples;
   s.correct = out.logits.argmax(1).eq(y).sum().item<std::int64_t>();

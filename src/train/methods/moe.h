@@ -9,6 +9,7 @@
 
 #include "models/moe.h"
 #include "train/config.h"
+#include "train/engine/pair_exec.h"
 #include "train/methods/method.h"
 
 namespace ne::train {
@@ -46,6 +47,10 @@ class MoeMethod : public Method {
   nlohmann::json epoch_info(int epoch) const override;
   void export_net(int k, const std::filesystem::path& path) override;
   void restore_net(int k, const std::filesystem::path& path) override;
+  // The gate and the joint expert on one thread, the bone and motion experts on another, forward
+  // and (experts trained) backward: the same numbers. Not when an expert draws random numbers
+  // (dropout) beside the gate's dropout.
+  bool set_parallel_nets(bool on) override;
   // Precomputes expert logits (N x 3 x K) for the given un-augmented loader (cache_experts).
   void build_cache(data::Loader& loader);
 
@@ -59,7 +64,9 @@ class MoeMethod : public Method {
   std::map<std::int64_t, torch::Tensor> cache_;  // dataset index -> (3, K) expert logits
   torch::Tensor weight_sum_ = torch::zeros({3});  // this epoch's gate weights, summed
   std::int64_t weight_count_ = 0;
-  bool expert_copies_written_ = false;  // this process has copied the input experts beside its checkpoints
+  bool expert_copies_written_ = false;
+  bool experts_use_dropout_ = false;
+  std::unique_ptr<PairExecutor> pair_ = std::make_unique<PairExecutor>(false);  // this process has copied the input experts beside its checkpoints
 };
 
 // A saved MoE (gate + experts): load for evaluation.
