@@ -26,8 +26,8 @@ int run_run(int argc, char** argv) {
       "processes, the --threads split between them (1: one after another)", cxxopts::value<int>()->default_value("1"))(
       "only-stage", "run the dataset and noise steps and this one training stage, then stop (what --jobs runs)",
       cxxopts::value<std::string>())(
-      "parallel-nets", "co-teaching stages: the pair's two networks side by side on two threads, same numbers: auto "
-      "(when 2 x threads fits the cores; off in --jobs children) | on | off", cxxopts::value<std::string>());
+      "parallel-nets", "co-teaching pairs and the CM-MoE: their networks side by side on two threads, the same "
+      "numbers: auto (when 2 x threads fits the cores; off in --jobs children) | on | off", cxxopts::value<std::string>());
   add_dist_flags(opts);
   add_common(opts);
   cxxopts::ParseResult r;

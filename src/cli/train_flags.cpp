@@ -42,8 +42,9 @@ void add_train_flags(cxxopts::Options& opts) {
       "checkpoint-every", "also checkpoint every N steps inside an epoch", cxxopts::value<int>())(
       "nan-policy", "a step with a NaN/Inf loss: stop (keep the last checkpoint) | skip-batch (update nothing, go on)",
       cxxopts::value<std::string>())(
-      "parallel-nets", "co-teaching: the pair's two networks side by side on two threads, same numbers: auto (when "
-      "2 x --threads fits the cores, on the CPU) | on | off", cxxopts::value<std::string>())(
+      "parallel-nets", "a co-teaching pair's two networks (the CM-MoE's gate + joint expert, bone + motion experts) "
+      "side by side on two threads, the same numbers: auto (on the CPU when 2 x --threads fits the cores) | on | off",
+      cxxopts::value<std::string>())(
       "resume", "continue the run from its last checkpoint")("overwrite", "start the run over")(
       "dump-config", "print the resolved config and exit");
 }

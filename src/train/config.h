@@ -31,9 +31,10 @@ enum class ExpertCheckpoint { best_val, last };
 // keeping the last good checkpoint (stop), or leave the weights and optimiser state untouched,
 // count the batch as skipped and go on (skip_batch; an epoch whose every batch is skipped stops).
 enum class NanPolicy { stop, skip_batch };
-// A pair of networks (co-teaching) on two threads side by side (engine/pair_exec.h; the numbers
-// are bit-identical either way): on, off, or auto = on when the process runs on the CPU, alone
-// (not a multi-process job), with 2 x threads <= the machine's cores and no dropout.
+// Networks side by side on two threads (engine/pair_exec.h; the numbers are bit-identical either
+// way): a co-teaching pair; the CM-MoE's gate + joint expert beside its bone + motion experts.
+// on, off, or auto = on when the process runs on the CPU, alone (not a multi-process job), with
+// 2 x threads <= the machine's cores and no dropout in the networks.
 enum class ParallelNets { auto_, on, off };
 
 // name <-> value; parse_* throw ConfigError naming the valid values

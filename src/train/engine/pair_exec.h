@@ -2,7 +2,8 @@
 // Runs two independent pieces of work (one per network of a pair) at once: the first on a
 // persistent worker thread, the second on the caller, and returns when both are done. Used by
 // co-teaching, whose two networks share nothing within a step but the batch and the small-loss
-// exchange: their forwards run side by side, then their backwards.
+// exchange (their forwards run side by side, then their backwards), and by the CM-MoE with trained
+// experts (the gate and joint expert beside the bone and motion experts).
 //
 // Every tensor operation of one network still runs on one thread in the same order, with the same
 // intra-op thread count, so the numbers are bit-identical to running the two one after the other
