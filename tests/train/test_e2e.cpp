@@ -62,13 +62,17 @@ void require_same_weights(const std::filesystem::path& a, const std::filesystem:
   for (auto& p : ma->named_buffers(true)) REQUIRE(torch::equal(p.value(), bb[p.key()]));
   REQUIRE(n > 10);
 }
+// The tiny co-teaching run the resume and side-by-side tests train (one warm-up epoch).
+std::string coteach_flags(const std::string& ds, const std::string& out, int epochs) {
+  return " --dataset " + ds + " --noise 0.5 --method coteach --base-channels 8 --window 16 --batch-size 16 --epochs " +
+         std::to_string(epochs) + " --set schedule.warmup_epochs=1 --out " + out;
+}
 }  // namespace
 
 TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights", "[smoke][resume]") {
   const auto ds = tiny_dataset();
   const auto out = (workdir() / "runs").string();
-  const std::string common = " --dataset " + ds + " --noise 0.5 --method coteach --base-channels 8 --window 16 "
-                             "--batch-size 16 --epochs 3 --set schedule.warmup_epochs=1 --out " + out;
+  const std::string common = coteach_flags(ds, out, 3);
   auto a = test::run_cli("train" + common + " --name straight");
   INFO(a.output);
   REQUIRE(a.code == 0);
@@ -118,8 +122,7 @@ TEST_CASE("co-teaching with its two networks on two threads gives the weights of
           "[smoke][coteach][parallel]") {
   const auto ds = tiny_dataset();
   const auto out = (workdir() / "runs").string();
-  const std::string common = " --dataset " + ds + " --noise 0.5 --method coteach --base-channels 8 --window 16 "
-                             "--batch-size 16 --epochs 2 --set schedule.warmup_epochs=1 --threads 1 --out " + out;
+  const std::string common = coteach_flags(ds, out, 2) + " --threads 1";
   auto serial = test::run_cli("train" + common + " --name pair-serial --parallel-nets off");
   INFO(serial.output);
   REQUIRE(serial.code == 0);

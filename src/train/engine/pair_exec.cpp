@@ -5,6 +5,18 @@
 
 namespace ne::train {
 
+namespace {
+// Runs fn, returning what it threw (null when it returned).
+std::exception_ptr capture(const std::function<void()>& fn) {
+  try {
+    fn();
+  } catch (...) {
+    return std::current_exception();
+  }
+  return nullptr;
+}
+}  // namespace
+
 PairExecutor::PairExecutor(bool parallel) : parallel_(parallel) {
   if (parallel_) worker_ = std::thread([this] { loop(); });
 }
@@ -28,12 +40,7 @@ void PairExecutor::loop() {
     auto task = std::move(task_);
     has_task_ = false;
     lk.unlock();
-    std::exception_ptr err;
-    try {
-      task();
-    } catch (...) {
-      err = std::current_exception();
-    }
+    const auto err = capture(task);
     lk.lock();
     error_ = err;
     done_ = true;
@@ -59,12 +66,7 @@ void PairExecutor::run(const std::function<void()>& a, const std::function<void(
     error_ = nullptr;
   }
   cv_.notify_all();
-  std::exception_ptr eb;
-  try {
-    b();
-  } catch (...) {
-    eb = std::current_exception();
-  }
+  const auto eb = capture(b);
   std::exception_ptr ea;
   {
     std::unique_lock<std::mutex> lk(mu_);

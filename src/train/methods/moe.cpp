@@ -70,13 +70,7 @@ models::MoeOutput MoeMethod::fused(const data::Batch& b, bool use_cache) {
   for (std::int64_t i = 0; i < b.index.size(0); ++i) rows.push_back(cache_.at(b.index[i].item<std::int64_t>()));
   auto logits = torch::stack(rows).to(device_);  // (B, 3, K)
   auto w = moe_->gate->forward(torch::cat({b.x[0], b.x[1], b.x[2]}, 1).to(device_));  // (B, 3)
-  models::MoeOutput out;
-  out.weights = w;
-  if (moe_->fuse == models::MoeFuse::logits)
-    out.logits = (w.unsqueeze(2) * logits).sum(1);
-  else
-    out.logits = (w.unsqueeze(2) * logits.softmax(2)).sum(1).clamp_min(1e-12).log();
-  return out;
+  return moe_->fuse_outputs({logits.select(1, 0), logits.select(1, 1), logits.select(1, 2)}, w);
 }
 
 torch::Tensor MoeMethod::predict(const data::Batch& b, int) { return fused(b, false).logits; }
