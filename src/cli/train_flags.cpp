@@ -28,7 +28,7 @@ void add_train_flags(cxxopts::Options& opts) {
       "window", "frames per sample after crop + resize", cxxopts::value<int>())(
       "forget-rate", "co-teaching tau: a number in [0, 1), true (the label file's noise ratio, the default) or auto "
       "(estimated from the training losses after --warmup-epochs)", cxxopts::value<std::string>())(
-      "warmup-epochs", "co-teaching: epochs on every sample before the forget-rate ramp", cxxopts::value<int>())(
+      "warmup-epochs", "co-teaching: epochs on every sample before the forget-rate ramp; SOP: epochs before u and v learn", cxxopts::value<int>())(
       "lr-u", "sop: learning rate of the per-sample u (plain SGD, constant)", cxxopts::value<double>())(
       "lr-v", "sop: learning rate of the per-sample v (plain SGD, constant)", cxxopts::value<double>())(
       "sop-balance", "sop: class-balance weight lambda_B (0 = plain SOP)", cxxopts::value<double>())(

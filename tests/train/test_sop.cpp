@@ -38,6 +38,25 @@ TrainConfig tiny_cfg(std::uint64_t seed = 1) {
   c.seed = seed;
   return c;
 }
+// A SOP method for cfg on ds and the first training batch of epoch 0 (the method in training mode).
+struct SopAndBatch {
+  std::unique_ptr<Method> method;
+  SopMethod* sop = nullptr;
+  data::Batch batch;
+};
+SopAndBatch sop_and_first_batch(const TrainConfig& cfg, const data::Dataset& ds) {
+  SopAndBatch r;
+  r.method = make_method(cfg, ds, torch::kCPU);
+  r.sop = dynamic_cast<SopMethod*>(r.method.get());
+  REQUIRE(r.sop != nullptr);
+  data::Loader loader(ds.split("train"), ds.meta().layout, loader_options(cfg, /*train=*/true, {data::Modality::joint}));
+  loader.start_epoch(0);
+  auto b = loader.next();
+  REQUIRE(b.has_value());
+  r.batch = *b;
+  r.method->set_train(true);
+  return r;
+}
 }  // namespace
 
 TEST_CASE("SOP loss: hand-computed values and which parameters get gradient", "[unit][sop]") {
@@ -235,19 +254,32 @@ TEST_CASE("SOP trains every backbone: one step moves u of the batch rows only", 
   data::Dataset ds(sop_dataset());
   auto cfg = tiny_cfg();
   cfg.model.backbone = models::parse_backbone(backbone);
-  auto m = make_method(cfg, ds, torch::kCPU);
-  auto* sop = dynamic_cast<SopMethod*>(m.get());
-  REQUIRE(sop != nullptr);
-  auto lo = loader_options(cfg, /*train=*/true, {data::Modality::joint});
-  data::Loader loader(ds.split("train"), ds.meta().layout, lo);
-  loader.start_epoch(0);
-  auto b = loader.next();
-  REQUIRE(b.has_value());
+  auto [m, sop, batch] = sop_and_first_batch(cfg, ds);
+  const auto* b = &batch;
   auto u0 = sop->u().detach().clone();
-  m->set_train(true);
   auto st = m->train_step(*b, 0);
   REQUIRE(std::isfinite(st.loss));
   auto moved = (sop->u().detach() - u0).abs().squeeze(1).gt(0);
   REQUIRE(moved.sum().item<std::int64_t>() == b->index.size(0));
   REQUIRE(moved.index_select(0, b->index).all().item<bool>());
+}
+
+TEST_CASE("SOP with method.warmup_epochs: u and v stay put during the warm-up, then learn", "[unit][sop]") {
+  data::Dataset ds(sop_dataset());
+  auto cfg = tiny_cfg();
+  cfg.method.warmup_epochs = 1;
+  auto [m, sop, batch] = sop_and_first_batch(cfg, ds);
+  const auto* b = &batch;
+  const auto u0 = sop->u().detach().clone(), v0 = sop->v().detach().clone();
+  const auto w0 = m->net_module(0).parameters().at(0).detach().clone();
+  for (int step = 0; step < 3; ++step) REQUIRE(std::isfinite(m->train_step(*b, /*epoch=*/0).loss));
+  REQUIRE(torch::equal(sop->u(), u0));  // warm-up: the network alone learns
+  REQUIRE(torch::equal(sop->v(), v0));
+  REQUIRE_FALSE(torch::equal(m->net_module(0).parameters().at(0), w0));
+  m->train_step(*b, /*epoch=*/1);  // after it, the batch's rows of u move (no gradient kept from the warm-up)
+  auto moved = (sop->u().detach() - u0).abs().squeeze(1).gt(0);
+  REQUIRE(moved.sum().item<std::int64_t>() == b->index.size(0));
+  auto bad = tiny_cfg();
+  bad.method.warmup_epochs = -1;
+  REQUIRE_THROWS_WITH(make_method(bad, ds, torch::kCPU), Catch::Contains("warmup_epochs"));
 }

@@ -48,6 +48,7 @@ std::unique_ptr<Method> make_method(const TrainConfig& cfg, const data::Dataset&
       o.lr_v = cfg.method.lr_v;
       o.balance = cfg.method.sop_balance;
       o.consistency = cfg.method.sop_consistency;
+      o.warmup_epochs = cfg.method.warmup_epochs;
       return std::make_unique<SopMethod>(spec, cfg, o, device);
     }
   }

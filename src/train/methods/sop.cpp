@@ -54,6 +54,7 @@ SopMethod::SopMethod(const models::ModelSpec& spec, const TrainConfig& cfg, cons
            o.lr_v);
   NE_CHECK(o.balance >= 0, ConfigError, "sop: method.sop_balance must be >= 0, got {}", o.balance);
   NE_CHECK(o.consistency >= 0, ConfigError, "sop: method.sop_consistency must be >= 0, got {}", o.consistency);
+  NE_CHECK(o.warmup_epochs >= 0, ConfigError, "sop: method.warmup_epochs must be >= 0, got {}", o.warmup_epochs);
   torch::manual_seed(derive_seed(cfg.seed, seed_stream::kSopParams));
   auto opts = torch::TensorOptions().dtype(torch::kFloat32).device(d);
   u_ = torch::empty({o.num_samples, 1}, opts).normal_(0.0, o.init_std).set_requires_grad(true);
@@ -66,7 +67,7 @@ SopMethod::SopMethod(const models::ModelSpec& spec, const TrainConfig& cfg, cons
   opt_v_ = sgd(v_, o.lr_v);
 }
 
-StepStats SopMethod::train_step(const data::Batch& b, int) {
+StepStats SopMethod::train_step(const data::Batch& b, int epoch) {
   auto x = b.x.at(0).to(device_);
   auto y = b.y.to(device_);
   auto idx = b.index.to(device_);
@@ -82,10 +83,14 @@ StepStats SopMethod::train_step(const data::Batch& b, int) {
   } else {
     logits = nets_[0]->forward(x);
   }
-  auto l = sop_loss(logits, y, u_.index_select(0, idx), v_.index_select(0, idx), o_.balance);
+  const bool warmup = epoch < o_.warmup_epochs;  // u, v enter as constants and are not stepped
+  auto u_b = u_.index_select(0, idx), v_b = v_.index_select(0, idx);
+  if (warmup) u_b = u_b.detach(), v_b = v_b.detach();
+  auto l = sop_loss(logits, y, u_b, v_b, o_.balance);
   if (strong.defined()) l.total = l.total + o_.consistency * sop_consistency_loss(logits, strong);
   StepStats s;
-  s.skipped = !backward_and_step(l.total, {opts_[0].get(), opt_u_.get(), opt_v_.get()});
+  s.skipped = warmup ? !backward_and_step(l.total, {opts_[0].get()})
+                     : !backward_and_step(l.total, {opts_[0].get(), opt_u_.get(), opt_v_.get()});
   s.samples = y.size(0);
   s.loss = l.total.item<double>() * s.samples;
   s.correct = logits.argmax(1).eq(y).sum().item<std::int64_t>();

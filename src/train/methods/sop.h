@@ -16,6 +16,10 @@ struct SopOptions {
   double balance = 0.0;          // lambda_B (class-balance prior term)
   double consistency = 0.0;      // lambda_C: KL between the weak and the strong view (Batch::x2)
   double init_std = 1e-8;
+  // method.warmup_epochs: for the first W epochs u and v stay at their initial ~0 (the network
+  // trains on what is then plain cross-entropy), so that u cannot explain away every sample of a
+  // class the network has not learned yet (docs/baselines.md); 0 = from the first step (reference)
+  int warmup_epochs = 0;
 };
 
 // The SOP loss terms for one batch. u_b: (B, 1), v_b: (B, K) (the rows of u, v for the batch),
