@@ -29,6 +29,8 @@ void add_train_flags(cxxopts::Options& opts) {
       "forget-rate", "co-teaching tau: a number in [0, 1), true (the label file's noise ratio, the default) or auto "
       "(estimated from the training losses after --warmup-epochs)", cxxopts::value<std::string>())(
       "warmup-epochs", "co-teaching: epochs on every sample before the forget-rate ramp; SOP: epochs before u and v learn", cxxopts::value<int>())(
+      "small-loss-debias", "co-teaching: rank by CE + log of the batch's mean predicted probability of the label "
+      "(a net that favours a class keeps no more of its samples; default: plain CE, the reference)")(
       "lr-u", "sop: learning rate of the per-sample u (plain SGD, constant)", cxxopts::value<double>())(
       "lr-v", "sop: learning rate of the per-sample v (plain SGD, constant)", cxxopts::value<double>())(
       "sop-balance", "sop: class-balance weight lambda_B (0 = plain SOP)", cxxopts::value<double>())(
@@ -100,6 +102,7 @@ train::TrainConfig train_config_from_flags(const cxxopts::ParseResult& r, train:
   if (r.count("window")) cfg.data.window = r["window"].as<int>();
   if (r.count("forget-rate")) cfg.method.forget_rate = train::ForgetRate::parse(r["forget-rate"].as<std::string>());
   if (r.count("warmup-epochs")) cfg.method.warmup_epochs = r["warmup-epochs"].as<int>();
+  if (r.count("small-loss-debias")) cfg.method.small_loss_debias = true;
   if (r.count("lr-u")) cfg.method.lr_u = r["lr-u"].as<double>();
   if (r.count("lr-v")) cfg.method.lr_v = r["lr-v"].as<double>();
   if (r.count("sop-balance")) cfg.method.sop_balance = r["sop-balance"].as<double>();

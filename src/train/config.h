@@ -135,11 +135,17 @@ struct MethodConfig {
   // each keeping its own int((1 - R(T)) * B/G): what G processes with batch B/G each do (the
   // per-process rule), so one process can reproduce a G-process run. 1: the whole batch.
   int small_loss_groups = 1;
+  // co-teaching: rank each batch by CE + log p_bar(y) instead of CE, p_bar the network's mean
+  // softmax over the batch (its group): the label's probability relative to what the network
+  // predicts on average, so a near-chance network that favours a class does not keep only the
+  // samples labelled with it (default false: the reference's plain small-loss rank)
+  bool small_loss_debias = false;
   double lr_u = 1.0, lr_v = 10.0, sop_balance = 0.0, sop_consistency = 0.0;  // SOP
   template <class S, class V>
   static void fields(S& s, V&& v) {
     v("name", s.name), v("forget_rate", s.forget_rate), v("num_gradual", s.num_gradual),
-        v("warmup_epochs", s.warmup_epochs), v("exponent", s.exponent), v("small_loss_groups", s.small_loss_groups), v("lr_u", s.lr_u), v("lr_v", s.lr_v),
+        v("warmup_epochs", s.warmup_epochs), v("exponent", s.exponent), v("small_loss_groups", s.small_loss_groups),
+        v("small_loss_debias", s.small_loss_debias), v("lr_u", s.lr_u), v("lr_v", s.lr_v),
         v("sop_balance", s.sop_balance), v("sop_consistency", s.sop_consistency);
   }
 };

@@ -2,6 +2,8 @@
 
 #include <torch/torch.h>
 
+#include <chrono>
+#include <cmath>
 #include <set>
 
 #include "test_util.h"
@@ -94,6 +96,37 @@ TEST_CASE("small-loss selection keeps int((1-forget)*B) samples, each net learns
   REQUIRE(b.grad()[5].item<float>() == Approx(0.25f));
 }
 
+TEST_CASE("debiased small-loss rank: a net that favours a class keeps each label's relatively likely samples",
+          "[unit][coteach]") {
+  // a near-chance net that predicts class 0 for everything; labels 0, 0, 1, 1
+  auto p = torch::tensor({{0.95f, 0.05f}, {0.85f, 0.15f}, {0.90f, 0.10f}, {0.80f, 0.20f}});
+  auto logits = p.log();
+  auto y = torch::tensor({0, 0, 1, 1}, torch::kLong);
+  auto ce = per_sample_ce(logits, y);
+  // the plain rule keeps the two samples labelled with the favoured class
+  auto plain = small_loss_indices(ce, 0.5);
+  REQUIRE(std::set<std::int64_t>{plain[0].item<std::int64_t>(), plain[1].item<std::int64_t>()} ==
+          std::set<std::int64_t>{0, 1});
+  // rank = ce + log p_bar(y), p_bar = (0.875, 0.125)
+  auto rank = debiased_rank(logits, y, ce);
+  REQUIRE(rank[0].item<float>() == Approx(-std::log(0.95 / 0.875)).margin(1e-5));
+  REQUIRE(rank[3].item<float>() == Approx(-std::log(0.20 / 0.125)).margin(1e-5));
+  auto r = coteach_losses(ce, ce, 0.5, 1, rank, rank);
+  // one sample of each label: 3 (0.20 against 0.125) and 0 (0.95 against 0.875)
+  REQUIRE(r.keep1[0].item<std::int64_t>() == 3);
+  REQUIRE(r.keep1[1].item<std::int64_t>() == 0);
+  // the losses stay the plain CE of the kept samples
+  REQUIRE(r.loss1.item<float>() == Approx((ce[3].item<float>() + ce[0].item<float>()) / 2));
+  // per group (rows 0, 2 and 1, 3): p_bar of group 0 is (0.925, 0.075)
+  auto rank2 = debiased_rank(logits, y, ce, 2);
+  REQUIRE(rank2[2].item<float>() == Approx(-std::log(0.10 / 0.075)).margin(1e-5));
+  REQUIRE(rank2[1].item<float>() == Approx(-std::log(0.85 / 0.825)).margin(1e-5));
+  // a net whose mean prediction is uniform ranks as the plain rule does
+  auto q = torch::tensor({{0.9f, 0.1f}, {0.1f, 0.9f}, {0.3f, 0.7f}, {0.7f, 0.3f}});
+  auto ceq = per_sample_ce(q.log(), y);
+  REQUIRE(torch::allclose(debiased_rank(q.log(), y, ceq), ceq + std::log(0.5)));
+}
+
 TEST_CASE("validation split: stratified by label, disjoint, covering, seeded", "[unit][val]") {
   std::vector<std::int64_t> y;
   for (int i = 0; i < 1000; ++i) y.push_back(i % 4 == 0 ? 0 : (i % 4 == 1 ? 1 : 2));
@@ -121,6 +154,43 @@ TEST_CASE("global selection: union of each modality's lowest-loss fraction", "[u
   REQUIRE(per[2] == std::vector<std::int64_t>{2, 3});
   REQUIRE(u == std::vector<std::int64_t>{0, 1, 2, 3});
   REQUIRE(union_of_smallest(losses, 1.0).size() == 10);
+}
+
+TEST_CASE("global selection per class: each noisy label keeps its own lowest-loss fraction", "[unit][select]") {
+  std::vector<std::vector<float>> losses = {{0.1f, 0.2f, 0.3f, 0.4f, 0.8f, 0.9f}};
+  std::vector<std::int64_t> y = {0, 0, 0, 0, 1, 1};
+  std::vector<std::vector<std::int64_t>> per;
+  // int(0.5 * 6) = 3 of all: label 0 only; per class int(0.5 * 4) = 2 and int(0.5 * 2) = 1
+  REQUIRE(union_of_smallest(losses, 0.5) == std::vector<std::int64_t>{0, 1, 2});
+  REQUIRE(union_of_smallest(losses, 0.5, &per, &y) == std::vector<std::int64_t>{0, 1, 4});
+  REQUIRE(per[0] == std::vector<std::int64_t>{0, 1, 4});
+  REQUIRE(union_of_smallest(losses, 1.0, nullptr, &y).size() == 6);
+  std::vector<std::int64_t> short_y = {0, 1};
+  REQUIRE_THROWS(union_of_smallest(losses, 0.5, nullptr, &short_y));
+}
+
+TEST_CASE("a pipeline re-run reuses a selection only with the same experts, keep fraction and rule", "[unit][select]") {
+  test::TempDir d("select-current");
+  SelectConfig sc;
+  sc.out_dir = d.path / "select";
+  sc.experts = {d.path / "j.pt", d.path / "b.pt"};
+  sc.keep = 1.0 - 0.8;
+  REQUIRE_FALSE(selection_is_current(sc));  // nothing there
+  std::filesystem::create_directories(sc.out_dir);
+  for (const auto& e : sc.experts) json::write_file(e, nlohmann::json::object());
+  json::write_file(sc.out_dir / "select_report.json", nlohmann::json{{"keep", sc.keep}});  // written before per_class existed
+  json::write_file(sc.out_dir / "clean_indices.npy", nlohmann::json::object());  // only its time counts here
+  const auto t = std::filesystem::last_write_time(sc.out_dir / "clean_indices.npy");
+  for (const auto& e : sc.experts) std::filesystem::last_write_time(e, t - std::chrono::seconds(10));
+  REQUIRE(selection_is_current(sc));
+  auto other = sc;
+  other.keep = 0.3;
+  REQUIRE_FALSE(selection_is_current(other));
+  other = sc;
+  other.per_class = true;
+  REQUIRE_FALSE(selection_is_current(other));
+  std::filesystem::last_write_time(sc.experts[0], t + std::chrono::seconds(10));  // a retrained expert
+  REQUIRE_FALSE(selection_is_current(sc));
 }
 
 TEST_CASE("metrics and ensemble: top-1/top-5, confusion, weighted softmax", "[unit][eval]") {

@@ -15,11 +15,26 @@ torch::Tensor small_loss_indices(const torch::Tensor& losses, double forget_rate
   return order.narrow(0, 0, std::max<std::int64_t>(keep, 1));
 }
 
-CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2, double forget_rate, int groups) {
+torch::Tensor debiased_rank(const torch::Tensor& logits, const torch::Tensor& y, const torch::Tensor& ce, int groups) {
+  auto p = torch::softmax(logits.detach().to(torch::kFloat), 1);
+  auto rank = ce.detach().to(torch::kFloat).clone();
+  const auto G = std::max(groups, 1);
+  for (int g = 0; g < G; ++g) {
+    auto rows = torch::arange(g, p.size(0), G, torch::TensorOptions().dtype(torch::kLong).device(p.device()));
+    auto pbar = p.index_select(0, rows).mean(0);
+    rank.index_add_(0, rows, pbar.index_select(0, y.index_select(0, rows)).clamp_min(1e-12).log());
+  }
+  return rank;
+}
+
+CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2, double forget_rate, int groups,
+                             const torch::Tensor& rank1, const torch::Tensor& rank2) {
+  const auto& k1src = rank1.defined() ? rank1 : ce1;
+  const auto& k2src = rank2.defined() ? rank2 : ce2;
   CoTeachLosses r;
   if (groups <= 1) {
-    r.keep1 = small_loss_indices(ce1, forget_rate);
-    r.keep2 = small_loss_indices(ce2, forget_rate);
+    r.keep1 = small_loss_indices(k1src, forget_rate);
+    r.keep2 = small_loss_indices(k2src, forget_rate);
     r.loss1 = ce1.index_select(0, r.keep2).mean();
     r.loss2 = ce2.index_select(0, r.keep1).mean();
     return r;
@@ -28,7 +43,8 @@ CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2,
   for (int g = 0; g < groups; ++g) {
     auto rows = torch::arange(g, ce1.size(0), groups, torch::TensorOptions().dtype(torch::kLong).device(ce1.device()));
     auto c1 = ce1.index_select(0, rows), c2 = ce2.index_select(0, rows);
-    auto s1 = small_loss_indices(c1, forget_rate), s2 = small_loss_indices(c2, forget_rate);
+    auto s1 = small_loss_indices(k1src.index_select(0, rows), forget_rate);
+    auto s2 = small_loss_indices(k2src.index_select(0, rows), forget_rate);
     k1.push_back(rows.index_select(0, s1));
     k2.push_back(rows.index_select(0, s2));
     l1.push_back(c1.index_select(0, s2).mean());
@@ -43,7 +59,8 @@ CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2,
 
 CoTeachMethod::CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, double tau, torch::Device d)
     : ClassifierMethod(spec, cfg, 2, d), tau_(tau), num_gradual_(cfg.method.num_gradual), exponent_(cfg.method.exponent),
-      warmup_(cfg.method.warmup_epochs), groups_(cfg.method.small_loss_groups) {}
+      warmup_(cfg.method.warmup_epochs), groups_(cfg.method.small_loss_groups),
+      debias_(cfg.method.small_loss_debias) {}
 
 bool CoTeachMethod::set_parallel_nets(bool on) {
   if (on != pair_->parallel()) pair_ = std::make_unique<PairExecutor>(on);
@@ -59,7 +76,12 @@ StepStats CoTeachMethod::train_step(const data::Batch& b, int epoch) {
   torch::Tensor l1, l2;
   pair_->run([&] { l1 = nets_[0]->forward(x); }, [&] { l2 = nets_[1]->forward(x); });
   auto ce1 = per_sample_ce(l1, y), ce2 = per_sample_ce(l2, y);
-  auto [loss1, loss2, keep1, keep2] = coteach_losses(ce1, ce2, forget_rate(epoch), groups_);
+  torch::Tensor r1, r2;
+  if (debias_) {
+    r1 = debiased_rank(l1, y, ce1, groups_);
+    r2 = debiased_rank(l2, y, ce2, groups_);
+  }
+  auto [loss1, loss2, keep1, keep2] = coteach_losses(ce1, ce2, forget_rate(epoch), groups_, r1, r2);
   StepStats s;
   s.skipped = !backward_and_step_pair(loss1, *opts_[0], loss2, *opts_[1], *pair_);
   s.samples = y.size(0);

@@ -24,7 +24,14 @@ struct CoTeachLosses {
 };
 // groups > 1: the rule within each of `groups` interleaved groups (rows g, g + groups, ...), each
 // network's loss the mean over groups of its group losses (method.small_loss_groups).
-CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2, double forget_rate, int groups = 1);
+// rank1 / rank2 (when defined): what each network ranks its samples by (default: its CE).
+CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2, double forget_rate, int groups = 1,
+                             const torch::Tensor& rank1 = {}, const torch::Tensor& rank2 = {});
+
+// The debiased small-loss rank (method.small_loss_debias): ce + log p_bar(y), p_bar the mean
+// softmax of `logits` over each of `groups` interleaved groups (what one process of a
+// groups-process run sees), detached.
+torch::Tensor debiased_rank(const torch::Tensor& logits, const torch::Tensor& y, const torch::Tensor& ce, int groups = 1);
 
 class CoTeachMethod : public ClassifierMethod {
  public:
@@ -50,6 +57,7 @@ class CoTeachMethod : public ClassifierMethod {
   double exponent_;
   int warmup_;
   int groups_;
+  bool debias_;
   std::unique_ptr<PairExecutor> pair_ = std::make_unique<PairExecutor>(false);
   // this epoch: samples seen, and per network samples kept and how many of them are clean
   torch::Tensor stats_ = torch::zeros({5}, torch::kLong);  // seen, kept1, kept2, clean1, clean2

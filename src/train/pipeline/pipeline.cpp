@@ -225,10 +225,9 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
                      {"source", "the label file's true noise ratio (as the official code)"}};
   }
   sc.keep = pc.select.keep >= 0 ? pc.select.keep : 1.0 - forget_rate["value"].get<double>();
+  sc.per_class = pc.select.per_class;
   nlohmann::json sel_report;
-  if (!po.fresh && std::filesystem::exists(sc.out_dir / "select_report.json") &&
-      std::filesystem::exists(sc.out_dir / "clean_indices.npy") &&
-      std::filesystem::last_write_time(sc.out_dir / "clean_indices.npy") >= std::filesystem::last_write_time(experts.back())) {
+  if (!po.fresh && selection_is_current(sc)) {
     NE_LOG_INFO("[run] stage select: done already, skipped");
     sel_report = json::read_file(sc.out_dir / "select_report.json");
   } else {
@@ -240,6 +239,7 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   summary["wall_s"]["select"] = sel_report.value("wall_s", 0.0);
   summary["selection"] = sel_report["union"];
   summary["selection"]["keep_per_modality"] = sel_report["keep"];
+  summary["selection"]["per_class"] = sel_report.value("per_class", false);
   summary["forget_rate"] = forget_rate;
   auto clean = npy::load<std::int64_t>(sc.out_dir / "clean_indices.npy");
 

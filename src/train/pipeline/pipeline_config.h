@@ -53,9 +53,10 @@ struct BaselinesSection {
 
 struct SelectSection {
   double keep = -1;  // fraction per modality; < 0 = 1 - the label file's noise ratio
+  bool per_class = false;  // keep that fraction of each noisy label's samples (SelectConfig::per_class)
   template <class S, class V>
   static void fields(S& s, V&& v) {
-    v("keep", s.keep);
+    v("keep", s.keep), v("per_class", s.per_class);
   }
 };
 

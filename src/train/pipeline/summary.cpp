@@ -18,9 +18,10 @@ std::string format_summary_md(const nlohmann::json& s) {
                        s["selection"]["size"].get<std::int64_t>(), 100 * s["selection"]["fraction"].get<double>(),
                        s["selection"]["precision"].get<double>(), s["selection"]["recall"].get<double>());
   if (s.contains("forget_rate"))
-    out += fmt::format("Co-teaching forget rate and selection keep fraction per modality: tau = {:.3f} ({}); keep = {:.3f}.\n",
+    out += fmt::format("Co-teaching forget rate and selection keep fraction per modality: tau = {:.3f} ({}); keep = {:.3f}{}.\n",
                        s["forget_rate"]["value"].get<double>(), s["forget_rate"]["source"].get<std::string>(),
-                       s["selection"].value("keep_per_modality", 0.0));
+                       s["selection"].value("keep_per_modality", 0.0),
+                       s["selection"].value("per_class", false) ? " of each noisy label's samples" : "");
   if (s.contains("gate_weights_test"))
     out += fmt::format("Mean CM-MoE gate weights on test: joint {:.3f}, bone {:.3f}, motion {:.3f}.\n",
                        s["gate_weights_test"]["joint"].get<double>(), s["gate_weights_test"]["bone"].get<double>(),

@@ -3,6 +3,7 @@
 #include "train/select/selector.h"
 
 #include <algorithm>
+#include <map>
 #include <numeric>
 
 #include "common/error.h"
@@ -22,27 +23,54 @@
 namespace ne::train {
 
 std::vector<std::int64_t> union_of_smallest(const std::vector<std::vector<float>>& losses, double keep,
-                                            std::vector<std::vector<std::int64_t>>* per_modality) {
+                                            std::vector<std::vector<std::int64_t>>* per_modality,
+                                            const std::vector<std::int64_t>* labels) {
   NE_CHECK(!losses.empty(), Error, "selection needs at least one modality");
   const std::size_t N = losses[0].size();
-  const auto n_keep = static_cast<std::size_t>(keep * static_cast<double>(N));
+  NE_CHECK(!labels || labels->size() == N, Error, "selection: {} labels for {} samples", labels ? labels->size() : 0, N);
+  // the groups ranked separately: every sample (one group), or one group per label
+  std::vector<std::vector<std::int64_t>> groups(1);
+  if (labels) {
+    std::map<std::int64_t, std::size_t> slot;
+    groups.clear();
+    for (std::size_t i = 0; i < N; ++i) {
+      auto [it, fresh] = slot.emplace((*labels)[i], groups.size());
+      if (fresh) groups.emplace_back();
+      groups[it->second].push_back(static_cast<std::int64_t>(i));
+    }
+  } else {
+    groups[0].resize(N);
+    std::iota(groups[0].begin(), groups[0].end(), 0);
+  }
   std::vector<char> in(N, 0);
   for (const auto& l : losses) {
     NE_CHECK(l.size() == N, Error, "selection: modalities scored different sample counts");
-    std::vector<std::int64_t> order(N);
-    std::iota(order.begin(), order.end(), 0);
-    std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) { return l[a] < l[b]; });
-    order.resize(n_keep);
-    for (auto i : order) in[i] = 1;
+    std::vector<std::int64_t> kept;
+    for (auto order : groups) {
+      std::stable_sort(order.begin(), order.end(), [&](auto a, auto b) { return l[a] < l[b]; });
+      order.resize(static_cast<std::size_t>(keep * static_cast<double>(order.size())));
+      kept.insert(kept.end(), order.begin(), order.end());
+    }
+    for (auto i : kept) in[i] = 1;
     if (per_modality) {
-      std::sort(order.begin(), order.end());
-      per_modality->push_back(order);
+      std::sort(kept.begin(), kept.end());
+      per_modality->push_back(kept);
     }
   }
   std::vector<std::int64_t> out;
   for (std::size_t i = 0; i < N; ++i)
     if (in[i]) out.push_back(static_cast<std::int64_t>(i));
   return out;
+}
+
+bool selection_is_current(const SelectConfig& sc) {
+  const auto report = sc.out_dir / "select_report.json", clean = sc.out_dir / "clean_indices.npy";
+  if (!std::filesystem::exists(report) || !std::filesystem::exists(clean)) return false;
+  const auto t = std::filesystem::last_write_time(clean);
+  for (const auto& e : sc.experts)
+    if (!std::filesystem::exists(e) || std::filesystem::last_write_time(e) > t) return false;
+  const auto old = json::read_file(report);
+  return old.value("keep", -1.0) == sc.keep && old.value("per_class", false) == sc.per_class;
 }
 
 nlohmann::json Selector::run() {
@@ -89,7 +117,7 @@ nlohmann::json Selector::run() {
   prog.finish(fmt::format("{} samples x {} experts{}", all.size(0), mods.size(),
                           W > 1 ? fmt::format(" ({} scored here)", seen) : std::string()));
   std::vector<std::vector<std::int64_t>> per;
-  auto clean = union_of_smallest(losses, keep, &per);
+  auto clean = union_of_smallest(losses, keep, &per, sc.per_class ? &noisy : nullptr);
   const auto& truth = split.labels();
   auto stats = [&](const std::vector<std::int64_t>& idx) {
     std::int64_t ok = 0, total_clean = 0;
@@ -99,7 +127,7 @@ nlohmann::json Selector::run() {
                           {"precision", idx.empty() ? 0.0 : double(ok) / idx.size()},
                           {"recall", total_clean ? double(ok) / total_clean : 0.0}};
   };
-  nlohmann::json report = {{"dataset", ds.meta().name}, {"labels", cfg.labels}, {"keep", keep}, {"scored", N},
+  nlohmann::json report = {{"dataset", ds.meta().name}, {"labels", cfg.labels}, {"keep", keep}, {"per_class", sc.per_class}, {"scored", N},
                            {"scoring", "eval mode, no augmentation, test-time centre crop, every training sample"},
                            {"per_modality", nlohmann::json::object()}, {"union", stats(clean)},
                            {"noisy_label_fraction", 1.0 - [&] {

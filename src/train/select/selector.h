@@ -17,12 +17,22 @@ struct SelectConfig {
   std::vector<data::Modality> modalities = {data::Modality::joint, data::Modality::bone, data::Modality::motion};
   std::vector<std::filesystem::path> experts;  // one checkpoint per modality
   double keep = -1;                            // fraction per modality; < 0 = 1 - noise ratio
+  // keep int(keep * N_c) of each noisy label c's N_c samples (per modality) instead of int(keep * N)
+  // of all: the clean set's labels then follow the noisy labels' class counts, so experts that
+  // favour a few classes cannot fill it with those classes' samples (default false: the reference)
+  bool per_class = false;
   std::filesystem::path out_dir;
 };
 
 // Pure selection from losses: per row (modality) the int(keep * N) smallest (stable), union sorted.
+// With `labels` (per_class): per row and label c the int(keep * N_c) smallest of that label's samples.
 std::vector<std::int64_t> union_of_smallest(const std::vector<std::vector<float>>& losses, double keep,
-                                            std::vector<std::vector<std::int64_t>>* per_modality = nullptr);
+                                            std::vector<std::vector<std::int64_t>>* per_modality = nullptr,
+                                            const std::vector<std::int64_t>* labels = nullptr);
+
+// True when sc.out_dir holds a selection made by these experts (none newer than its clean set)
+// with the same keep fraction and rule (per_class): a pipeline re-run can reuse it.
+bool selection_is_current(const SelectConfig& sc);
 
 // The Selector of the design card: runs the experts over the training split and writes the union
 // clean index set. `cfg` supplies dataset, labels, device, batch size and the data options
