@@ -5,10 +5,15 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <numeric>
 #include <set>
+#include <sstream>
 
 #include "common/error.h"
+#include "common/json_util.h"
+#include "common/npy.h"
 #include "data/dataset.h"
 #include "models/checkpoint_io.h"
 #include "train/engine/trainer.h"
@@ -282,4 +287,83 @@ TEST_CASE("SOP with method.warmup_epochs: u and v stay put during the warm-up, t
   auto bad = tiny_cfg();
   bad.method.warmup_epochs = -1;
   REQUIRE_THROWS_WITH(make_method(bad, ds, torch::kCPU), Catch::Contains("warmup_epochs"));
+}
+
+TEST_CASE("tools/sop_u_report.py reads the u a SOP run saved, by name, as LibTorch reads it", "[smoke][sop][tools]") {
+  if (std::system("python3 -c 'import pickle, zipfile' > /dev/null 2>&1") != 0) {
+    WARN("python3 not found: tools/sop_u_report.py not checked");
+    return;
+  }
+  const auto ds = std::filesystem::path(sop_dataset());
+  const auto out = sop_dir() / "runs";
+  // a large lr_u so that u^2 is far from 0 after 3 epochs (the report prints 3 decimals)
+  auto t = test::run_cli("train --dataset " + ds.string() + " --noise 0.5 --method sop --base-channels 8 --window 16 "
+                         "--batch-size 8 --epochs 3 --lr-u 1000 --lr-v 10 --set schedule.warmup_epochs=1 --out " +
+                         out.string() + " --name ureport --quiet");
+  INFO(t.output);
+  REQUIRE(t.code == 0);
+  const auto run = out / "ureport";
+  const std::string labels = json::read_file(run / "config.json")["labels"].get<std::string>();
+  torch::serialize::InputArchive ar;
+  ar.load_from((run / "state.pt").string());
+  torch::Tensor u;
+  ar.read("sop_u", u, /*is_buffer=*/true);
+  const auto truth = npy::load<std::int64_t>(ds / "train_label.npy");
+  const auto noisy = npy::load<std::int64_t>(ds / "labels" / (labels + ".npy"));
+  REQUIRE(static_cast<std::int64_t>(truth.size()) == u.size(0));
+  auto u2 = (u.flatten() * u.flatten()).clamp(0, 1);
+  double sum_clean = 0, sum_wrong = 0;
+  std::int64_t n_clean = 0;
+  for (std::size_t i = 0; i < truth.size(); ++i) {
+    const double v = u2[static_cast<std::int64_t>(i)].item<double>();
+    if (noisy[i] == truth[i]) {
+      sum_clean += v;
+      ++n_clean;
+    } else {
+      sum_wrong += v;
+    }
+  }
+  const double clean_mean = sum_clean / n_clean, wrong_mean = sum_wrong / (truth.size() - n_clean);
+  REQUIRE(clean_mean + wrong_mean > 0.1);  // u grew: the comparison below is not between zeros
+  // the repository's tools/ folder, from this file's path (CMake compiles it by absolute path)
+  const auto tool_path = std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "tools/sop_u_report.py";
+  REQUIRE(std::filesystem::exists(tool_path));
+  const std::string tool = tool_path.string();
+  auto py = [&](const std::string& args) {
+    test::RunResult r;
+    FILE* p = popen(("python3 " + tool + " " + args + " 2>&1").c_str(), "r");
+    REQUIRE(p != nullptr);
+    char buf[4096];
+    std::size_t n;
+    while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
+    const int st = pclose(p);
+    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
+    return r;
+  };
+  auto rep = py(run.string() + " " + ds.string() + " " + labels);
+  INFO(rep.output);
+  REQUIRE(rep.code == 0);
+  double all = -1, c = -1, w = -1;
+  REQUIRE(std::sscanf(rep.output.c_str(), "mean u^2: all %lf, correctly labelled %lf, mislabelled %lf", &all, &c, &w) == 3);
+  REQUIRE(c == Approx(clean_mean).margin(6e-4));
+  REQUIRE(w == Approx(wrong_mean).margin(6e-4));
+  // one row per class, their clean counts adding up to the correctly labelled samples
+  std::int64_t rows = 0, counted = 0;
+  std::istringstream lines(rep.output);
+  for (std::string line; std::getline(lines, line);) {
+    int k = 0, cnt = 0;
+    if (std::sscanf(line.c_str(), "| %d | %d |", &k, &cnt) == 2) {
+      ++rows;
+      counted += cnt;
+    }
+  }
+  REQUIRE(rows == 4);
+  REQUIRE(counted == n_clean);
+  // a stage without u (plain ce) is refused with the file named
+  auto ce = test::run_cli("train --dataset " + ds.string() + " --noise 0.5 --base-channels 8 --window 16 --batch-size 8 "
+                          "--epochs 1 --set schedule.warmup_epochs=1 --out " + out.string() + " --name ureport-ce --quiet");
+  REQUIRE(ce.code == 0);
+  auto bad = py((out / "ureport-ce").string() + " " + ds.string() + " " + labels);
+  REQUIRE(bad.code != 0);
+  REQUIRE_THAT(bad.output, Catch::Contains("no tensor named sop_u"));
 }
