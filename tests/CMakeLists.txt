@@ -18,6 +18,7 @@ function(ne_add_test_folder folder)
   target_compile_definitions(${tgt} PRIVATE
     NE_BINARY="$<TARGET_FILE:noiseerasar>"
     NE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
+    NE_TOOLS_DIR="${PROJECT_SOURCE_DIR}/tools"
     NE_SHARED_DATA="${NE_SHARED_DATA}")
   # --warn NoTests: a ctest entry that matches no Catch test case fails instead of passing silently
   # (a ';' in a test name used to split it into two entries that ran nothing)

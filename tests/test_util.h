@@ -30,19 +30,21 @@ struct RunResult {
   std::string output;  // stdout + stderr
 };
 
-// Runs `noiseerasar <args>` through the shell and captures its output and exit code.
-inline RunResult run_cli(const std::string& args) {
-  std::string cmd = std::string(NE_BINARY) + " " + args + " 2>&1";
+// Runs a shell command line; returns its exit status (or 128 + signal) and stdout + stderr
+// (code -1 when the shell could not be started).
+inline RunResult run_shell(const std::string& cmd) {
   RunResult r;
-  FILE* p = popen(cmd.c_str(), "r");
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
   if (!p) return r;
   char buf[4096];
-  std::size_t n;
-  while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-  int st = pclose(p);
+  for (std::size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) r.output.append(buf, n);
+  const int st = pclose(p);
   r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
   return r;
 }
+
+// Runs `noiseerasar <args>` through the shell and captures its output and exit code.
+inline RunResult run_cli(const std::string& args) { return run_shell(std::string(NE_BINARY) + " " + args); }
 
 // A synthetic dataset made by `noiseerasar synth ARGS --quiet` once per test process and shared by
 // every test case asking with the same ARGS; its folder lives until the process ends.

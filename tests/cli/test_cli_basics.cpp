@@ -161,6 +161,10 @@ TEST_CASE("CLI: --dump-config prints the resolved config and exits before any wo
   REQUIRE(s["select"]["experts"].size() == 2);
   REQUIRE(s["select"]["experts"]["motion"] == "m.pt");
   REQUIRE(s["select"]["keep"].get<double>() == 0.3);
+  REQUIRE_FALSE(s["select"]["per_class"].get<bool>());
+  auto sp = parse(test::run_cli("select --joint j.pt --per-class --select-out " + (d / "sel").string() + common));
+  REQUIRE(sp["select"]["per_class"].get<bool>());
+  REQUIRE(sp["select"]["keep"].get<double>() < 0);  // unset: 1 - the label file's noise ratio at run time
   auto e = parse(test::run_cli("eval --ckpt x.pt" + common));
   REQUIRE(e["epochs"].get<int>() == 3);
   // nothing was trained, selected or written

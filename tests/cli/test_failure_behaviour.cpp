@@ -43,22 +43,10 @@ int temp_files(const sfs::path& dir) {
   return n;
 }
 
-// Runs a shell command line; returns its exit status (or 128 + signal) and stdout + stderr.
-test::RunResult run_shell(const std::string& cmd) {
-  test::RunResult r;
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  REQUIRE(p);
-  char buf[4096];
-  for (std::size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) r.output.append(buf, n);
-  const int st = pclose(p);
-  r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
-  return r;
-}
-
 // `noiseerasar ARGS` under a file-size limit of `kib` KiB with SIGXFSZ ignored, so that a write past
 // the limit fails with EFBIG the way it fails with ENOSPC on a full disk.
 test::RunResult run_with_size_limit(int kib, const std::string& args) {
-  return run_shell("bash -c \"trap '' XFSZ; ulimit -f " + std::to_string(kib) + "; exec " + std::string(NE_BINARY) + " " +
+  return test::run_shell("bash -c \"trap '' XFSZ; ulimit -f " + std::to_string(kib) + "; exec " + std::string(NE_BINARY) + " " +
                    args + "\"");
 }
 
@@ -194,14 +182,14 @@ TEST_CASE("failure: an unwritable run directory is a clear error, its checkpoint
   sfs::permissions(run, P::owner_read | P::owner_exec | P::group_read | P::group_exec | P::others_read | P::others_exec);
   std::string as = "";
   if (::geteuid() == 0) {
-    if (run_shell("command -v setpriv").code != 0) {
+    if (test::run_shell("command -v setpriv").code != 0) {
       sfs::permissions(run, P::owner_all, sfs::perm_options::add);
       WARN("skipped: running as root without setpriv, a read-only directory cannot be made");
       return;
     }
     as = "setpriv --reuid=65534 --regid=65534 --clear-groups ";
   }
-  const auto r = run_shell(as + std::string(NE_BINARY) + " train" + common + " --resume");
+  const auto r = test::run_shell(as + std::string(NE_BINARY) + " train" + common + " --resume");
   sfs::permissions(run, P::owner_all, sfs::perm_options::add);
   INFO(r.output);
   REQUIRE(r.code == 1);

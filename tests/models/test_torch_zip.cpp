@@ -1,5 +1,6 @@
 #include <catch2/catch.hpp>
 #include <torch/torch.h>
+#include <sstream>
 
 #include "common/error.h"
 #include "common/npy.h"
@@ -110,5 +111,62 @@ TEST_CASE("hostile torch.save zips are CheckpointErrors naming the file and the 
     } catch (const CheckpointError& e) {
       CHECK_THAT(e.what(), Catch::Contains(file) && Catch::Contains(message));
     }
+  }
+}
+
+TEST_CASE("tools/read_torch_zip.py reads what export-weights wrote, and refuses the hostile zips", "[smoke][torchzip][tools]") {
+  if (test::run_shell("python3 -c 'import pickle, zipfile'").code != 0) {
+    WARN("python3 not found: tools/read_torch_zip.py not checked");
+    return;
+  }
+  const std::string tool = "python3 " + std::string(NE_TOOLS_DIR) + "/read_torch_zip.py ";
+  test::TempDir dir("ne-tzpy");
+  ModelSpec s;
+  s.base_channels = 8;
+  s.num_classes = 4;
+  torch::manual_seed(3);
+  auto m = make_classifier(s);
+  save_classifier(dir / "m.ckpt", s, *m);
+  REQUIRE(test::run_cli("export-weights --ckpt " + (dir / "m.ckpt").string() + " --out " + (dir / "m.pt").string()).code == 0);
+  const auto r = test::run_shell(tool + (dir / "m.pt").string());
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  // one line "name storage [shape] sum" per entry, in the state dict's order, sums as LibTorch's
+  const auto sd = classifier_state_dict(*m);
+  std::istringstream lines(r.output);
+  std::size_t i = 0;
+  for (std::string line; std::getline(lines, line); ++i) {
+    REQUIRE(i < sd.size());
+    std::istringstream f(line);
+    std::string name, storage;
+    f >> name >> storage;
+    CHECK(name == sd[i].first);
+    const auto& t = sd[i].second;
+    CHECK(storage == (t.scalar_type() == torch::kLong ? "LongStorage" : "FloatStorage"));
+    const auto close = line.rfind(']');
+    REQUIRE(close != std::string::npos);
+    std::string shape = "[";
+    for (int64_t d = 0; d < t.dim(); ++d) shape += (d ? ", " : "") + std::to_string(t.size(d));
+    CHECK(line.substr(line.find('['), close - line.find('[') + 1) == shape + "]");
+    const double sum = std::stod(line.substr(close + 1));
+    CHECK(sum == Approx(t.to(torch::kDouble).sum().item<double>()).epsilon(1e-5).margin(1e-4));
+  }
+  CHECK(i == sd.size());
+  // the hostile fixtures: an error naming the file and the fault, no traceback
+  const std::string hostile = std::string(NE_TEST_DATA) + "/models/hostile/";
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"view_past_storage.pt", "reaches element 3 of its 3"},
+      {"offset_past_storage.pt", "reaches element 3 of its 3"},
+      {"negative_size.pt", "bad offset, size or stride"},
+      {"storage_size_mismatch.pt", "storage 0 has 12 bytes, expected 4 elements"},
+      {"stack_underflow.pt", "unreadable data.pkl"},
+      {"huge_string.pt", "unreadable data.pkl"},
+  };
+  for (const auto& [file, message] : cases) {
+    const auto b = test::run_shell(tool + hostile + file);
+    INFO(file << ": " << b.output);
+    CHECK(b.code == 1);
+    CHECK_THAT(b.output, Catch::Contains(file) && Catch::Contains(message));
+    CHECK_THAT(b.output, !Catch::Contains("Traceback"));
   }
 }

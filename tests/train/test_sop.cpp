@@ -325,21 +325,10 @@ TEST_CASE("tools/sop_u_report.py reads the u a SOP run saved, by name, as LibTor
   }
   const double clean_mean = sum_clean / n_clean, wrong_mean = sum_wrong / (truth.size() - n_clean);
   REQUIRE(clean_mean + wrong_mean > 0.1);  // u grew: the comparison below is not between zeros
-  // the repository's tools/ folder, from this file's path (CMake compiles it by absolute path)
-  const auto tool_path = std::filesystem::path(__FILE__).parent_path().parent_path().parent_path() / "tools/sop_u_report.py";
+  const auto tool_path = std::filesystem::path(NE_TOOLS_DIR) / "sop_u_report.py";
   REQUIRE(std::filesystem::exists(tool_path));
   const std::string tool = tool_path.string();
-  auto py = [&](const std::string& args) {
-    test::RunResult r;
-    FILE* p = popen(("python3 " + tool + " " + args + " 2>&1").c_str(), "r");
-    REQUIRE(p != nullptr);
-    char buf[4096];
-    std::size_t n;
-    while ((n = fread(buf, 1, sizeof buf, p)) > 0) r.output.append(buf, n);
-    const int st = pclose(p);
-    r.code = WIFEXITED(st) ? WEXITSTATUS(st) : 128;
-    return r;
-  };
+  auto py = [&](const std::string& args) { return test::run_shell("python3 " + tool + " " + args); };
   auto rep = py(run.string() + " " + ds.string() + " " + labels);
   INFO(rep.output);
   REQUIRE(rep.code == 0);

@@ -182,10 +182,14 @@ TEST_CASE("a pipeline re-run reuses a selection only with the same experts, keep
   json::write_file(sc.out_dir / "clean_indices.npy", nlohmann::json::object());  // only its time counts here
   const auto t = std::filesystem::last_write_time(sc.out_dir / "clean_indices.npy");
   for (const auto& e : sc.experts) std::filesystem::last_write_time(e, t - std::chrono::seconds(10));
-  REQUIRE(selection_is_current(sc));
+  nlohmann::json report;
+  REQUIRE(selection_is_current(sc, &report));
+  REQUIRE(report["keep"].get<double>() == sc.keep);  // the reused report, read once
   auto other = sc;
   other.keep = 0.3;
-  REQUIRE_FALSE(selection_is_current(other));
+  nlohmann::json untouched = {{"x", 1}};
+  REQUIRE_FALSE(selection_is_current(other, &untouched));
+  REQUIRE(untouched == nlohmann::json{{"x", 1}});
   other = sc;
   other.per_class = true;
   REQUIRE_FALSE(selection_is_current(other));

@@ -227,9 +227,8 @@ nlohmann::json run_pipeline(const PipelineOptions& po) {
   sc.keep = pc.select.keep >= 0 ? pc.select.keep : 1.0 - forget_rate["value"].get<double>();
   sc.per_class = pc.select.per_class;
   nlohmann::json sel_report;
-  if (!po.fresh && selection_is_current(sc)) {
+  if (!po.fresh && selection_is_current(sc, &sel_report)) {
     NE_LOG_INFO("[run] stage select: done already, skipped");
-    sel_report = json::read_file(sc.out_dir / "select_report.json");
   } else {
     const auto t0 = std::chrono::steady_clock::now();
     sel_report = Selector(sel_cfg, sc).run();

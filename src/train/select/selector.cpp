@@ -63,14 +63,16 @@ std::vector<std::int64_t> union_of_smallest(const std::vector<std::vector<float>
   return out;
 }
 
-bool selection_is_current(const SelectConfig& sc) {
+bool selection_is_current(const SelectConfig& sc, nlohmann::json* report_out) {
   const auto report = sc.out_dir / "select_report.json", clean = sc.out_dir / "clean_indices.npy";
   if (!std::filesystem::exists(report) || !std::filesystem::exists(clean)) return false;
   const auto t = std::filesystem::last_write_time(clean);
   for (const auto& e : sc.experts)
     if (!std::filesystem::exists(e) || std::filesystem::last_write_time(e) > t) return false;
-  const auto old = json::read_file(report);
-  return old.value("keep", -1.0) == sc.keep && old.value("per_class", false) == sc.per_class;
+  auto old = json::read_file(report);
+  const bool same = old.value("keep", -1.0) == sc.keep && old.value("per_class", false) == sc.per_class;
+  if (same && report_out) *report_out = std::move(old);
+  return same;
 }
 
 nlohmann::json Selector::run() {

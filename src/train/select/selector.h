@@ -31,8 +31,9 @@ std::vector<std::int64_t> union_of_smallest(const std::vector<std::vector<float>
                                             const std::vector<std::int64_t>* labels = nullptr);
 
 // True when sc.out_dir holds a selection made by these experts (none newer than its clean set)
-// with the same keep fraction and rule (per_class): a pipeline re-run can reuse it.
-bool selection_is_current(const SelectConfig& sc);
+// with the same keep fraction and rule (per_class): a pipeline re-run can reuse it. With `report`,
+// a current selection's select_report.json is left there (read once).
+bool selection_is_current(const SelectConfig& sc, nlohmann::json* report = nullptr);
 
 // The Selector of the design card: runs the experts over the training split and writes the union
 // clean index set. `cfg` supplies dataset, labels, device, batch size and the data options
