@@ -41,10 +41,7 @@ def read_u(state, n):
             if "sop_u" not in attrs:
                 sys.exit("%s: no tensor named sop_u (not a SOP stage's state.pt?)" % state)
             u = attrs["sop_u"]
-            numel = 1
-            for d in u.size:
-                numel *= d
-            if u.storage != "FloatStorage" or numel != n:
+            if u.storage != "FloatStorage" or torch_pickle.tensor_numel(u) != n:
                 sys.exit("%s: sop_u is %s %s, expected %d float32 values, one per training sample" % (
                     state, u.storage, list(u.size), n))
             return a.values(u)

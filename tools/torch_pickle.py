@@ -4,6 +4,7 @@ with stand-in classes; a tensor becomes a TensorRef (storage key, storage type, 
 stride) and no tensor data is read until `values` asks for one. Standard library only.
 Used by tools/read_torch_zip.py and tools/sop_u_report.py."""
 import collections
+import math
 import pickle
 import struct
 import zipfile
@@ -86,9 +87,7 @@ class Archive:
         if len(raw) != width * t.storage_numel:
             raise ArchiveError("%s: storage %s has %d bytes, expected %d elements" % (
                 self.path, t.key, len(raw), t.storage_numel))
-        numel = 1
-        for d in t.size:
-            numel *= d
+        numel = tensor_numel(t)
         reach = t.offset + sum((d - 1) * s for d, s in zip(t.size, t.stride)) + 1 if numel else 0
         if reach > t.storage_numel:
             raise ArchiveError("%s: a tensor on storage %s reaches element %d of its %d" % (
@@ -98,6 +97,11 @@ class Archive:
             return list(struct.unpack_from("<%d%s" % (numel, code), raw, width * t.offset))
         store = struct.unpack("<%d%s" % (t.storage_numel, code), raw)
         return [store[t.offset + sum(i * s for i, s in zip(idx, t.stride))] for idx in _indices(t.size)]
+
+
+def tensor_numel(t):
+    """The number of elements of tensor t (1 for a 0-dim tensor)."""
+    return math.prod(t.size)
 
 
 def _row_major_strides(size):

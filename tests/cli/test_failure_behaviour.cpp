@@ -46,8 +46,8 @@ int temp_files(const sfs::path& dir) {
 // `noiseerasar ARGS` under a file-size limit of `kib` KiB with SIGXFSZ ignored, so that a write past
 // the limit fails with EFBIG the way it fails with ENOSPC on a full disk.
 test::RunResult run_with_size_limit(int kib, const std::string& args) {
-  return test::run_shell("bash -c \"trap '' XFSZ; ulimit -f " + std::to_string(kib) + "; exec " + std::string(NE_BINARY) + " " +
-                   args + "\"");
+  return test::run_shell("bash -c \"trap '' XFSZ; ulimit -f " + std::to_string(kib) + "; exec " +
+                         std::string(NE_BINARY) + " " + args + "\"");
 }
 
 }  // namespace
