@@ -1,57 +1,47 @@
 #include "cli/bench_procs.h"
 
-#include <cstdio>
+#include <unistd.h>
+
+#include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <random>
-#include <sys/wait.h>
 
 #include <fmt/format.h>
 
+#include "common/child_process.h"
 #include "common/error.h"
+#include "common/job_pool.h"
 #include "common/log.h"
 
 namespace ne::cli {
 namespace {
 
-struct Child {
-  FILE* pipe = nullptr;
-  std::string cmd, out;
-};
-
-std::string quote(const std::string& s) {
-  std::string q = "'";
-  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-  return q + "'";
-}
-
-// The training measurement (JSON line, mode "train") of each command, run concurrently.
-std::vector<nlohmann::json> run_all(const std::vector<std::string>& cmds) {
-  std::vector<Child> kids(cmds.size());
-  for (std::size_t i = 0; i < cmds.size(); ++i) {
-    kids[i].cmd = cmds[i];
-    kids[i].pipe = popen(cmds[i].c_str(), "r");
-    NE_CHECK(kids[i].pipe != nullptr, Error, "bench --procs: cannot start {}", cmds[i]);
-  }
+// The training measurement (JSON line, mode "train") of each job, run all at once (the ranks of
+// one job must start together); their output goes to log files in a fresh temporary folder.
+std::vector<nlohmann::json> run_all(std::vector<Job> jobs) {
+  const auto dir = std::filesystem::temp_directory_path() / fmt::format("noiseerasar-bench-procs-{}", ::getpid());
+  std::filesystem::create_directories(dir);
+  for (std::size_t i = 0; i < jobs.size(); ++i) jobs[i].log = dir / fmt::format("job{}.log", i);
+  const auto ended = run_jobs(jobs, static_cast<int>(jobs.size()), /*stop_on_failure=*/false);
   std::vector<nlohmann::json> res;
   std::string failed;
-  for (auto& k : kids) {
-    char buf[4096];
-    std::size_t n;
-    while ((n = fread(buf, 1, sizeof buf, k.pipe)) > 0) k.out.append(buf, n);
-    const int st = pclose(k.pipe);
-    const int code = WIFEXITED(st) ? WEXITSTATUS(st) : 128 + WTERMSIG(st);
+  for (const auto& j : jobs) {
+    std::ifstream f(j.log);
+    std::string line, out;
     nlohmann::json found;
-    std::size_t pos = 0;
-    while (pos < k.out.size()) {
-      auto end = k.out.find('\n', pos);
-      auto line = k.out.substr(pos, end == std::string::npos ? std::string::npos : end - pos);
-      pos = end == std::string::npos ? k.out.size() : end + 1;
-      auto j = nlohmann::json::parse(line, nullptr, false);
-      if (!j.is_discarded() && j.is_object() && j.value("mode", "") == "train") found = j;
+    while (std::getline(f, line)) {
+      out += line + "\n";
+      auto js = nlohmann::json::parse(line, nullptr, false);
+      if (!js.is_discarded() && js.is_object() && js.value("mode", "") == "train") found = js;
     }
-    if (code != 0 || found.is_null()) failed += fmt::format("\n  {} (exit {}): {}", k.cmd, code, k.out);
+    const auto e = std::find_if(ended.begin(), ended.end(), [&](const JobEnd& x) { return x.name == j.name; });
+    const int code = e == ended.end() ? -1 : e->code;
+    if (code != 0 || found.is_null()) failed += fmt::format("\n  {} (exit {}): {}", j.name, code, out);
     res.push_back(found);
   }
+  std::error_code ec;
+  std::filesystem::remove_all(dir, ec);
   NE_CHECK(failed.empty(), Error, "bench --procs: a measurement failed:{}", failed);
   return res;
 }
@@ -60,25 +50,32 @@ std::vector<nlohmann::json> run_all(const std::vector<std::string>& cmds) {
 
 nlohmann::json run_procs_bench(const ProcsBench& b) {
   NE_CHECK(b.procs >= 2, ConfigError, "--procs must be >= 2 for a scaling measurement, got {}", b.procs);
-  const auto self = std::filesystem::read_symlink("/proc/self/exe").string();
-  std::string pass;
-  for (const auto& a : b.args) pass += " " + quote(a);
-  auto bench_cmd = [&](int threads, int batch) {
-    return fmt::format("{} bench{} --mode train --json --threads {} --batch {}{}", quote(self), pass, threads, batch,
-                       b.sync_bn ? " --sync-bn" : "");
+  const auto self = self_executable().string();
+  auto bench_job = [&](const std::string& name, int threads, int batch) {
+    Job j;
+    j.name = name;
+    j.argv = {self, "bench"};
+    j.argv.insert(j.argv.end(), b.args.begin(), b.args.end());
+    for (const auto& a : {std::string("--mode"), std::string("train"), std::string("--json"), std::string("--threads"),
+                          std::to_string(threads), std::string("--batch"), std::to_string(batch)})
+      j.argv.push_back(a);
+    if (b.sync_bn) j.argv.push_back("--sync-bn");
+    return j;
   };
   // one process, all the threads, the global batch
   NE_LOG_INFO("[bench] 1 process x {} threads, batch {}", b.procs * b.threads, b.procs * b.batch);
-  const auto single = run_all({bench_cmd(b.procs * b.threads, b.procs * b.batch) + " 2>&1"}).at(0);
+  const auto single = run_all({bench_job("bench: 1 process", b.procs * b.threads, b.procs * b.batch)}).at(0);
   // N processes: a Gloo job on 127.0.0.1
   std::random_device rd;
   const int port = 30000 + static_cast<int>(rd() % 20000);
-  std::vector<std::string> cmds;
-  for (int r = 0; r < b.procs; ++r)
-    cmds.push_back(fmt::format("RANK={} WORLD_SIZE={} LOCAL_RANK={} MASTER_ADDR=127.0.0.1 MASTER_PORT={} {} 2>&1", r,
-                               b.procs, r, port, bench_cmd(b.threads, b.batch)));
+  std::vector<Job> jobs;
+  for (int r = 0; r < b.procs; ++r) {
+    jobs.push_back(bench_job(fmt::format("bench: rank {}", r), b.threads, b.batch));
+    jobs.back().env = {{"RANK", std::to_string(r)}, {"WORLD_SIZE", std::to_string(b.procs)}, {"LOCAL_RANK", std::to_string(r)},
+                       {"MASTER_ADDR", "127.0.0.1"}, {"MASTER_PORT", std::to_string(port)}};
+  }
   NE_LOG_INFO("[bench] {} processes x {} thread(s), batch {} each (Gloo, 127.0.0.1:{})", b.procs, b.threads, b.batch, port);
-  const auto multi = run_all(cmds);
+  const auto multi = run_all(jobs);
   double total = 0, slowest_ms = 0;
   for (const auto& m : multi) {
     slowest_ms = std::max(slowest_ms, m["ms_per_step"].get<double>());

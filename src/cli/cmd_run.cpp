@@ -16,16 +16,18 @@ namespace {
 
 int run_run(int argc, char** argv) {
   cxxopts::Options opts(argv[0], "Run the NoiseEraSAR pipeline: noise -> ce baseline -> co-teaching x3 -> select -> "
-                                 "CM-MoE -> ensemble -> summary");
+                                 "CM-MoE -> ensemble -> summary (a graph of stages: --list-stages)");
   opts.add_options()("config", "pipeline config (configs/*.json)", cxxopts::value<std::string>())(
       "out", "runs directory (overrides the config's \"out\")", cxxopts::value<std::string>())(
       "fresh", "rerun every stage instead of skipping finished ones")(
       "seed", "run one seed S of the config: noise and training seed S, run name <name>-seedS",
       cxxopts::value<std::uint64_t>())(
-      "jobs", "the independent training stages (ce, SOP, each modality's co-teaching) J at a time as child "
+      "jobs", "the ready training stages (ce, SOP, NPC, each modality's co-teaching) J at a time as child "
       "processes, the --threads split between them (1: one after another)", cxxopts::value<int>()->default_value("1"))(
-      "only-stage", "run the dataset and noise steps and this one training stage, then stop (what --jobs runs)",
-      cxxopts::value<std::string>())(
+      "only-stage", "run the dataset and noise steps and this one stage (its training inputs must be done), then stop "
+      "(what --jobs runs)", cxxopts::value<std::string>())(
+      "list-stages", "print the config's stages with their inputs and state (done / stale: why / to run: why); "
+      "runs nothing")(
       "parallel-nets", "co-teaching pairs and the CM-MoE: their networks side by side on two threads, the same "
       "numbers: auto (when 2 x threads fits the cores; off in --jobs children) | on | off", cxxopts::value<std::string>());
   add_dist_flags(opts);
@@ -53,7 +55,12 @@ int run_run(int argc, char** argv) {
   }
   NE_CHECK(po.jobs == 1 || !dist::active(), ConfigError, "--jobs runs stages as child processes; not inside a "
            "multi-process job");
-  auto summary = train::run_pipeline(po);
+  train::Pipeline pipeline(po);
+  if (r.count("list-stages")) {
+    std::cout << pipeline.list_stages();
+    return 0;
+  }
+  auto summary = pipeline.run();
   if (dist::is_writer() && po.only_stage.empty()) std::cout << train::format_summary_md(summary);
   return 0;
 }

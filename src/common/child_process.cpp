@@ -19,7 +19,8 @@ extern char** environ;
 
 namespace ne {
 
-pid_t spawn_logged(const std::vector<std::string>& args, const std::filesystem::path& log, const std::string& what) {
+pid_t spawn_logged(const std::vector<std::string>& args, const std::filesystem::path& log, const std::string& what,
+                   const std::vector<std::pair<std::string, std::string>>& env) {
   NE_CHECK(!args.empty(), Error, "{}: nothing to start", what);
   std::vector<std::string> a = args;
   std::vector<char*> argv;
@@ -39,8 +40,20 @@ pid_t spawn_logged(const std::vector<std::string>& args, const std::filesystem::
   sigaddset(&def, SIGTERM);
   posix_spawnattr_setsigdefault(&attr, &def);
   posix_spawnattr_setflags(&attr, POSIX_SPAWN_SETPGROUP | POSIX_SPAWN_SETSIGDEF);
+  // the environment: this process's, with `env`'s names replaced
+  std::vector<std::string> envs;
+  for (char** e = environ; *e; ++e) {
+    const std::string kv = *e;
+    bool replaced = false;
+    for (const auto& [k, v] : env) replaced = replaced || kv.compare(0, k.size() + 1, k + "=") == 0;
+    if (!replaced) envs.push_back(kv);
+  }
+  for (const auto& [k, v] : env) envs.push_back(k + "=" + v);
+  std::vector<char*> envp;
+  for (auto& s : envs) envp.push_back(s.data());
+  envp.push_back(nullptr);
   pid_t pid = 0;
-  const int rc = posix_spawn(&pid, argv[0], &fa, &attr, argv.data(), environ);
+  const int rc = posix_spawn(&pid, argv[0], &fa, &attr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&fa);
   posix_spawnattr_destroy(&attr);
   NE_CHECK(rc == 0, Error, "{}: could not start {}: {}", what, args[0], std::strerror(rc));

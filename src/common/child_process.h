@@ -7,12 +7,15 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace ne {
 
-// argv[0] is the program; throws ne::Error naming `what` when it cannot start.
-pid_t spawn_logged(const std::vector<std::string>& argv, const std::filesystem::path& log, const std::string& what);
+// argv[0] is the program; `env` entries are set (or replaced) in the child's environment. Throws
+// ne::Error naming `what` when it cannot start.
+pid_t spawn_logged(const std::vector<std::string>& argv, const std::filesystem::path& log, const std::string& what,
+                   const std::vector<std::pair<std::string, std::string>>& env = {});
 struct ChildExit {
   pid_t pid = -1;  // -1: this process has no children left
   int code = 0;    // exit status, or 128 + the signal that killed it

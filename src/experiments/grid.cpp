@@ -14,6 +14,7 @@
 #include <fmt/format.h>
 
 #include "common/child_process.h"
+#include "common/job_pool.h"
 #include "common/error.h"
 #include "common/fs.h"
 #include "common/json_util.h"
@@ -44,13 +45,15 @@ void write_status(const GridCell& c, const sfs::path& out, const json& j) {
   ne::json::write_file(status_path(c, out), j);
 }
 
-pid_t spawn_cell(const GridCell& c, const GridRunOptions& o, int threads) {
+Job cell_job(const GridCell& c, const GridRunOptions& o, int threads) {
   const auto dir = cell_dir(c, o.out);
   fs::ensure_dir(dir);
-  std::vector<std::string> args = {o.executable.string(), "run", "--config", config_path(c, o.out).string(), "--threads",
-                                   std::to_string(threads)};
-  for (const auto& a : o.extra_args) args.push_back(a);
-  return spawn_logged(args, dir / "grid.log", "grid: cell " + c.name);
+  Job j;
+  j.name = "grid: cell " + c.name;
+  j.argv = {o.executable.string(), "run", "--config", config_path(c, o.out).string(), "--threads", std::to_string(threads)};
+  for (const auto& a : o.extra_args) j.argv.push_back(a);
+  j.log = dir / "grid.log";
+  return j;
 }
 
 std::string format_minutes(double s) { return s > 0 ? fmt::format("{:.1f} min", s / 60) : "-"; }
@@ -128,10 +131,9 @@ int default_jobs(const GridConfig& g, int threads) {
 }
 
 GridRunResult run_grid(const GridConfig& g, const GridRunOptions& o, const std::vector<std::size_t>& only) {
-  install_interrupt_handler();
   write_cell_configs(g, o.out);
   GridRunResult res;
-  std::deque<std::size_t> queue;
+  std::vector<std::size_t> queue;
   for (const auto& c : g.cells) {
     if (!only.empty() && std::find(only.begin(), only.end(), c.index) == only.end()) continue;
     if (!o.fresh && cell_done(c, o.out)) {
@@ -147,74 +149,60 @@ GridRunResult run_grid(const GridConfig& g, const GridRunOptions& o, const std::
   NE_LOG_INFO("[grid] {}: {} cells to run ({} skipped), {} at once, {} thread(s) each; status: {}", g.name, total,
               res.skipped, jobs, threads, (o.out / "grid_status.json").string());
 
-  struct Running {
-    std::size_t index;
-    std::chrono::steady_clock::time_point t0;
-    json status;
-  };
-  std::map<pid_t, Running> running;
-  bool forwarded = false;
+  std::vector<Job> cell_jobs;
+  std::map<std::string, std::size_t> cell_of;  // job name -> cell index
+  std::map<std::size_t, json> status;          // the running cells' status
+  for (auto i : queue) {
+    cell_jobs.push_back(cell_job(g.cells[i], o, threads));
+    cell_of[cell_jobs.back().name] = i;
+  }
   write_grid_status(g, o.out);
-  while (!queue.empty() || !running.empty()) {
-    if (interrupted() && !forwarded) {
-      NE_LOG_WARN("[grid] interrupted: stopping {} running cell(s) at their next checkpoint; {} not started", running.size(),
-                  queue.size());
-      for (auto& [pid, r] : running) ::kill(pid, SIGINT);
-      forwarded = true;
-      queue.clear();
-    }
-    while (!forwarded && static_cast<int>(running.size()) < jobs && !queue.empty()) {
-      const auto& c = g.cells[queue.front()];
-      queue.pop_front();
-      json st = {{"cell", c.name}, {"index", c.index}, {"state", "running"}, {"started", now_iso()}, {"threads", threads},
-                 {"coords", c.coords()}, {"config", c.config}, {"log", (cell_dir(c, o.out) / "grid.log").string()}};
-      write_status(c, o.out, st);
-      const pid_t pid = spawn_cell(c, o, threads);
-      st["pid"] = pid;
-      write_status(c, o.out, st);
-      running[pid] = {c.index, std::chrono::steady_clock::now(), st};
-      NE_LOG_INFO("[grid] cell {} {}: started ({} thread(s), log {})", c.index, c.name, threads,
-                  (cell_dir(c, o.out) / "grid.log").string());
-      write_grid_status(g, o.out);
-    }
-    const auto ended = poll_child();
-    if (!ended) continue;
-    if (ended->pid < 0) break;  // no children left
-    auto it = running.find(ended->pid);
-    if (it == running.end()) continue;
-    auto r = std::move(it->second);
-    running.erase(it);
-    const auto& c = g.cells[r.index];
-    json st = r.status;
+  auto on_start = [&](const Job& j, pid_t pid) {
+    const auto& c = g.cells[cell_of.at(j.name)];
+    json st = {{"cell", c.name}, {"index", c.index}, {"state", "running"}, {"started", now_iso()}, {"threads", threads},
+               {"coords", c.coords()}, {"config", c.config}, {"log", j.log.string()}, {"pid", pid}};
+    write_status(c, o.out, st);
+    status[c.index] = st;
+    NE_LOG_INFO("[grid] cell {} {}: started ({} thread(s), log {})", c.index, c.name, threads, j.log.string());
+    write_grid_status(g, o.out);
+  };
+  std::size_t finished = 0;
+  auto on_end = [&](const JobEnd& e) {
+    const auto& c = g.cells[cell_of.at(e.name)];
+    json st = status.at(c.index);
+    status.erase(c.index);
     st.erase("pid");
     st["finished"] = now_iso();
-    st["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - r.t0).count();
-    const int code = ended->code;
-    st["exit_code"] = code;
+    st["wall_s"] = e.wall_s;
+    st["exit_code"] = e.code;
     const bool summary = sfs::exists(cell_dir(c, o.out) / "summary.json");
-    if (code == 0 && summary) {
+    if (e.ok() && summary) {
       st["state"] = "done";
       ++res.done;
       NE_LOG_INFO("[grid] cell {} {}: done in {}", c.index, c.name, format_minutes(st["wall_s"]));
-    } else if (forwarded) {
+    } else if (ne::interrupted()) {
       st["state"] = "interrupted";
       st["error"] = "interrupted (rerun the grid to resume)";
       ++res.interrupted;
       NE_LOG_WARN("[grid] cell {} {}: interrupted", c.index, c.name);
     } else {
       st["state"] = "failed";
-      st["error"] = code == 0 ? std::string("exited 0 without writing summary.json")
-                    : ended->signal ? fmt::format("killed by signal {}", ended->signal)
-                                       : last_error_line(cell_dir(c, o.out) / "grid.log");
+      st["error"] = e.ok() ? std::string("exited 0 without writing summary.json")
+                    : e.signal ? fmt::format("killed by signal {}", e.signal)
+                               : last_error_line(e.log);
       ++res.failed;
-      NE_LOG_WARN("[grid] cell {} {}: FAILED (exit {}): {} (log {})", c.index, c.name, code, st["error"].get<std::string>(),
-                  (cell_dir(c, o.out) / "grid.log").string());
+      NE_LOG_WARN("[grid] cell {} {}: FAILED (exit {}): {} (log {})", c.index, c.name, e.code, st["error"].get<std::string>(),
+                  e.log.string());
     }
     write_status(c, o.out, st);
     write_grid_status(g, o.out);
-    NE_LOG_INFO("[grid] {}/{} finished: {} done, {} failed, {} running", res.done + res.failed + res.interrupted, total,
-                res.done, res.failed, running.size());
-  }
+    ++finished;
+    NE_LOG_INFO("[grid] {}/{} finished: {} done, {} failed, {} running", finished, total, res.done, res.failed,
+                status.size());
+  };
+  run_jobs(cell_jobs, jobs, /*stop_on_failure=*/false, on_start, on_end);
+  if (ne::interrupted() && finished < total)
+    NE_LOG_WARN("[grid] interrupted: {} cell(s) not started", total - finished);
   return res;
 }
 

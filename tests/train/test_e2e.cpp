@@ -8,6 +8,7 @@
 #include <unistd.h>
 
 #include <fstream>
+#include <sstream>
 #include <iterator>
 #include <set>
 #include <thread>
@@ -239,6 +240,21 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeli
   REQUIRE(again.code == 0);
   REQUIRE(again.output.find("stage moe: done already") != std::string::npos);
   REQUIRE(again.output.find("stage coteach-motion: done already") != std::string::npos);
+  // --list-stages: every node with its inputs and state, nothing run
+  auto state_of = [](const std::string& listing, const std::string& stage) {
+    std::istringstream in(listing);
+    std::string line;
+    while (std::getline(in, line))
+      if (line.rfind(stage + " ", 0) == 0) return line;
+    return std::string("(no line for ") + stage + ")";
+  };
+  const auto listed = test::run_cli("run --list-stages --config " + cfg.string() + " --out " + (workdir() / "pipe").string());
+  INFO(listed.output);
+  REQUIRE(listed.code == 0);
+  for (const std::string stage : {"ce-joint", "coteach-joint", "coteach-bone", "coteach-motion", "select", "moe"})
+    CHECK_THAT(state_of(listed.output, stage), Catch::EndsWith(" done"));
+  CHECK_THAT(state_of(listed.output, "moe"), Catch::Contains("coteach-joint, coteach-bone, coteach-motion, select"));
+  CHECK_THAT(state_of(listed.output, "ensemble"), Catch::Contains("to run: recomputed on every run"));
   // a changed MoE option (not part of the MoE's training config) reruns the MoE stage alone
   {
     std::string text;
@@ -251,6 +267,11 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeli
     text.replace(text.find(from), from.size(), R"("cache_experts": true, "fuse": "probs",)");
     std::ofstream(workdir() / "tiny-probs.json") << text;
   }
+  const auto stale = test::run_cli("run --list-stages --config " + (workdir() / "tiny-probs.json").string() + " --out " +
+                                   (workdir() / "pipe").string());
+  INFO(stale.output);
+  CHECK_THAT(state_of(stale.output, "moe"), Catch::EndsWith("stale: its configuration changed"));
+  CHECK_THAT(state_of(stale.output, "coteach-motion"), Catch::EndsWith(" done"));
   auto probs = test::run_cli("run --config " + (workdir() / "tiny-probs.json").string() + " --out " +
                              (workdir() / "pipe").string());
   INFO(probs.output);
@@ -299,13 +320,15 @@ TEST_CASE("run --jobs 2: the independent stages as child processes give the summ
   const auto par = test::run_cli("run --threads 1 --jobs 2 --config " + cfg.string() + " --out " + (workdir() / "par").string());
   INFO(par.output);
   REQUIRE(par.code == 0);
-  for (const std::string stage : {"ce-joint", "baselines", "coteach-joint", "coteach-bone", "coteach-motion"}) {
+  for (const std::string stage : {"ce-joint", "sop-joint", "coteach-joint", "coteach-bone", "coteach-motion"}) {
     CHECK(par.output.find("stage " + stage + ": started in a child process") != std::string::npos);
     CHECK(std::filesystem::exists(workdir().path / "par/tj" / (stage + ".log")));
-    // the pass after the children finds their stages done (the baselines stage is SOP here)
-    const auto trained = stage == "baselines" ? std::string("sop-joint") : stage;
-    CHECK(par.output.find("stage " + trained + ": done already") != std::string::npos);
+    // the pass after the children finds their stages done
+    CHECK(par.output.find("stage " + stage + ": done already") != std::string::npos);
   }
+  // the MoE, the only training stage left once they are done, runs in the pipeline's own process
+  CHECK(par.output.find("stage moe: started in a child process") == std::string::npos);
+  CHECK(par.output.find("stage moe: starting") != std::string::npos);
   const auto a = json::read_file(workdir().path / "seq/tj/summary.json");
   const auto b = json::read_file(workdir().path / "par/tj/summary.json");
   REQUIRE(a["rows"].size() == b["rows"].size());
@@ -321,6 +344,18 @@ TEST_CASE("run --jobs 2: the independent stages as child processes give the summ
                                  " --only-stage coteach-elbow");
   CHECK(bad.code != 0);
   CHECK_THAT(bad.output, Catch::Contains("--only-stage coteach-elbow"));
+  // one node whose training inputs are not done is refused, naming the input; nothing is trained
+  const auto early = test::run_cli("run --config " + cfg.string() + " --out " + (workdir() / "early").string() +
+                                   " --only-stage moe");
+  INFO(early.output);
+  CHECK(early.code != 0);
+  CHECK_THAT(early.output, Catch::Contains("--only-stage moe: its input stage coteach-joint is not done (not run yet)"));
+  CHECK(!std::filesystem::exists(workdir().path / "early/tj/coteach-joint/metrics.jsonl"));
+  // a done node asked for alone is read back, not retrained
+  const auto one = test::run_cli("run --config " + cfg.string() + " --out " + (workdir() / "seq").string() +
+                                 " --only-stage ce-joint");
+  CHECK(one.code == 0);
+  CHECK_THAT(one.output, Catch::Contains("stage ce-joint: done already"));
 }
 
 TEST_CASE("a run directory in use by a live process is refused, naming the holder", "[smoke][lock]") {

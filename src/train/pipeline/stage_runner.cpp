@@ -9,6 +9,8 @@
 #include "common/json_util.h"
 #include "common/log.h"
 
+#include <fmt/format.h>
+
 namespace ne::train {
 
 namespace {
@@ -23,31 +25,43 @@ nlohmann::json without_inert_keys(nlohmann::json j) {
 }
 }  // namespace
 
-nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOutcome(const RunOptions&)>& run) {
-  dist::barrier();  // multi-process jobs: every rank sees rank 0's finished files before deciding
+StageStatus stage_status(const Stage& s, bool fresh) {
   const auto id_path = s.dir / s.identity_file;
   bool same = false;
+  std::string why = "not run yet";
   if (std::filesystem::exists(id_path)) {
     auto stored = json::read_file(id_path);
     try {
       if (s.complete) stored = s.complete(stored);
       same = without_inert_keys(stored) == without_inert_keys(s.identity);
+      if (!same) why = "its configuration changed";
     } catch (const std::exception& e) {
       NE_LOG_INFO("[run] stage {}: {} is not a config of today's ({}): the stage starts over", s.name,
                   id_path.string(), e.what());
+      why = "its stored configuration is not one of today's";
     }
   }
-  bool done = !fresh && same;
-  for (const auto& o : s.outputs) done = done && std::filesystem::exists(s.dir / o);
-  if (done)
-    for (const auto& in : s.inputs)
-      done = done && std::filesystem::last_write_time(s.dir / "result.json") >= std::filesystem::last_write_time(in);
-  if (done) {
+  if (fresh) return {StageStatus::start, "--fresh"};
+  if (!same) return {StageStatus::start, why};
+  for (const auto& o : s.outputs)
+    if (!std::filesystem::exists(s.dir / o))
+      return {std::filesystem::exists(s.dir / "state.pt") ? StageStatus::resume : StageStatus::start,
+              fmt::format("{} is missing", o)};
+  for (const auto& in : s.inputs)
+    if (std::filesystem::last_write_time(s.dir / "result.json") < std::filesystem::last_write_time(in))
+      return {StageStatus::start, fmt::format("its input {} is newer", in.string())};
+  return {StageStatus::done, ""};
+}
+
+nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOutcome(const RunOptions&)>& run) {
+  dist::barrier();  // multi-process jobs: every rank sees rank 0's finished files before deciding
+  const auto st = stage_status(s, fresh);
+  if (st.kind == StageStatus::done) {
     NE_LOG_INFO("[run] stage {}: done already, skipped ({}/result.json)", s.name, s.dir.string());
     return json::read_file(s.dir / "result.json");
   }
   RunOptions ro;
-  ro.resume = !fresh && same && std::filesystem::exists(s.dir / "state.pt");
+  ro.resume = st.kind == StageStatus::resume;
   ro.overwrite = !ro.resume;
   NE_LOG_INFO("[run] stage {}: {}", s.name, ro.resume ? "resuming" : "starting");
   // starting over: an earlier run's outputs and resume state go first, so that this run, if it is
@@ -74,14 +88,18 @@ nlohmann::json complete_train_config(const nlohmann::json& stored) {
   return c.to_json();
 }
 
-nlohmann::json run_train_stage(const TrainConfig& cfg, bool fresh,
-                               const std::function<TrainOutcome(const RunOptions&)>& run) {
+Stage train_stage(const TrainConfig& cfg) {
   Stage s;
   s.name = cfg.name;
   s.dir = std::filesystem::path(cfg.out) / cfg.name;
   s.identity = cfg.to_json();
   s.complete = complete_train_config;
-  return run_stage(s, fresh, run);
+  return s;
+}
+
+nlohmann::json run_train_stage(const TrainConfig& cfg, bool fresh,
+                               const std::function<TrainOutcome(const RunOptions&)>& run) {
+  return run_stage(train_stage(cfg), fresh, run);
 }
 
 }  // namespace ne::train

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -29,11 +30,20 @@ struct Stage {
   std::function<nlohmann::json(const nlohmann::json&)> complete;
 };
 
+// Where a stage stands before it runs: done (skipped), resumable (same identity and a state.pt),
+// or to start (over), with the reason in words ("config changed", "input X is newer", ...).
+struct StageStatus {
+  enum Kind { done, resume, start } kind = start;
+  std::string why;
+};
+StageStatus stage_status(const Stage& s, bool fresh);
 // Returns result.json's content (read back when skipped).
 nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOutcome(const RunOptions&)>& run);
 // A TrainConfig's JSON with every key it lacks set to its default.
 nlohmann::json complete_train_config(const nlohmann::json& stored);
-// A training stage of `cfg` (identity: its config.json, completed by complete_train_config).
+// The Stage of a training config (identity: its config.json, completed by complete_train_config).
+Stage train_stage(const TrainConfig& cfg);
+// A training stage of `cfg`.
 nlohmann::json run_train_stage(const TrainConfig& cfg, bool fresh,
                                const std::function<TrainOutcome(const RunOptions&)>& run);
 
