@@ -1,9 +1,10 @@
-// noiseerasar eval --ckpt CKPT --dataset DIR [--modality M] [--split test] [--out DIR]
+// noiseerasar eval --ckpt CKPT --dataset DIR [--modality M] [--split test] [--eval-out DIR] [--knn [--knn-k K] [--agreement-out FILE]]
 #include <torch/torch.h>
 
 #include <iostream>
 
 #include "cli/command.h"
+#include "cli/eval_knn.h"
 #include "cli/train_flags.h"
 #include "common/error.h"
 #include "common/fs.h"
@@ -24,9 +25,10 @@ int run_eval(int argc, char** argv) {
                                  "confusion matrix, scores");
   opts.add_options("eval")("ckpt", "checkpoint (classifier .pt, or a run's moe expert.pt with --moe)", cxxopts::value<std::string>())(
       "moe", "the checkpoint is a CM-MoE")("split", "split", cxxopts::value<std::string>()->default_value("test"))(
-      "eval-out", "write scores.npy, confusion.csv and metrics.json here", cxxopts::value<std::string>())(
+      "eval-out", "write scores.npy, confusion.csv and metrics.json here (--knn: knn.json)", cxxopts::value<std::string>())(
       "each-expert", "with --moe: also each of the MoE's own experts alone (as trained with the gate, or frozen); "
       "--eval-out gets scores_joint.npy, scores_bone.npy, scores_motion.npy");
+  add_knn_eval_flags(opts);
   add_train_flags(opts);
   add_common(opts);
   cxxopts::ParseResult r;
@@ -34,6 +36,7 @@ int run_eval(int argc, char** argv) {
   NE_CHECK(r.count("ckpt"), ConfigError, "--ckpt is required");
   auto cfg = train_config_from_flags(r);
   if (dump_config_if_asked(r, cfg.to_json())) return 0;
+  if (r.count("knn")) return run_knn_eval(r, cfg);
   data::Dataset ds(cfg.dataset);
   const auto device = train::parse_device(cfg.device);
   const auto& sp = ds.split(r["split"].as<std::string>());

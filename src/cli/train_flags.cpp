@@ -19,7 +19,7 @@ void add_train_flags(cxxopts::Options& opts) {
       "noise-type", "type for --noise: symmetric | asymmetric | instance", cxxopts::value<std::string>()->default_value("symmetric"))(
       "noise-seed", "seed for --noise", cxxopts::value<std::uint64_t>()->default_value("1"))(
       "modality", "joint | bone | motion | bone_motion", cxxopts::value<std::string>())(
-      "method", "ce | coteach | sop", cxxopts::value<std::string>())(
+      "method", "ce | coteach | sop | moco (label-free pretraining: use `pretrain`)", cxxopts::value<std::string>())(
       "backbone", "ctrgcn | stgcn | hdgcn", cxxopts::value<std::string>())(
       "base-channels", "network width (64 = the paper's)", cxxopts::value<int>())(
       "epochs", "epochs", cxxopts::value<int>())("batch-size", "training batch size", cxxopts::value<int>())(
@@ -47,6 +47,8 @@ void add_train_flags(cxxopts::Options& opts) {
       "parallel-nets", "a co-teaching pair's two networks (the CM-MoE's gate + joint expert, bone + motion experts) "
       "side by side on two threads, the same numbers: auto (on the CPU when 2 x --threads fits the cores) | on | off",
       cxxopts::value<std::string>())(
+      "init-from", "warm start: load this pretrained backbone (a `pretrain` run's encoder.pt, or a classifier "
+      "checkpoint) into every network, the classifier head fresh (train.init_from)", cxxopts::value<std::string>())(
       "resume", "continue the run from its last checkpoint")("overwrite", "start the run over")(
       "dump-config", "print the resolved config and exit");
 }
@@ -116,6 +118,7 @@ train::TrainConfig train_config_from_flags(const cxxopts::ParseResult& r, train:
   if (r.count("checkpoint-every")) cfg.checkpoint_every_steps = r["checkpoint-every"].as<int>();
   if (r.count("nan-policy")) cfg.nan_policy = train::parse_nan_policy(r["nan-policy"].as<std::string>());
   if (r.count("parallel-nets")) cfg.parallel_nets = train::parse_parallel_nets(r["parallel-nets"].as<std::string>());
+  if (r.count("init-from")) cfg.init_from = r["init-from"].as<std::string>();
   if (r.count("threads")) cfg.threads = r["threads"].as<int>();
   if (cfg.dataset.empty()) cfg.dataset = default_dataset();
   return cfg;

@@ -13,5 +13,8 @@ constexpr std::uint64_t kLoader = 0xDA7A;      // the loaders' order and augment
 constexpr std::uint64_t kValSplit = 0x7A1;     // the validation hold-out
 constexpr std::uint64_t kNpcInit = 0x4E50;     // NPC's generative model ("NP")
 constexpr std::uint64_t kNoiseRate = 0x4E52;   // the noise-rate estimate's bootstrap resamples
+constexpr std::uint64_t kPretrainHead = 0x5052;   // pretraining's projection head ("PR")
+constexpr std::uint64_t kPretrainQueue = 0x5051;  // pretraining's initial queue of negatives
+constexpr std::uint64_t kPretrainViews = 0x5056;  // pretraining's two augmented views per sample
 
 }  // namespace ne::seed_stream

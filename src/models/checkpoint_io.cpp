@@ -30,10 +30,9 @@ void save_archive_atomic(torch::serialize::OutputArchive& ar, const std::filesys
   fs::write_text_atomic(path, os.str());
 }
 
-std::pair<ModelSpec, Classifier> load_classifier(const std::filesystem::path& path, torch::Device device) {
+nlohmann::json open_checkpoint(const std::filesystem::path& path, torch::serialize::InputArchive& ar) {
   const std::string what = path.string();
   NE_CHECK(std::filesystem::exists(path), CheckpointError, "{}: no such checkpoint", what);
-  torch::serialize::InputArchive ar;
   try {
     ar.load_from(path.string());
   } catch (const c10::Error& e) {
@@ -51,12 +50,25 @@ std::pair<ModelSpec, Classifier> load_classifier(const std::filesystem::path& pa
   const int version = meta.value("format_version", -1);
   NE_CHECK(version == kCheckpointFormatVersion, CheckpointError, "{}: checkpoint format_version {} (this build reads {})",
            what, version, kCheckpointFormatVersion);
-  ModelSpec spec;
+  return meta;
+}
+
+ModelSpec spec_of_checkpoint(const nlohmann::json& meta, const std::string& what) {
   try {
-    spec = ModelSpec::from_json(meta.at("spec"));
+    return ModelSpec::from_json(meta.at("spec"));
   } catch (const std::exception& e) {
     throw CheckpointError(fmt::format("{}: bad model spec: {}", what, e.what()));
   }
+}
+
+std::pair<ModelSpec, Classifier> load_classifier(const std::filesystem::path& path, torch::Device device) {
+  const std::string what = path.string();
+  torch::serialize::InputArchive ar;
+  const auto meta = open_checkpoint(path, ar);
+  NE_CHECK(meta.value("kind", std::string("noiseerasar-classifier")) == "noiseerasar-classifier", CheckpointError,
+           "{}: a {} checkpoint, not a classifier (an encoder of `pretrain` has no head: use it with --init-from or "
+           "eval --knn)", what, meta.value("kind", std::string()));
+  const ModelSpec spec = spec_of_checkpoint(meta, what);
   auto model = make_classifier(spec);
   StateDict entries;
   for (auto& [k, v] : module_state_dict(*model)) {

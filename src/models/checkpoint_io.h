@@ -21,5 +21,10 @@ void save_classifier(const std::filesystem::path& path, const ModelSpec& spec, C
 void save_archive_atomic(torch::serialize::OutputArchive& ar, const std::filesystem::path& path);
 // Throws CheckpointError naming the file and the key / shape / version that is wrong.
 std::pair<ModelSpec, Classifier> load_classifier(const std::filesystem::path& path, torch::Device device);
+// Opens a noiseerasar archive (a classifier checkpoint or an encoder, models/encoder_io.h) and
+// returns its metadata (format_version checked); `ar` is then ready to read tensors from.
+nlohmann::json open_checkpoint(const std::filesystem::path& path, torch::serialize::InputArchive& ar);
+// The metadata's model spec; CheckpointError naming `what` when it is malformed.
+ModelSpec spec_of_checkpoint(const nlohmann::json& meta, const std::string& what);
 
 }  // namespace ne::models

@@ -10,7 +10,8 @@ template <>
 struct EnumNames<train::MethodKind> {
   static constexpr const char* what = "method";
   static constexpr std::pair<train::MethodKind, const char*> all[] = {
-      {train::MethodKind::ce, "ce"}, {train::MethodKind::coteach, "coteach"}, {train::MethodKind::sop, "sop"}};
+      {train::MethodKind::ce, "ce"}, {train::MethodKind::coteach, "coteach"}, {train::MethodKind::sop, "sop"},
+      {train::MethodKind::moco, "moco"}};
 };
 template <>
 struct EnumNames<train::OptimizerKind> {
@@ -115,6 +116,15 @@ void TrainConfig::validate() const {
   NE_CHECK(!(method.forget_rate.is_auto() && method.name == MethodKind::coteach && method.warmup_epochs < 1), ConfigError,
            "method.forget_rate \"auto\" estimates the noise rate after the warm-up: set method.warmup_epochs >= 1 "
            "(--warmup-epochs)");
+  if (method.name == MethodKind::moco) {
+    // the hold-out is stratified by the labels: with one, the samples pretrained on would depend on them
+    NE_CHECK(val_fraction == 0, ConfigError,
+             "method moco (label-free pretraining) needs val_fraction 0, got {} (the validation hold-out is drawn "
+             "per label, so the training set would depend on the labels; the kNN readout uses the test split)",
+             val_fraction);
+    NE_CHECK(init_from.empty(), ConfigError, "method moco: init_from is for the methods that train a classifier");
+    pretrain.value_or(PretrainConfig{}).validate();
+  }
   NE_CHECK(method.num_gradual >= 1, ConfigError, "num_gradual must be >= 1");
   NE_CHECK(method.small_loss_groups >= 1 && batch_size % method.small_loss_groups == 0, ConfigError,
            "method.small_loss_groups must be >= 1 and divide the batch size {}, got {}", batch_size,

@@ -5,6 +5,7 @@
 // lists and merging are all generated from it. Enumerations are parsed here, at the boundary; the rest of the code
 // compares enums. The fully resolved config is written to the run directory.
 #include <cstdint>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -12,10 +13,12 @@
 
 #include "data/kinds.h"
 #include "models/kinds.h"
+#include "train/pretrain/pretrain_config.h"
 
 namespace ne::train {
 
-enum class MethodKind { ce, coteach, sop };
+// moco: label-free contrastive pretraining of the backbone (methods/moco.h; never reads a label)
+enum class MethodKind { ce, coteach, sop, moco };
 enum class OptimizerKind { sgd, adam };
 // Learning-rate plans of the references:
 //   step    (CTR-GCN) epoch e < warmup: lr*(e+1)/warmup; then lr * gamma^(#steps <= e)
@@ -186,6 +189,12 @@ struct TrainConfig {
   DataConfig data;
   MethodConfig method;
   ModelConfig model;
+  // A pretrained backbone (encoder.pt of `pretrain`, or any classifier checkpoint) loaded into
+  // every network the method builds, the classifier head left at its fresh initialisation
+  // (models/encoder_io.h); empty = no warm start. Refused when backbone, width, channels, joints,
+  // persons or modality differ.
+  std::string init_from;
+  std::optional<PretrainConfig> pretrain;  // method moco: the pretraining recipe (absent: its defaults)
   template <class S, class V>
   static void fields(S& s, V&& v) {
     v("description", s.description), v("name", s.name), v("dataset", s.dataset), v("labels", s.labels),
@@ -194,7 +203,7 @@ struct TrainConfig {
         v("device", s.device), v("threads", s.threads), v("report_test_best", s.report_test_best),
         v("checkpoint_every_steps", s.checkpoint_every_steps), v("log_every_steps", s.log_every_steps),
         v("expert_checkpoint", s.expert_checkpoint), v("nan_policy", s.nan_policy), v("parallel_nets", s.parallel_nets), v("optim", s.optim), v("schedule", s.schedule), v("data", s.data),
-        v("method", s.method), v("model", s.model);
+        v("method", s.method), v("model", s.model), v("init_from", s.init_from), v("pretrain", s.pretrain);
   }
 
   void validate() const;  // throws ConfigError

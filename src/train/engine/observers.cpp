@@ -86,6 +86,7 @@ void EpochLog::on_epoch_end(const TrainContext& ctx, const EpochReport& r) {
     msg += " val-acc";
     for (double v : r.val_acc) msg += fmt::format(" {:.3f}", v);
   }
+  if (line.contains("knn_test_top1")) msg += fmt::format(" knn-test-top1 {:.3f}", line["knn_test_top1"].get<double>());
   if (line.contains("kept_precision")) {
     msg += " kept-precision";
     for (double v : line["kept_precision"]) msg += fmt::format(" {:.3f}", v);
@@ -152,6 +153,22 @@ void ExpertExport::on_finish(const TrainContext& ctx, nlohmann::json& result) {
               "expert.pt = {}; outputs in {}",
               ctx.cfg.name, result["best_val"]["top1"].get<double>(), best_->best_epoch[expert] + 1, expert,
               result["last"]["top1"].get<double>(), chosen.filename().string(), ctx.run_dir.string());
+}
+
+// ---- EncoderExport
+
+void EncoderExport::on_epoch_end(const TrainContext&, const EpochReport& r) { last_ = r.line; }
+
+void EncoderExport::on_finish(const TrainContext& ctx, nlohmann::json& result) {
+  ctx.method.export_net(0, ctx.run_dir / "encoder.pt");
+  result["encoder"] = "encoder.pt";
+  result["last_epoch"] = last_;
+  NE_LOG_INFO("[train] {} done: encoder.pt in {}{}", ctx.cfg.name, ctx.run_dir.string(),
+              last_.contains("knn_test_top1") ? fmt::format(" (kNN test top-1 {:.4f})", last_["knn_test_top1"].get<double>()) : "");
+}
+
+std::vector<std::shared_ptr<TrainObserver>> label_free_observers() {
+  return {std::make_shared<MetricsFile>(), std::make_shared<EpochLog>(), std::make_shared<EncoderExport>()};
 }
 
 std::vector<std::shared_ptr<TrainObserver>> default_observers() {

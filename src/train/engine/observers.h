@@ -7,6 +7,10 @@
 //   ExpertExport     after the last epoch: test evaluation of every network at its last and
 //                    best-validation epoch, expert.pt, test_scores.npy, val_scores.npy,
 //                    confusion.csv and result.json's fields
+// and, for a label-free method (Method::label_free: pretraining), instead of BestCheckpoints and
+// ExpertExport:
+//   EncoderExport    after the last epoch: encoder.pt (the backbone without its head) and the last
+//                    epoch's readout in result.json
 #include <memory>
 #include <vector>
 
@@ -58,6 +62,20 @@ class ExpertExport : public TrainObserver {
   std::shared_ptr<const BestCheckpoints> best_;
 };
 
+class EncoderExport : public TrainObserver {
+ public:
+  std::string name() const override { return "encoder"; }
+  void on_epoch_end(const TrainContext& ctx, const EpochReport& r) override;
+  void on_finish(const TrainContext& ctx, nlohmann::json& result) override;
+  nlohmann::json save() const override { return last_; }
+  void load(const nlohmann::json& j) override { last_ = j; }
+
+ private:
+  nlohmann::json last_ = nlohmann::json::object();  // the last epoch's metrics line
+};
+
 std::vector<std::shared_ptr<TrainObserver>> default_observers();
+// MetricsFile, EpochLog, EncoderExport.
+std::vector<std::shared_ptr<TrainObserver>> label_free_observers();
 
 }  // namespace ne::train

@@ -181,7 +181,7 @@ void Trainer::prepare(Run& r) {
                                meta.num_classes, r.train_loader->batches_per_epoch(), r.train_idx, r.labels,
                                r.modalities});
 
-  if (setup_.default_outputs) r.observers = default_observers();
+  if (setup_.default_outputs) r.observers = r.method->label_free() ? label_free_observers() : default_observers();
   // method.forget_rate "auto": the noise rate estimated after the warm-up, for methods that use one
   if (cfg.method.forget_rate.is_auto() && r.method->uses_noise_rate())
     r.observers.push_back(std::make_shared<NoiseRateObserver>());
@@ -339,8 +339,13 @@ EpochReport Trainer::evaluate_epoch(Run& r, int e) {
   if (sm.skipped > 0) rep.line["skipped_batches"] = sm.skipped;
   const auto info = r.method->epoch_info(e);
   for (auto it = info.begin(); it != info.end(); ++it) rep.line[it.key()] = it.value();
-  // validation per network against the noisy labels (what a user has); true-label accuracy as a diagnostic
   const int nets = r.method->num_nets();
+  if (r.method->label_free()) {  // no classifier: the method's own readout (e.g. kNN top-1 of the embedding)
+    rep.line.update(r.method->readout(*r.ctx, e));
+    rep.val_acc.assign(nets, 0.0);
+    return rep;
+  }
+  // validation per network against the noisy labels (what a user has); true-label accuracy as a diagnostic
   std::vector<double> val_true(nets, 0.0);
   rep.val_acc.assign(nets, 0.0);
   const auto& truth = r.ctx->train_split.labels();

@@ -2,21 +2,35 @@
 
 #include "train/methods/classifier.h"
 
+#include <optional>
+
+#include "common/log.h"
 #include "common/rng.h"
 #include "common/seed_streams.h"
+#include "data/kinds.h"
 #include "models/checkpoint_io.h"
+#include "models/encoder_io.h"
 
 namespace ne::train {
 
 ClassifierMethod::ClassifierMethod(const models::ModelSpec& spec, const TrainConfig& cfg, int n, torch::Device device)
     : spec_(spec), device_(device), beta1_(cfg.optim.beta1) {
+  std::optional<models::BackboneFile> init;  // train.init_from: a pretrained backbone for every network
+  if (!cfg.init_from.empty()) {
+    init = models::read_backbone_file(cfg.init_from);
+    models::check_backbone_compatible(*init, spec, data::modality_name(cfg.modality), "train.init_from");
+  }
   for (int k = 0; k < n; ++k) {
     torch::manual_seed(derive_seed(cfg.seed, seed_stream::kNetInit + k));  // each network its own initialisation
     auto net = models::make_classifier(spec);
+    if (init) models::load_backbone(*net, *init);  // the head keeps its fresh initialisation
     net->to(device_);
     opts_.push_back(make_optimizer(net->parameters(), cfg.optim));
     nets_.push_back(net);
   }
+  if (init)
+    NE_LOG_INFO("[train] init_from {}: the pretrained {} backbone in {} network(s), classifier head(s) fresh",
+                cfg.init_from, models::backbone_name(spec.backbone), n);
 }
 
 torch::Tensor ClassifierMethod::predict(const data::Batch& b, int k) { return nets_.at(k)->forward(b.x.at(0).to(device_)); }

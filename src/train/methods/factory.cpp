@@ -7,6 +7,7 @@
 #include "train/engine/loaders.h"
 #include "train/methods/ce.h"
 #include "train/methods/coteach.h"
+#include "train/methods/moco.h"
 #include "train/methods/sop.h"
 
 namespace ne::train {
@@ -50,6 +51,14 @@ std::unique_ptr<Method> make_method(const TrainConfig& cfg, const data::Dataset&
       o.consistency = cfg.method.sop_consistency;
       o.warmup_epochs = cfg.method.warmup_epochs;
       return std::make_unique<SopMethod>(spec, cfg, o, device);
+    }
+    case MethodKind::moco: {
+      const auto queue = cfg.pretrain.value_or(PretrainConfig{}).queue;
+      const auto n = ds.split("train").size();
+      NE_CHECK(queue < n, ConfigError,
+               "pretrain.queue {} must be smaller than the training set ({} sequences): a larger queue holds several "
+               "keys of the same sequence as negatives; use about half of it, or 0 for in-batch negatives", queue, n);
+      return std::make_unique<MocoMethod>(spec, cfg, device);
     }
   }
   throw ConfigError("unknown method");

@@ -19,6 +19,7 @@
 namespace ne::train {
 
 class PairExecutor;  // engine/pair_exec.h
+struct TrainContext;  // engine/observer.h
 
 // What one optimisation step reports (summed over the batch; the loop averages). Anything
 // method-specific (co-teaching's kept samples, SOP's u and v) the method keeps itself and
@@ -72,6 +73,14 @@ class Method {
   // threads (engine/pair_exec.h: the numbers stay bit-identical). Returns whether this method has
   // such a pair; the others ignore the call.
   virtual bool set_parallel_nets(bool) { return false; }
+  // Methods that learn an embedding without labels (pretraining: methods/moco.h) have no
+  // classifier to validate: the loop then reports readout() each epoch instead of validation
+  // accuracy, and the run's outputs are engine/observers.h's label_free_observers() (encoder.pt)
+  // instead of the classifier checkpoints. predict() returns the embedding then.
+  virtual bool label_free() const { return false; }
+  // Extra per-epoch metrics of a label-free method (e.g. a kNN readout), after the epoch's steps,
+  // in eval mode; must not change any weight.
+  virtual nlohmann::json readout(const TrainContext&, int /*epoch*/) { return nlohmann::json::object(); }
 
  protected:
   // The end of every train_step: clears the optimisers' gradients, then, when the loss is finite,

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <random>
 #include <tuple>
 #include <utility>
@@ -137,10 +138,10 @@ double calibrated_off_diagonal(const std::vector<float>& probs, const std::vecto
     if (c[j] > 0) noisy += n[j] * off[j] / c[j];
   return noisy / std::max<std::size_t>(1, given.size());
 }
-// The 2.5-97.5% range of stat(rows) over `bootstrap` resamples of n rows drawn with replacement
-// (one seeded stream: the interval is a function of the seed); {value, value} without resamples.
-template <class Stat>
-std::pair<double, double> bootstrap_interval(std::size_t n, std::uint64_t seed, int bootstrap, double value, Stat&& stat) {
+}  // namespace
+
+std::pair<double, double> bootstrap_interval(std::size_t n, std::uint64_t seed, int bootstrap, double value,
+                                             const std::function<double(const std::vector<std::size_t>&)>& stat) {
   std::mt19937_64 rng(seed);
   std::uniform_int_distribution<std::size_t> pick(0, n - 1);
   std::vector<std::size_t> rows(n);
@@ -152,9 +153,6 @@ std::pair<double, double> bootstrap_interval(std::size_t n, std::uint64_t seed, 
   if (boot.empty()) return {value, value};
   return {quantile(boot, 0.025), quantile(boot, 0.975)};
 }
-
-}  // namespace
-
 
 NoiseRateEstimate estimate_noise_rate_confident(const std::vector<float>& probs, const std::vector<std::int64_t>& given,
                                                 int K, std::uint64_t seed, int bootstrap) {

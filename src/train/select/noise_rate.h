@@ -10,6 +10,8 @@
 // mislabelled ones the high-loss component. The estimate is the high-loss component's weight;
 // the interval is the 2.5-97.5% range of the same fit on bootstrap resamples of the losses.
 #include <cstdint>
+#include <functional>
+#include <utility>
 #include <vector>
 
 #include <nlohmann/json.hpp>
@@ -55,5 +57,10 @@ ConfidentJoint confident_joint(const std::vector<float>& probs, const std::vecto
 // memorisation), given: the labels to judge.
 NoiseRateEstimate estimate_noise_rate_confident(const std::vector<float>& probs, const std::vector<std::int64_t>& given,
                                                 int num_classes, std::uint64_t seed, int bootstrap = 200);
+
+// The 2.5-97.5% range of stat(rows) over `bootstrap` resamples of n rows drawn with replacement
+// (one seeded stream: the interval is a function of the seed); {value, value} without resamples.
+std::pair<double, double> bootstrap_interval(std::size_t n, std::uint64_t seed, int bootstrap, double value,
+                                             const std::function<double(const std::vector<std::size_t>&)>& stat);
 
 }  // namespace ne::train

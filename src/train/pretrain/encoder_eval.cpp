@@ -1,0 +1,60 @@
+#include <torch/torch.h>
+
+#include "train/pretrain/encoder_eval.h"
+
+#include "common/error.h"
+#include "data/loader.h"
+#include "train/engine/loaders.h"
+#include "train/pretrain/knn.h"
+
+namespace ne::train {
+
+torch::Tensor split_embedding(const FeatureFn& features, const data::Dataset& ds, const std::string& split,
+                              const TrainConfig& cfg, const std::vector<std::int64_t>& rows) {
+  auto opt = loader_options(cfg, false, {cfg.modality});
+  opt.subset = rows;
+  const auto& sp = ds.split(split);
+  data::Loader loader(sp, ds.meta().layout, opt);
+  auto e = embed(loader, [&](const data::Batch& b) { return features(b.x.at(0)); });
+  // the evaluation loader keeps the given order (no shuffle, no dropped batch)
+  const auto n = rows.empty() ? sp.size() : static_cast<std::int64_t>(rows.size());
+  NE_CHECK(e.features.size(0) == n, Error, "split_embedding: {} rows embedded for {} asked", e.features.size(0), n);
+  return e.features;
+}
+
+nlohmann::json KnnReadout::to_json() const {
+  nlohmann::json j = {{"knn_k", k}, {"knn_test_top1", top1_given}, {"knn_bank", bank}, {"knn_queries", queries}};
+  if (noisy) j["knn_test_top1_true_labels"] = top1_true;
+  return j;
+}
+
+KnnReadout knn_readout(const torch::Tensor& bank, const std::vector<std::int64_t>& given,
+                       const std::vector<std::int64_t>& truth, const torch::Tensor& queries,
+                       const std::vector<std::int64_t>& query_truth, int k, int num_classes, bool noisy) {
+  KnnReadout r;
+  r.k = std::min<int>(k, static_cast<int>(bank.size(0)));
+  r.noisy = noisy;
+  r.bank = bank.size(0);
+  r.queries = queries.size(0);
+  r.top1_given = top1(knn_predict(bank, given, queries, r.k, num_classes), query_truth);
+  r.top1_true = noisy ? top1(knn_predict(bank, truth, queries, r.k, num_classes), query_truth) : r.top1_given;
+  return r;
+}
+
+KnnReadout encoder_knn_readout(const FeatureFn& features, const data::Dataset& ds, const TrainConfig& cfg,
+                               const std::vector<std::int64_t>& train_rows, const std::vector<std::int64_t>& given, int k) {
+  const auto& train = ds.split("train");
+  std::vector<std::int64_t> rows = train_rows;
+  if (rows.empty())
+    for (std::int64_t i = 0; i < train.size(); ++i) rows.push_back(i);
+  NE_CHECK(static_cast<std::int64_t>(given.size()) == train.size(), Error, "kNN readout: {} given labels for {} training rows",
+           given.size(), train.size());
+  std::vector<std::int64_t> bank_given, bank_truth;
+  for (auto i : rows) bank_given.push_back(given.at(i)), bank_truth.push_back(train.labels().at(i));
+  const auto bank = split_embedding(features, ds, "train", cfg, rows);
+  const auto queries = split_embedding(features, ds, "test", cfg);
+  return knn_readout(bank, bank_given, bank_truth, queries, ds.split("test").labels(), k, ds.meta().num_classes,
+                     !cfg.labels.empty());
+}
+
+}  // namespace ne::train

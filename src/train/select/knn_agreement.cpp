@@ -1,0 +1,86 @@
+#include <torch/torch.h>
+
+#include "train/select/knn_agreement.h"
+
+#include <tuple>
+
+#include "common/error.h"
+#include "common/npy.h"
+#include "train/pretrain/knn.h"
+
+namespace ne::train {
+
+namespace {
+// (N, k) given labels of every sample's k nearest neighbours (itself excluded)
+torch::Tensor neighbour_labels(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int k) {
+  NE_CHECK(emb.dim() == 2 && emb.size(0) == static_cast<std::int64_t>(labels.size()), Error,
+           "kNN agreement: an (N, D) embedding for N = {} labels, got {}", labels.size(), c10::str(emb.sizes()));
+  const auto nn = cosine_knn(emb, emb, k, true);
+  return torch::tensor(labels, torch::kLong).index_select(0, nn.index.reshape({-1})).view(nn.index.sizes());
+}
+}  // namespace
+
+std::vector<float> knn_label_agreement(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int k) {
+  auto nl = neighbour_labels(emb, labels, k);
+  auto own = torch::tensor(labels, torch::kLong).unsqueeze(1);
+  auto share = nl.eq(own).to(torch::kFloat).mean(1).contiguous();
+  return {share.data_ptr<float>(), share.data_ptr<float>() + share.numel()};
+}
+
+namespace {
+// (N, C) float: how many of each sample's k nearest neighbours carry each label
+torch::Tensor label_counts(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int k, int num_classes) {
+  for (auto y : labels)
+    NE_CHECK(y >= 0 && y < num_classes, DataError, "kNN agreement: label {} outside 0..{}", y, num_classes - 1);
+  auto nl = neighbour_labels(emb, labels, k);
+  auto counts = torch::zeros({nl.size(0), num_classes}, torch::kFloat);
+  return counts.scatter_add_(1, nl, torch::ones(nl.sizes(), torch::kFloat));
+}
+}  // namespace
+
+std::vector<float> knn_label_distribution(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int k,
+                                          int num_classes) {
+  auto dist = (label_counts(emb, labels, k, num_classes) / static_cast<float>(k)).contiguous();
+  return {dist.data_ptr<float>(), dist.data_ptr<float>() + dist.numel()};
+}
+
+double dawid_skene_noise_rate(const torch::Tensor& counts, const torch::Tensor& own, int max_iter) {
+  const auto C = counts.size(1);
+  auto obs = counts.to(torch::kDouble) + torch::one_hot(own, C).to(torch::kDouble);  // every label seen at a sample
+  // start: the majority of the labels seen (ties shared)
+  auto w = obs.eq(std::get<0>(obs.max(1, true))).to(torch::kDouble);
+  w = w / w.sum(1, true);
+  for (int it = 0; it < max_iter; ++it) {
+    auto prior = w.mean(0) + 1e-12;
+    auto T = w.t().matmul(obs) + 1e-6;  // (true, observed)
+    T = T / T.sum(1, true);
+    auto next = torch::softmax(obs.matmul(T.log().t()) + prior.log(), 1);
+    const double change = (next - w).abs().max().item<double>();
+    w = next;
+    if (change < 1e-9) break;
+  }
+  return (1.0 - w.gather(1, own.unsqueeze(1))).mean().item<double>();
+}
+
+NoiseRateEstimate estimate_noise_rate_knn(const torch::Tensor& emb, const std::vector<std::int64_t>& labels,
+                                          int num_classes, int k, std::uint64_t seed, int bootstrap) {
+  const auto N = static_cast<std::int64_t>(labels.size());
+  const auto counts = label_counts(emb, labels, k, num_classes);
+  auto own = torch::tensor(labels, torch::kLong);
+  NoiseRateEstimate est;
+  est.value = dawid_skene_noise_rate(counts, own);
+  est.samples = N;
+  est.method = fmt::format("Dawid-Skene EM on the labels of each sample's k = {} nearest neighbours (cosine, label-free "
+                           "embedding), {} bootstrap resamples", k, bootstrap);
+  std::tie(est.low, est.high) = bootstrap_interval(N, seed, bootstrap, est.value, [&](const std::vector<std::size_t>& rows) {
+    auto idx = torch::tensor(std::vector<std::int64_t>(rows.begin(), rows.end()), torch::kLong);
+    return dawid_skene_noise_rate(counts.index_select(0, idx), own.index_select(0, idx));
+  });
+  return est;
+}
+
+void write_knn_agreement(const std::filesystem::path& path, const std::vector<float>& agreement) {
+  npy::save(path, agreement);
+}
+
+}  // namespace ne::train
