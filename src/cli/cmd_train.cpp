@@ -54,7 +54,9 @@ int run_train(int argc, char** argv) {
   if (r.count("test-rank-weights")) ro.rank_weights_dir = r["test-rank-weights"].as<std::string>();
   auto out = train::run_training(cfg, ro);
   if (out.interrupted) return 130;
-  if (dist::is_writer())
+  if (dist::is_writer() && out.result.contains("encoder"))  // method moco: label-free, no classifier
+    std::cout << fmt::format("{}: encoder {}\n", cfg.name, (out.run_dir / "encoder.pt").string());
+  else if (dist::is_writer())
     std::cout << fmt::format("{}: test top-1 {:.2f}% top-5 {:.2f}% (best-val epoch), last epoch {:.2f}%; run dir {}\n",
                            cfg.name, 100 * out.result["best_val"]["top1"].get<double>(),
                            100 * out.result["best_val"]["top5"].get<double>(),

@@ -4,22 +4,13 @@ namespace ne::train {
 
 TrainConfig pretrain_defaults() {
   TrainConfig c;
-  c.name = "pretrain";
-  c.method.name = MethodKind::moco;
-  c.epochs = 50;
-  c.batch_size = 64;
-  c.val_fraction = 0;
-  c.optim.name = OptimizerKind::sgd;
-  c.optim.lr = 0.1;
-  c.optim.momentum = 0.9;
-  c.optim.nesterov = false;
-  c.optim.weight_decay = 1e-4;
-  c.schedule.kind = ScheduleKind::cosine;
-  c.schedule.warmup_epochs = 2;
-  c.schedule.min_factor = 1e-3;
-  c.data.window = 50;
-  c.data.repeat = 1;
-  c.pretrain = PretrainConfig{};
+  c.merge_json(nlohmann::json::parse(R"({
+    "name": "pretrain", "method": {"name": "moco"}, "epochs": 50, "batch_size": 64, "val_fraction": 0,
+    "optim": {"name": "sgd", "lr": 0.1, "momentum": 0.9, "nesterov": false, "weight_decay": 1e-4},
+    "schedule": {"kind": "cosine", "warmup_epochs": 2, "min_factor": 1e-3},
+    "data": {"window": 50, "repeat": 1},
+    "pretrain": {}
+  })"), "the pretrain defaults");
   return c;
 }
 
