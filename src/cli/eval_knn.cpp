@@ -7,13 +7,8 @@
 #include "common/error.h"
 #include "common/fs.h"
 #include "common/json_util.h"
-#include "common/rng.h"
-#include "common/seed_streams.h"
 #include "data/dataset.h"
-#include "models/encoder_io.h"
-#include "train/engine/device.h"
 #include "train/engine/loaders.h"
-#include "train/methods/factory.h"
 #include "train/pretrain/encoder_eval.h"
 #include "train/select/knn_agreement.h"
 
@@ -29,42 +24,17 @@ void add_knn_eval_flags(cxxopts::Options& opts) {
       "noise-rate estimate", cxxopts::value<std::string>());
 }
 
-namespace {
-// Agreement of the given labels over the whole training split, and the noise-rate estimate.
-nlohmann::json write_agreement(const train::FeatureFn& features, const data::Dataset& ds, const train::TrainConfig& cfg,
-                               const std::vector<std::int64_t>& given, int k, const std::filesystem::path& out) {
-  const auto emb = train::split_embedding(features, ds, "train", cfg);
-  const auto agreement = train::knn_label_agreement(emb, given, k);
-  train::write_knn_agreement(out, agreement);
-  const auto rate = train::estimate_noise_rate_knn(emb, given, ds.meta().num_classes, k,
-                                                   derive_seed(cfg.seed, seed_stream::kNoiseRate));
-  std::cout << fmt::format("  kNN label agreement of the {} training samples -> {}\n", agreement.size(), out.string());
-  std::cout << fmt::format("  noise-rate estimate of the given labels: {:.3f} [{:.3f}, {:.3f}] ({})\n", rate.value,
-                           rate.low, rate.high, rate.method);
-  return {{"agreement", out.string()}, {"noise_rate", rate.to_json()}};
-}
-}  // namespace
-
 int run_knn_eval(const cxxopts::ParseResult& r, train::TrainConfig cfg) {
   const auto ckpt = r["ckpt"].as<std::string>();
   const int k = r["knn-k"].as<int>();
   NE_CHECK(k >= 1, ConfigError, "--knn-k must be >= 1, got {}", k);
   data::Dataset ds(cfg.dataset);
-  const auto file = models::read_backbone_file(ckpt);
-  if (!r.count("modality") && !file.modality.empty()) cfg.modality = data::parse_modality(file.modality);
-  auto want = train::model_spec(cfg, ds.meta(), ds.meta().channels);
-  want.backbone = file.spec.backbone;
-  want.base_channels = file.spec.base_channels;
-  want.hdgcn_com = file.spec.hdgcn_com;
-  models::check_backbone_compatible(file, want, data::modality_name(cfg.modality), "eval --knn: --ckpt");
-  const auto device = train::parse_device(cfg.device);
-  auto net = models::backbone_from_file(file, device);
-  train::FeatureFn features = [&](const torch::Tensor& x) { return net->forward_features(x.to(device)); };
+  models::Classifier net;
+  const auto features = train::encoder_features(ckpt, ds, cfg, !r.count("modality"), net);
   const auto given = train::training_labels(ds, cfg.labels);
   const auto res = train::encoder_knn_readout(features, ds, cfg, {}, given, k);
-  std::cout << fmt::format("kNN top-1 of {} ({} embedding, modality {}), k = {}, cosine, weighted vote: {} test "
-                           "samples against {} training samples\n", ckpt, models::backbone_name(file.spec.backbone),
-                           data::modality_name(cfg.modality), res.k, res.queries, res.bank);
+  std::cout << fmt::format("kNN top-1 of {} (modality {}), k = {}, cosine, weighted vote: {} test samples against {} "
+                           "training samples\n", ckpt, data::modality_name(cfg.modality), res.k, res.queries, res.bank);
   std::cout << fmt::format("  {:<38} {:6.2f}%\n", cfg.labels.empty() ? "training labels (clean)" :
                            "given labels (" + cfg.labels + ")", 100 * res.top1_given);
   if (res.noisy) std::cout << fmt::format("  {:<38} {:6.2f}%\n", "true training labels", 100 * res.top1_true);
@@ -72,8 +42,15 @@ int run_knn_eval(const cxxopts::ParseResult& r, train::TrainConfig cfg) {
   j["ckpt"] = ckpt;
   j["labels"] = cfg.labels;
   j["modality"] = data::modality_name(cfg.modality);
-  if (r.count("agreement-out"))
-    j["agreement"] = write_agreement(features, ds, cfg, given, k, r["agreement-out"].as<std::string>());
+  if (r.count("agreement-out")) {
+    const std::filesystem::path out = r["agreement-out"].as<std::string>();
+    const auto a = train::encoder_knn_agreement(features, ds, cfg, given, k);
+    train::write_knn_agreement(out, a.agreement);
+    std::cout << fmt::format("  kNN label agreement of the {} training samples -> {}\n", a.agreement.size(), out.string());
+    std::cout << fmt::format("  noise-rate estimate of the given labels: {:.3f} [{:.3f}, {:.3f}] ({})\n",
+                             a.noise_rate.value, a.noise_rate.low, a.noise_rate.high, a.noise_rate.method);
+    j["agreement"] = {{"file", out.string()}, {"noise_rate", a.noise_rate.to_json()}};
+  }
   if (r.count("eval-out")) {
     const std::filesystem::path out = r["eval-out"].as<std::string>();
     fs::ensure_dir(out);

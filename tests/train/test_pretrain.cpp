@@ -63,7 +63,7 @@ TEST_CASE("queue: first in, first out, wrapping around at its end", "[unit][pret
   CHECK(p0.item<std::int64_t>() == 0);
 }
 
-TEST_CASE("momentum update: key = m * key + (1 - m) * query exactly; the key side starts as a copy", "[unit][pretrain]") {
+TEST_CASE("momentum update: key = m * key + (1 - m) * query exactly, the key side starts as a copy", "[unit][pretrain]") {
   PretrainConfig p;
   p.queue = 8;
   p.proj_hidden = 16;
@@ -97,7 +97,7 @@ TEST_CASE("momentum update: key = m * key + (1 - m) * query exactly; the key sid
   CHECK(torch::equal(a, torch::tensor({1.5f, 1.25f})));  // 0.75 * 1 + 0.25 * 3, 0.75 * 2 - 0.25
 }
 
-TEST_CASE("views: a temporal crop is a window of the reflected sequence; same seeds same views", "[unit][pretrain]") {
+TEST_CASE("views: a temporal crop is a window of the reflected sequence, same seeds give the same views", "[unit][pretrain]") {
   auto x = torch::arange(12, torch::kFloat).view({1, 1, 12, 1, 1});
   std::vector<float> padded = {1, 0};
   for (int t = 0; t < 12; ++t) padded.push_back(static_cast<float>(t));

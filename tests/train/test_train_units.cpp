@@ -223,7 +223,7 @@ TEST_CASE("config JSON is strict and round-trips", "[unit][config]") {
   REQUIRE_THROWS_WITH(d.merge_json({{"optim", {{"l", 0.1}}}}, "cfg.json"), Catch::Contains("cfg.json: optim: unknown key 'l'"));
   // enumerations are parsed at the boundary: an unknown name is an error naming the key and the valid names
   REQUIRE_THROWS_WITH(d.merge_json({{"method", {{"name", "mixup"}}}}, "cfg.json"),
-                      Catch::Contains("cfg.json: method: key 'name': unknown method 'mixup' (valid: ce, coteach, sop)"));
+                      Catch::Contains("cfg.json: method: key 'name': unknown method 'mixup' (valid: ce, coteach, sop, moco)"));
   REQUIRE_THROWS_WITH(d.merge_json({{"expert_checkpoint", "best"}}, "cfg.json"), Catch::Contains("valid: best-val, last"));
   d.merge_json({{"method", {{"name", "coteach"}}}, {"schedule", {{"kind", "cosine"}}}}, "cfg.json");
   REQUIRE(d.method.name == MethodKind::coteach);

@@ -3,9 +3,15 @@
 #include "train/pretrain/encoder_eval.h"
 
 #include "common/error.h"
+#include "common/rng.h"
+#include "common/seed_streams.h"
+#include "models/encoder_io.h"
 #include "data/loader.h"
+#include "train/engine/device.h"
 #include "train/engine/loaders.h"
+#include "train/methods/factory.h"
 #include "train/pretrain/knn.h"
+#include "train/select/knn_agreement.h"
 
 namespace ne::train {
 
@@ -55,6 +61,31 @@ KnnReadout encoder_knn_readout(const FeatureFn& features, const data::Dataset& d
   const auto queries = split_embedding(features, ds, "test", cfg);
   return knn_readout(bank, bank_given, bank_truth, queries, ds.split("test").labels(), k, ds.meta().num_classes,
                      !cfg.labels.empty());
+}
+
+FeatureFn encoder_features(const std::filesystem::path& encoder, const data::Dataset& ds, TrainConfig& cfg,
+                           bool take_modality, models::Classifier& net) {
+  const auto file = models::read_backbone_file(encoder);
+  if (take_modality && !file.modality.empty()) cfg.modality = data::parse_modality(file.modality);
+  auto want = model_spec(cfg, ds.meta(), ds.meta().channels);
+  want.backbone = file.spec.backbone;  // any backbone and width: only the data must fit
+  want.base_channels = file.spec.base_channels;
+  want.hdgcn_com = file.spec.hdgcn_com;
+  models::check_backbone_compatible(file, want, data::modality_name(cfg.modality), "encoder");
+  const auto device = parse_device(cfg.device);
+  net = models::backbone_from_file(file, device);
+  auto held = net;
+  return [held, device](const torch::Tensor& x) { return held->forward_features(x.to(device)); };
+}
+
+KnnAgreement encoder_knn_agreement(const FeatureFn& features, const data::Dataset& ds, const TrainConfig& cfg,
+                                   const std::vector<std::int64_t>& given, int k) {
+  const auto emb = split_embedding(features, ds, "train", cfg);
+  KnnAgreement out;
+  out.agreement = knn_label_agreement(emb, given, k);
+  out.noise_rate = estimate_noise_rate_knn(emb, given, ds.meta().num_classes, k,
+                                           derive_seed(cfg.seed, seed_stream::kNoiseRate));
+  return out;
 }
 
 }  // namespace ne::train

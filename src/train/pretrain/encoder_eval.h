@@ -11,7 +11,9 @@
 #include <nlohmann/json.hpp>
 
 #include "data/dataset.h"
+#include "models/classifier.h"
 #include "train/config.h"
+#include "train/select/noise_rate.h"
 
 namespace ne::train {
 
@@ -40,5 +42,22 @@ KnnReadout knn_readout(const torch::Tensor& bank, const std::vector<std::int64_t
 // all) with `given` labels (per split row), queries = the test split.
 KnnReadout encoder_knn_readout(const FeatureFn& features, const data::Dataset& ds, const TrainConfig& cfg,
                                const std::vector<std::int64_t>& train_rows, const std::vector<std::int64_t>& given, int k);
+
+// A backbone file (encoder.pt or a classifier checkpoint) as a feature function for cfg's dataset:
+// refused (ConfigError naming both sides) when its input channels, joints, persons or modality do
+// not fit cfg's dataset and modality; cfg.modality becomes the file's when `take_modality` and the
+// file records one. `net` receives the network (it must outlive the function).
+FeatureFn encoder_features(const std::filesystem::path& encoder, const data::Dataset& ds, TrainConfig& cfg,
+                           bool take_modality, models::Classifier& net);
+
+// The kNN label agreement of every training-split row (rows in split order) for `given` labels
+// (per split row) and the kNN noise-rate estimate of those labels (select/knn_agreement.h), in the
+// encoder's embedding of the whole training split (un-augmented).
+struct KnnAgreement {
+  std::vector<float> agreement;
+  NoiseRateEstimate noise_rate;
+};
+KnnAgreement encoder_knn_agreement(const FeatureFn& features, const data::Dataset& ds, const TrainConfig& cfg,
+                                   const std::vector<std::int64_t>& given, int k);
 
 }  // namespace ne::train
