@@ -18,7 +18,7 @@ add_library(ne_fuzz_support STATIC ${_ne_torch_free}
   ${S}/data/importers/import_common.cpp ${S}/data/importers/ntu_skeleton.cpp ${S}/data/importers/ntu_denoise.cpp
   ${S}/data/importers/npz_reader.cpp ${S}/data/importers/nw_ucla.cpp
   ${S}/data/importers/generic.cpp ${S}/data/importers/generic_skeleton.cpp ${S}/data/kinds.cpp
-  ${S}/models/torch_zip_reader.cpp ${S}/models/kinds.cpp ${S}/train/config.cpp)
+  ${S}/models/torch_zip_reader.cpp ${S}/models/kinds.cpp ${S}/train/config.cpp ${S}/train/pretrain/pretrain_config.cpp)
 target_include_directories(ne_fuzz_support PUBLIC ${S})
 target_compile_options(ne_fuzz_support PUBLIC ${_ne_san} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_options(ne_fuzz_support PUBLIC -fsanitize=address,undefined)

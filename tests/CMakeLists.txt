@@ -20,12 +20,18 @@ function(ne_add_test_folder folder)
     NE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"
     NE_TOOLS_DIR="${PROJECT_SOURCE_DIR}/tools"
     NE_SHARED_DATA="${NE_SHARED_DATA}")
+  # One ctest entry per Catch2 case, labelled with its tier tag (ctest -L unit|smoke|e2e):
+  #   [unit]  in-process, no binary, seconds     (tools/test.sh --fast: this tier alone)
+  #   [smoke] drives the binary on tiny data     [e2e] whole pipelines, resume, multi-process
   # --warn NoTests: a ctest entry that matches no Catch test case fails instead of passing silently
   # (a ';' in a test name used to split it into two entries that ran nothing)
-  catch_discover_tests(${tgt} TEST_PREFIX "${folder}: " EXTRA_ARGS --warn NoTests PROPERTIES TIMEOUT 900
-    # one intra-op thread per test: ctest runs tests in parallel, and two multi-threaded LibTorch
-    # processes on two cores slow each other down ~4x (OpenMP threads spin while they wait)
-    ENVIRONMENT NE_THREADS=1)
+  foreach(tier unit smoke e2e)
+    catch_discover_tests(${tgt} TEST_SPEC "[${tier}]" TEST_PREFIX "${folder}: " EXTRA_ARGS --warn NoTests
+      PROPERTIES TIMEOUT 900 LABELS ${tier}
+      # one intra-op thread per test: ctest runs tests in parallel, and two multi-threaded LibTorch
+      # processes on two cores slow each other down ~4x (OpenMP threads spin while they wait)
+      ENVIRONMENT NE_THREADS=1)
+  endforeach()
 endfunction()
 
 ne_add_test_folder(common ne_common)
@@ -41,4 +47,27 @@ foreach(folder data models train dist)
   if(TARGET test_${folder})
     ne_use_torch_pch(test_${folder})
   endif()
+endforeach()
+
+# Every Catch2 case carries exactly one tier tag (a case with none would be in no ctest entry).
+find_package(Python3 COMPONENTS Interpreter)
+if(Python3_FOUND)
+  add_test(NAME "tiers: every test case has one tier tag ([unit], [smoke] or [e2e])"
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/check_test_tiers.py ${CMAKE_CURRENT_SOURCE_DIR})
+  set_tests_properties("tiers: every test case has one tier tag ([unit], [smoke] or [e2e])" PROPERTIES LABELS unit)
+endif()
+
+# fuzz-replay: each libFuzzer target's entry point over its committed corpus, built with the
+# normal compiler (tests/fuzz/replay_main.cpp; no libFuzzer, no sanitizers: tools/sanitize.sh runs
+# the sanitized build). A parser that crashes or aborts on a committed input fails here.
+file(GLOB _ne_fuzz_srcs CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/fuzz_*.cpp)
+foreach(src IN LISTS _ne_fuzz_srcs)
+  get_filename_component(name ${src} NAME_WE)
+  string(REPLACE "fuzz_" "" corpus ${name})
+  add_executable(replay_${corpus} ${src} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/replay_main.cpp)
+  target_link_libraries(replay_${corpus} PRIVATE ne_import ne_experiments ne_train)
+  target_include_directories(replay_${corpus} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fuzz)
+  add_test(NAME "fuzz-replay: ${corpus}" COMMAND replay_${corpus} ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/${corpus}
+           WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  set_tests_properties("fuzz-replay: ${corpus}" PROPERTIES LABELS fuzz-replay TIMEOUT 300)
 endforeach()

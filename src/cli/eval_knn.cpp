@@ -49,7 +49,8 @@ int run_knn_eval(const cxxopts::ParseResult& r, train::TrainConfig cfg) {
     std::cout << fmt::format("  kNN label agreement of the {} training samples -> {}\n", a.agreement.size(), out.string());
     std::cout << fmt::format("  noise-rate estimate of the given labels: {:.3f} [{:.3f}, {:.3f}] ({})\n",
                              a.noise_rate.value, a.noise_rate.low, a.noise_rate.high, a.noise_rate.method);
-    j["agreement"] = {{"file", out.string()}, {"noise_rate", a.noise_rate.to_json()}};
+    std::cout << fmt::format("  deconvolution estimate (symmetric noise model, for comparison): {:.3f}\n", a.deconvolution);
+    j["agreement"] = {{"file", out.string()}, {"noise_rate", a.noise_rate.to_json()}, {"deconvolution", a.deconvolution}};
   }
   if (r.count("eval-out")) {
     const std::filesystem::path out = r["eval-out"].as<std::string>();

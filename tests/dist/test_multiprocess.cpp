@@ -72,7 +72,7 @@ std::string coteach_args(const std::string& ds, const std::string& out, int batc
 }  // namespace
 
 TEST_CASE("distributed: 2 Gloo processes with --sync-bn train co-teaching as 1 process with the global batch",
-          "[smoke][dist]") {
+          "[e2e][dist]") {
   ne::test::TempDir tmp("ne-dist");
   const auto ds = tiny_dataset();
   // one process, global batch 112, the small-loss rule per group of 56 (what each of 2 processes does)
@@ -134,7 +134,7 @@ TEST_CASE("distributed: 2 Gloo processes with --sync-bn train co-teaching as 1 p
   }
 }
 
-TEST_CASE("distributed: a killed rank makes the other exit non-zero within the timeout", "[smoke][dist]") {
+TEST_CASE("distributed: a killed rank makes the other exit non-zero within the timeout", "[e2e][dist]") {
   ne::test::TempDir tmp("ne-dist-kill");
   const auto ds = tiny_dataset();
   const int port = free_port();
@@ -162,7 +162,7 @@ TEST_CASE("distributed: a killed rank makes the other exit non-zero within the t
   CHECK_THAT(slurp(tmp / "rank0.log"), Catch::Contains("[dist]") && Catch::Contains("another process of the job exited"));
 }
 
-TEST_CASE("distributed: --scale-lr multiplies the learning rate by the number of processes", "[smoke][dist]") {
+TEST_CASE("distributed: --scale-lr multiplies the learning rate by the number of processes", "[e2e][dist]") {
   ne::test::TempDir tmp("ne-dist-lr");
   const auto ds = tiny_dataset();
   auto args = [&](const std::string& name, const std::string& extra) {
@@ -184,7 +184,7 @@ TEST_CASE("distributed: --scale-lr multiplies the learning rate by the number of
 }
 
 TEST_CASE("distributed: SIGINT to one rank stops both at the same step, and --resume on both ends as an uninterrupted run",
-          "[smoke][dist]") {
+          "[e2e][dist]") {
   ne::test::TempDir tmp("ne-dist-resume");
   const auto ds = tiny_dataset();
   auto args = [&](const std::string& out, const std::string& extra) {
@@ -250,7 +250,7 @@ TEST_CASE("distributed: SIGINT to one rank stops both at the same step, and --re
 }
 
 TEST_CASE("distributed: bench --procs 2 starts gradient buckets while backward runs, or after it with --no-overlap",
-          "[smoke][dist]") {
+          "[e2e][dist]") {
   const std::string args = "bench --procs 2 --backbone stgcn --width 8 --frames 16 --batch 4 --steps 2 --warmup 1 "
                            "--bucket-cap-mb 0.01 --json";
   for (const bool overlap : {true, false}) {

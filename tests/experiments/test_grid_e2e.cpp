@@ -62,7 +62,7 @@ nlohmann::json status_of(const sfs::path& out, const std::string& cell) {
 
 }  // namespace
 
-TEST_CASE("grid: list, --cell N, skip on rerun, failing cells recorded while the others run", "[smoke][grid]") {
+TEST_CASE("grid: list, --cell N, skip on rerun, failing cells recorded while the others run", "[e2e][grid]") {
   const auto cfg = write_grid("g1", R"(["ce"])", R"([{"type": "symmetric", "ratio": 0.2}, {"type": "symmetric", "ratio": 0.5}])", 2);
   const auto out = workdir() / "g1-out";
   const std::string base = "grid --config " + cfg.string() + " --out " + out.string() + " --threads 1";
@@ -115,7 +115,7 @@ TEST_CASE("grid: list, --cell N, skip on rerun, failing cells recorded while the
   REQUIRE_THAT(test::run_cli(base + " --list").output, Catch::Contains("stale"));
 }
 
-TEST_CASE("grid: SIGINT stops a running cell at a checkpoint, the rerun resumes it", "[smoke][grid]") {
+TEST_CASE("grid: SIGINT stops a running cell at a checkpoint, the rerun resumes it", "[e2e][grid]") {
   const auto cfg = write_grid("g2", R"(["ce"])", R"([{"type": "symmetric", "ratio": 0.5}])", 40);
   const auto out = workdir() / "g2-out";
   const auto cell = std::string("tiny-ctrgcn-symmetric50-ce-seed1");
@@ -160,7 +160,7 @@ TEST_CASE("grid: SIGINT stops a running cell at a checkpoint, the rerun resumes 
   REQUIRE(lines() == 40);  // every epoch once: the resume continued, it did not restart
 }
 
-TEST_CASE("report: the grid's tables equal the runs' result files, and figures are PNGs when matplotlib is there", "[smoke][report]") {
+TEST_CASE("report: the grid's tables equal the runs' result files, and figures are PNGs when matplotlib is there", "[e2e][report]") {
   const auto cfg = write_grid("g3", R"(["ce", "noiseerasar"])", R"([{"type": "symmetric", "ratio": 0.5}])", 2);
   const auto out = workdir() / "g3-out";
   auto g = test::run_cli("grid --config " + cfg.string() + " --out " + out.string() + " --threads 1 --jobs 2");

@@ -16,7 +16,7 @@ namespace {
 const sfs::path kGeneric = sfs::path(__FILE__).parent_path() / "data" / "generic";
 }
 
-TEST_CASE("generic format: the committed example imports with its graph, splits and values", "[unit][generic]") {
+TEST_CASE("generic format: the committed example imports with its graph, splits and values", "[smoke][generic]") {
   test::TempDir d("generic");
   auto r = test::run_cli("prepare generic --manifest " + (kGeneric / "manifest.json").string() + " --out " +
                          (d / "toy").string());

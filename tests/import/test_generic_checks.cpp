@@ -59,7 +59,7 @@ imp::GenericOptions options(const sfs::path& m, const sfs::path& out) {
 }
 }  // namespace
 
-TEST_CASE("generic skeleton: undirected 'edges' are oriented breadth-first from the centre", "[unit][generic]") {
+TEST_CASE("generic skeleton: undirected 'edges' are oriented breadth-first from the centre", "[smoke][generic]") {
   test::TempDir d("gen-undirected");
   write(d / "a.csv", frame4(0) + frame4(1));
   // the chain 1 - 2 - 3 - 4 around the centre 2, pairs written in mixed directions
@@ -145,7 +145,7 @@ TEST_CASE("generic frames: a sequence with all-zero frames in the middle keeps i
   REQUIRE_THAT(read(d / "out" / "train_samples.tsv"), Contains("a\t0\t0\t0\t6\n"));
 }
 
-TEST_CASE("generic split_by: samples in no split are counted and reported, --strict fails", "[unit][generic]") {
+TEST_CASE("generic split_by: samples in no split are counted and reported, --strict fails", "[smoke][generic]") {
   test::TempDir d("gen-unmatched");
   write(d / "a.csv", frame4(0) + frame4(1));
   const std::string sk = R"({"num_joints": 4, "center": 1, "index_base": 1, "inward_edges": [[2, 1], [3, 2], [4, 3]]})";
@@ -227,7 +227,7 @@ TEST_CASE("generic order: a shuffled manifest gives identical output files", "[u
   REQUIRE(ds.meta().splits[2].name == "test");
 }
 
-TEST_CASE("generic 2-D skeletons: the import warns which training options need 3 channels", "[unit][generic]") {
+TEST_CASE("generic 2-D skeletons: the import warns which training options need 3 channels", "[smoke][generic]") {
   test::TempDir d("gen-2d");
   write(d / "a.csv", "1 2 3 4\n5 6 7 8\n");
   write(d / "m.json", R"({"name": "flat", "num_classes": 2, "channels": 2,
@@ -241,7 +241,7 @@ TEST_CASE("generic 2-D skeletons: the import warns which training options need 3
   REQUIRE(data::Dataset(d / "out").meta().channels == 2);
 }
 
-TEST_CASE("generic --dry-run prints what would be imported and writes nothing", "[unit][generic]") {
+TEST_CASE("generic --dry-run prints what would be imported and writes nothing", "[smoke][generic]") {
   test::TempDir d("gen-dry");
   const auto before = tree(kGeneric);
   auto r = test::run_cli("prepare generic --dry-run --manifest " + (kGeneric / "manifest.json").string() + " --out " +

@@ -70,7 +70,7 @@ std::string coteach_flags(const std::string& ds, const std::string& out, int epo
 }
 }  // namespace
 
-TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights", "[smoke][resume]") {
+TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights", "[e2e][resume]") {
   const auto ds = tiny_dataset();
   const auto out = (workdir() / "runs").string();
   const std::string common = coteach_flags(ds, out, 3);
@@ -120,7 +120,7 @@ TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights"
 }
 
 TEST_CASE("co-teaching with its two networks on two threads gives the weights of one after the other",
-          "[smoke][coteach][parallel]") {
+          "[e2e][coteach][parallel]") {
   const auto ds = tiny_dataset();
   const auto out = (workdir() / "runs").string();
   const std::string common = coteach_flags(ds, out, 2) + " --threads 1";
@@ -161,7 +161,7 @@ TEST_CASE("co-teaching with its two networks on two threads gives the weights of
   REQUIRE(bad2.output.find("auto") != std::string::npos);
 }
 
-TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeline]") {
+TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[e2e][pipeline]") {
   const auto ds = easy_dataset();
   const auto cfg = workdir() / "tiny.json";
   {
@@ -300,7 +300,7 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[smoke][pipeli
 }
 
 TEST_CASE("run --jobs 2: the independent stages as child processes give the summary of one after another",
-          "[smoke][pipeline]") {
+          "[e2e][pipeline]") {
   const auto ds = easy_dataset();
   const auto cfg = workdir() / "tiny-jobs.json";
   {
@@ -358,7 +358,7 @@ TEST_CASE("run --jobs 2: the independent stages as child processes give the summ
   CHECK_THAT(one.output, Catch::Contains("stage ce-joint: done already"));
 }
 
-TEST_CASE("a run directory in use by a live process is refused, naming the holder", "[smoke][lock]") {
+TEST_CASE("a run directory in use by a live process is refused, naming the holder", "[e2e][lock]") {
   const auto ds = tiny_dataset();
   const auto dir = workdir().path / "runs-lock/busy";
   std::filesystem::create_directories(dir);

@@ -12,7 +12,7 @@
 using namespace ne;
 
 TEST_CASE("forget-rate auto estimates the noise rate, suspects finds the wrong labels, the relabelled file trains",
-          "[smoke][noise-rate][suspects]") {
+          "[e2e][noise-rate][suspects]") {
   test::TempDir dir("ne-nr");
   const auto ds = (dir / "easy").string();
   REQUIRE(test::run_cli("synth --out " + ds + " --classes 4 --subjects 4 --views 2 --reps 24 --frames 32 --min-length 24 "

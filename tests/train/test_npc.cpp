@@ -105,7 +105,7 @@ TEST_CASE("NPC prior, latent sample and loss", "[unit][npc]") {
   REQUIRE((z > 0).all().item<bool>());
 }
 
-TEST_CASE("npc CLI on a tiny classifier writes scores, confusion and result", "[smoke][npc]") {
+TEST_CASE("npc CLI on a tiny classifier writes scores, confusion and result", "[e2e][npc]") {
   test::TempDir dir("ne-npc");
   auto ds = (dir / "synth").string();
   auto s = test::run_cli("synth --out " + ds +

@@ -221,7 +221,7 @@ TEST_CASE("SOP+: the loader's second view and a training step with it", "[unit][
   REQUIRE_THROWS_WITH(m->train_step(*p, 0), Catch::Contains("no second view"));
 }
 
-TEST_CASE("SOP: SIGKILL then --resume reproduces the uninterrupted run", "[smoke][sop][resume]") {
+TEST_CASE("SOP: SIGKILL then --resume reproduces the uninterrupted run", "[e2e][sop][resume]") {
   const auto ds = sop_dataset();
   const auto out = (sop_dir() / "runs").string();
   const std::string common = " --dataset " + ds + " --noise 0.5 --method sop --base-channels 8 --window 16 "
@@ -289,7 +289,7 @@ TEST_CASE("SOP with method.warmup_epochs: u and v stay put during the warm-up, t
   REQUIRE_THROWS_WITH(make_method(bad, ds, torch::kCPU), Catch::Contains("warmup_epochs"));
 }
 
-TEST_CASE("tools/sop_u_report.py reads the u a SOP run saved, by name, as LibTorch reads it", "[smoke][sop][tools]") {
+TEST_CASE("tools/sop_u_report.py reads the u a SOP run saved, by name, as LibTorch reads it", "[e2e][sop][tools]") {
   if (std::system("python3 -c 'import pickle, zipfile' > /dev/null 2>&1") != 0) {
     WARN("python3 not found: tools/sop_u_report.py not checked");
     return;

@@ -68,6 +68,11 @@ PipelineConfig PipelineConfig::from_json(const nlohmann::json& j, const std::str
            "{}: select.keep must be in (0, 1] (or absent: 1 - the noise ratio), got {}", what, c.select.keep);
   NE_CHECK(!c.noise || (c.noise->ratio >= 0 && c.noise->ratio < 1), ConfigError, "{}: noise.ratio must be in [0, 1), got {}",
            what, c.noise->ratio);
+  NE_CHECK(c.select.criterion == SelectCriterion::loss || c.pretrain.has_value(), ConfigError,
+           "{}: select.criterion \"{}\" ranks by the kNN agreement in pretrained embeddings: add a \"pretrain\" section",
+           what, to_string(c.select.criterion));
+  NE_CHECK(!c.pretrain || c.pretrain->knn_k >= 1, ConfigError, "{}: pretrain.knn_k must be >= 1, got {}", what,
+           c.pretrain->knn_k);
   NE_CHECK(c.ensemble.weights.size() == c.modalities.size(), ConfigError,
            "{}: ensemble.weights needs one weight per modality ({}), got {}", what, c.modalities.size(),
            c.ensemble.weights.size());

@@ -16,6 +16,7 @@
 #include "noise/noise.h"
 #include "train/baselines/npc/npc_run.h"
 #include "train/methods/moe.h"
+#include "train/select/selector.h"
 
 namespace ne::train {
 
@@ -54,9 +55,33 @@ struct BaselinesSection {
 struct SelectSection {
   double keep = -1;  // fraction per modality; < 0 = 1 - the label file's noise ratio
   bool per_class = false;  // keep that fraction of each noisy label's samples (SelectConfig::per_class)
+  // what ranks the samples per modality (SelectConfig::criterion): the expert's loss (the
+  // reference), the kNN label agreement in the pretrained embedding ("knn", needs "pretrain"), or
+  // both ("loss+knn": the mean of the two percentile ranks)
+  SelectCriterion criterion = SelectCriterion::loss;
   template <class S, class V>
   static void fields(S& s, V&& v) {
-    v("keep", s.keep), v("per_class", s.per_class);
+    v("keep", s.keep), v("per_class", s.per_class), v("criterion", s.criterion);
+  }
+};
+
+// Label-free pretraining of one encoder per modality (`pretrain`), shared by every run on the
+// dataset: its identity is the dataset, modality, backbone, width, recipe and its own seed, never
+// the labels, so every noise ratio, label file, method and --seed reuses it.
+struct PretrainSection {
+  nlohmann::json train = nlohmann::json::object();  // TrainConfig overrides on the recipe (train/pretrain/recipe.h)
+  std::string out;                 // the shared folder of encoders; empty: <out>/pretrain
+  std::uint64_t seed = 1;          // the pretraining's seed (--seed does not change it)
+  bool coteach = true;             // the co-teaching pairs start from their modality's encoder
+  bool baselines = true;           // ce+pretrain (and sop+pretrain when SOP runs): the same warm start, rows of their own
+  int knn_k = 20;                  // neighbours of the kNN label agreement and noise-rate estimate
+  // co-teaching's forget rate and the selector's keep fraction = the kNN noise-rate estimate
+  // (mean over the modalities) instead of method.forget_rate's source
+  bool forget_rate_from_knn = false;
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("train", s.train), v("out", s.out), v("seed", s.seed), v("coteach", s.coteach), v("baselines", s.baselines),
+        v("knn_k", s.knn_k), v("forget_rate_from_knn", s.forget_rate_from_knn);
   }
 };
 
@@ -94,13 +119,14 @@ struct PipelineConfig {
   // exactly these groups (sop/npc take their settings from `baselines` or its defaults)
   std::vector<RunMethod> methods;
   SelectSection select;
+  std::optional<PretrainSection> pretrain;  // absent: no pretraining
   MoeSection moe;
   EnsembleSection ensemble;
   template <class S, class V>
   static void fields(S& s, V&& v) {
     v("description", s.description), v("name", s.name), v("out", s.out), v("dataset", s.dataset), v("synth", s.synth),
         v("noise", s.noise), v("train", s.train), v("baseline", s.baseline), v("baselines", s.baselines),
-        v("coteach", s.coteach), v("modalities", s.modalities), v("methods", s.methods), v("select", s.select), v("moe", s.moe),
+        v("coteach", s.coteach), v("modalities", s.modalities), v("methods", s.methods), v("select", s.select), v("pretrain", s.pretrain), v("moe", s.moe),
         v("ensemble", s.ensemble);
   }
 

@@ -22,6 +22,12 @@ void StageGraph::add(std::unique_ptr<StageNode> n) {
   nodes_.push_back(std::move(n));
 }
 
+StageNode* StageGraph::find_mutable(const std::string& name) {
+  for (auto& n : nodes_)
+    if (n->name() == name) return n.get();
+  return nullptr;
+}
+
 const StageNode* StageGraph::find(const std::string& name) const {
   for (const auto& n : nodes_)
     if (n->name() == name) return n.get();
@@ -35,34 +41,40 @@ std::vector<std::string> StageGraph::names() const {
 }
 
 std::string StageGraph::describe(const RunContext& ctx) const {
-  std::string s = fmt::format("{:<16} {:<34} {}\n", "stage", "inputs", "state");
+  std::size_t wn = 5, wi = 6;  // column widths
+  for (const auto& n : nodes_) {
+    wn = std::max(wn, n->name().size());
+    wi = std::max(wi, fmt::format("{}", fmt::join(n->inputs(), ", ")).size());
+  }
+  std::string s = fmt::format("{:<{}}  {:<{}}  {}\n", "stage", wn, "inputs", wi, "state");
   for (const auto& n : nodes_) {
     const auto st = n->status(ctx);
-    std::string state = st.kind == StageStatus::done ? "done"
+    // stale: it ran, but its configuration or an input changed since, or an output is gone
+    const bool first = st.why == "not run yet" || st.why == "--fresh" || st.why == "after its inputs" || !n->trains();
+    std::string state = st.kind == StageStatus::done     ? "done"
                         : st.kind == StageStatus::resume ? "to run: resumes (" + st.why + ")"
-                        : st.why == "not run yet" || st.why == "--fresh" || !n->trains() ? "to run: " + st.why
-                                                                                         : "stale: " + st.why;
-    s += fmt::format("{:<16} {:<34} {}\n", n->name(), n->inputs().empty() ? "-" : fmt::format("{}", fmt::join(n->inputs(), ", ")),
-                     state);
+                        : first                          ? "to run: " + st.why
+                                                         : "stale: " + st.why;
+    s += fmt::format("{:<{}}  {:<{}}  {}\n", n->name(), wn,
+                     n->inputs().empty() ? "-" : fmt::format("{}", fmt::join(n->inputs(), ", ")), wi, state);
   }
   return s;
 }
 
-StageResult StageGraph::run_node(RunContext& ctx, StageNode& n, StageResults& done) {
-  auto it = done.find(n.name());
-  if (it != done.end()) return it->second;
+StageResult StageGraph::run_node(RunContext& ctx, StageNode& n) {
+  auto it = done_.find(n.name());
+  if (it != done_.end()) return it->second;
   StageResults in;
-  for (const auto& name : n.inputs()) in[name] = done.at(name);
+  for (const auto& name : n.inputs()) in[name] = done_.at(name);
   auto r = n.run(ctx, in);
   ctx.ran.insert(n.name());
-  done[n.name()] = r;
+  done_[n.name()] = r;
   return r;
 }
 
 StageResults StageGraph::run_all(RunContext& ctx) {
-  StageResults done;
-  for (auto& n : nodes_) run_node(ctx, *n, done);
-  return done;
+  for (auto& n : nodes_) run_node(ctx, *n);
+  return done_;
 }
 
 StageResult StageGraph::run_one(RunContext& ctx, const std::string& name) {
@@ -74,7 +86,6 @@ StageResult StageGraph::run_one(RunContext& ctx, const std::string& name) {
   for (auto n = nodes_.rbegin(); n != nodes_.rend(); ++n)
     if (needed.count((*n)->name()))
       for (const auto& in : (*n)->inputs()) needed.insert(in);
-  StageResults done;
   for (auto& n : nodes_) {
     if (!needed.count(n->name())) continue;
     if (n->name() != name && n->trains()) {
@@ -82,9 +93,9 @@ StageResult StageGraph::run_one(RunContext& ctx, const std::string& name) {
       NE_CHECK(st.kind == StageStatus::done, ConfigError, "--only-stage {}: its input stage {} is not done ({}): run it first",
                name, n->name(), st.why);
     }
-    run_node(ctx, *n, done);
+    run_node(ctx, *n);
   }
-  return done.at(name);
+  return done_.at(name);
 }
 
 void StageGraph::run_in_children(RunContext& ctx, int jobs, int threads,
@@ -94,15 +105,23 @@ void StageGraph::run_in_children(RunContext& ctx, int jobs, int threads,
   std::vector<std::string> failed;
   int per_child = 0;
   auto complete = [&](const StageNode& n) {
-    return finished.count(n.name()) || (!started.count(n.name()) && n.status(ctx).kind == StageStatus::done);
+    return done_.count(n.name()) || finished.count(n.name()) ||
+           (n.trains() && !started.count(n.name()) && n.status(ctx).kind == StageStatus::done);
   };
   for (;;) {
     std::vector<const StageNode*> ready;
-    for (const auto& n : nodes_) {
-      if (!n->trains() || started.count(n->name()) || complete(*n)) continue;
+    for (auto& n : nodes_) {
+      if (started.count(n->name()) || complete(*n)) continue;
       bool inputs_done = true;
       for (const auto& in : n->inputs()) inputs_done = inputs_done && complete(*find(in));
-      if (inputs_done) ready.push_back(n.get());
+      if (!inputs_done) continue;
+      if (n->trains()) {
+        ready.push_back(n.get());
+        continue;
+      }
+      // cheap: here and now, its training inputs read back from their folders
+      for (const auto& in : n->inputs()) run_node(ctx, *find_mutable(in));
+      run_node(ctx, *n);
     }
     if (pool.running() == 0 && ready.size() <= 1) break;  // the rest: the ordinary pass, every thread
     if (per_child == 0) {

@@ -28,13 +28,15 @@ class StageGraph {
   StageResult run_one(RunContext& ctx, const std::string& name);
   // The ready training nodes, `jobs` at a time in child processes made by `job(name, threads)`,
   // `threads` split between them, until at most one is left to run (which the ordinary pass runs
-  // with every thread). Throws ne::Error naming the failed nodes and their logs, or when a Ctrl-C
+  // with every thread); a cheap node whose inputs are done meanwhile runs here at once. Throws ne::Error naming the failed nodes and their logs, or when a Ctrl-C
   // stopped them (each keeps its checkpoint).
   void run_in_children(RunContext& ctx, int jobs, int threads, const std::function<Job(const std::string&, int)>& job);
 
  private:
-  StageResult run_node(RunContext& ctx, StageNode& n, StageResults& done);
+  StageResult run_node(RunContext& ctx, StageNode& n);
+  StageNode* find_mutable(const std::string& name);
   std::vector<std::unique_ptr<StageNode>> nodes_;
+  StageResults done_;  // the results of the nodes run (or read back) so far
 };
 
 }  // namespace ne::train

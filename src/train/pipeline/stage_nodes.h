@@ -1,7 +1,9 @@
 #pragma once
 // The nodes of `noiseerasar run` (stage_node.h), one factory each; build_stage_graph puts them
 // together from a run config.
+#include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -10,10 +12,36 @@
 
 namespace ne::train {
 
-// A training stage of cfg (cfg.name is the node's name): ce-joint and sop-joint (rows: best-val
-// and last as `method`), or a co-teaching pair (row: its expert, as "coteach").
+// A training stage. Its node name is `spec.node` (default: cfg.name); its rows: best-val and last
+// of `method` (ce-joint, sop-joint, ce-pretrain-joint, ...), its expert as "coteach", or none
+// (pretrain). `input_files` (e.g. an init_from encoder) rerun it when newer; `patch` (given)
+// completes the config from the run's files before the stage's status or run (e.g. a forget rate
+// from the kNN estimate); it returns false while those files are not there yet.
+struct TrainNodeSpec {
+  enum class Rows { best_and_last, expert, none } rows = Rows::best_and_last;
+  std::string node;
+  std::string method;  // the rows' method
+  std::vector<std::string> inputs;
+  std::vector<std::filesystem::path> input_files;
+  std::function<bool(TrainConfig&, const RunContext&)> patch;
+  bool wait_for_lock = false;  // a shared folder (pretrain): wait while another run writes it
+  std::vector<std::string> outputs;  // the files that make it done; empty: result.json and expert.pt
+};
+std::unique_ptr<StageNode> make_train_node(TrainConfig cfg, TrainNodeSpec spec);
+// ce-joint / sop-joint style: rows best-val and last as `method`
 std::unique_ptr<StageNode> make_train_node(TrainConfig cfg, std::string method, std::vector<std::string> inputs = {});
-std::unique_ptr<StageNode> make_coteach_node(TrainConfig cfg, std::string modality);
+// The label-free pretraining of one modality's encoder (rows none; node pretrain-<modality>) in
+// the shared folder (PretrainSection); the config: pretrain_stage_config.
+TrainConfig pretrain_stage_config(const RunContext& ctx, data::Modality m);
+std::unique_ptr<StageNode> make_pretrain_node(const RunContext& ctx, data::Modality m);
+// Its encoder file.
+std::filesystem::path pretrained_encoder(const RunContext& ctx, data::Modality m);
+// The kNN label agreement of the run's labels in each pretrained embedding and the kNN
+// noise-rate estimate (knn/agreement_<modality>.npy, knn/report.json); recomputed every run.
+std::unique_ptr<StageNode> make_knn_node(const RunContext& ctx, std::vector<std::string> pretrain_nodes);
+std::filesystem::path knn_agreement_file(const RunContext& ctx, data::Modality m);
+// The kNN noise-rate estimate knn/report.json holds (nullopt: not there yet).
+std::optional<double> knn_noise_rate(const RunContext& ctx);
 // NPC's post-hoc calibration of the ce-joint expert.
 std::unique_ptr<StageNode> make_npc_node(const NpcSection& sec, const TrainConfig& base);
 // The fixed-weight (and, with ensemble.choose "val", validation-chosen) score ensemble of the

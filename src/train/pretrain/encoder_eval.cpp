@@ -85,6 +85,7 @@ KnnAgreement encoder_knn_agreement(const FeatureFn& features, const data::Datase
   out.agreement = knn_label_agreement(emb, given, k);
   out.noise_rate = estimate_noise_rate_knn(emb, given, ds.meta().num_classes, k,
                                            derive_seed(cfg.seed, seed_stream::kNoiseRate));
+  out.deconvolution = deconvolution_noise_rate_knn(emb, given, ds.meta().num_classes, k);
   return out;
 }
 

@@ -55,7 +55,8 @@ FeatureFn encoder_features(const std::filesystem::path& encoder, const data::Dat
 // encoder's embedding of the whole training split (un-augmented).
 struct KnnAgreement {
   std::vector<float> agreement;
-  NoiseRateEstimate noise_rate;
+  NoiseRateEstimate noise_rate;  // Dawid-Skene on the neighbours' labels (select/knn_agreement.h)
+  double deconvolution = 0;      // the deconvolution estimate (select/knn_agreement.h), for comparison
 };
 KnnAgreement encoder_knn_agreement(const FeatureFn& features, const data::Dataset& ds, const TrainConfig& cfg,
                                    const std::vector<std::int64_t>& given, int k);

@@ -2,6 +2,7 @@
 
 #include "train/select/knn_agreement.h"
 
+
 #include <tuple>
 
 #include "common/error.h"
@@ -77,6 +78,43 @@ NoiseRateEstimate estimate_noise_rate_knn(const torch::Tensor& emb, const std::v
     return dawid_skene_noise_rate(counts.index_select(0, idx), own.index_select(0, idx));
   });
   return est;
+}
+
+double deconvolution_noise_rate(const torch::Tensor& counts, const torch::Tensor& own, double quantile) {
+  const auto C = counts.size(1);
+  // M[a][b]: the share of (sample, neighbour) pairs whose labels are (a, b), symmetrised
+  auto M = torch::zeros({C, C}, torch::kDouble).index_add_(0, own, counts.to(torch::kDouble));
+  M = M / M.sum().clamp_min(1e-12);
+  M = 0.5 * (M + M.t());
+  const auto off = 1 - torch::eye(C, torch::kDouble);
+  const auto J = torch::ones({C, C}, torch::kDouble), I = torch::eye(C, torch::kDouble);
+  const auto n_off = C * (C - 1);
+  const auto q = std::max<std::int64_t>(1, static_cast<std::int64_t>(quantile * n_off));
+  // the score of a rate: the mean of the q smallest off-diagonal entries of T^-1 M T^-1 (the
+  // joint of the pairs' true classes if the rate is right), relative to the mean entry
+  auto score = [&](double r) {
+    const double beta = r / (C - 1), alpha = 1 - r * C / (C - 1.0);
+    const auto A = (I - beta * J) / alpha;
+    const auto X = A.mm(M).mm(A);
+    auto vals = X.masked_select(off.to(torch::kBool));
+    return std::get<0>(vals.sort()).slice(0, 0, q).mean().item<double>() * C * C;
+  };
+  const double top = 0.98 * (C - 1.0) / C;
+  // the score falls as r grows past the truth: the largest r on a 0.0025 grid with score >= 0,
+  // refined by bisection
+  double lo = 0, hi = top;
+  if (score(0) < 0) return 0.0;
+  if (score(top) >= 0) return top;
+  for (int it = 0; it < 50; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (score(mid) >= 0 ? lo : hi) = mid;
+  }
+  return lo;
+}
+
+double deconvolution_noise_rate_knn(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int num_classes,
+                                    int k, double quantile) {
+  return deconvolution_noise_rate(label_counts(emb, labels, k, num_classes), torch::tensor(labels, torch::kLong), quantile);
 }
 
 void write_knn_agreement(const std::filesystem::path& path, const std::vector<float>& agreement) {

@@ -43,6 +43,17 @@ NoiseRateEstimate estimate_noise_rate_knn(const torch::Tensor& emb, const std::v
 // The Dawid-Skene fit itself. counts: (N, C) how many of each sample's neighbours carry each label;
 // own: (N,) long, its own label. Returns the mean posterior probability that the own label is wrong.
 double dawid_skene_noise_rate(const torch::Tensor& counts, const torch::Tensor& own, int max_iter = 100);
+// The deconvolution estimate (symmetric noise): with T the C x C noise matrix of rate r, the
+// co-occurrence M of (own label, neighbour label) over every (sample, neighbour) pair is
+// T' D T, D the joint of their true classes, which has no negative entry; T^-1 M T^-1 loses that
+// as r passes the truth. If some class pairs are (almost) never neighbours (D's smallest
+// off-diagonal entries near 0), the rate is the largest r at which the mean of the `quantile`
+// smallest off-diagonal entries of T^-1 M T^-1 is still >= 0. Unlike the Dawid-Skene fit it does
+// not take neighbours for the sample's class: impure neighbourhoods stay in D.
+double deconvolution_noise_rate(const torch::Tensor& counts, const torch::Tensor& own, double quantile = 0.5);
+// The same from an embedding (counts of each sample's k nearest neighbours' labels).
+double deconvolution_noise_rate_knn(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int num_classes,
+                                    int k, double quantile = 0.5);
 // knn_agreement.npy: (N,) float32, row i = split position i (written atomically).
 void write_knn_agreement(const std::filesystem::path& path, const std::vector<float>& agreement);
 

@@ -63,14 +63,55 @@ std::vector<std::int64_t> union_of_smallest(const std::vector<std::vector<float>
   return out;
 }
 
+void to_json(nlohmann::json& j, SelectCriterion c) { j = to_string(c); }
+void from_json(const nlohmann::json& j, SelectCriterion& c) {
+  const auto s = j.get<std::string>();
+  if (s == "loss") c = SelectCriterion::loss;
+  else if (s == "knn") c = SelectCriterion::knn;
+  else if (s == "loss+knn") c = SelectCriterion::loss_knn;
+  else NE_CHECK(false, ConfigError, "select criterion \"{}\": expected loss | knn | loss+knn", s);
+}
+std::string to_string(SelectCriterion c) {
+  return c == SelectCriterion::loss ? "loss" : c == SelectCriterion::knn ? "knn" : "loss+knn";
+}
+
+std::vector<float> selection_scores(const std::vector<float>& loss, const std::vector<float>* agreement, SelectCriterion c) {
+  if (c == SelectCriterion::loss) return loss;
+  NE_CHECK(agreement && agreement->size() == loss.size(), Error, "selection_scores: {} agreements for {} losses",
+           agreement ? agreement->size() : 0, loss.size());
+  const std::size_t N = loss.size();
+  // percentile ranks in [0, 1): ties share the lowest rank of their group
+  auto ranks = [N](const std::vector<float>& v) {
+    std::vector<std::size_t> order(N);
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return v[a] < v[b]; });
+    std::vector<float> r(N);
+    for (std::size_t i = 0; i < N; ++i)
+      r[order[i]] = i > 0 && v[order[i]] == v[order[i - 1]] ? r[order[i - 1]] : static_cast<float>(i) / N;
+    return r;
+  };
+  const auto loss_rank = ranks(loss);
+  std::vector<float> neg(N);
+  for (std::size_t i = 0; i < N; ++i) neg[i] = -(*agreement)[i];
+  const auto agree_rank = ranks(neg);
+  std::vector<float> out(N);
+  for (std::size_t i = 0; i < N; ++i)
+    // knn: the agreement first, the loss breaking its (many: k + 1 values) ties
+    out[i] = c == SelectCriterion::knn ? agree_rank[i] + loss_rank[i] / (N + 1.0f) : 0.5f * (agree_rank[i] + loss_rank[i]);
+  return out;
+}
+
 bool selection_is_current(const SelectConfig& sc, nlohmann::json* report_out) {
   const auto report = sc.out_dir / "select_report.json", clean = sc.out_dir / "clean_indices.npy";
   if (!std::filesystem::exists(report) || !std::filesystem::exists(clean)) return false;
   const auto t = std::filesystem::last_write_time(clean);
   for (const auto& e : sc.experts)
     if (!std::filesystem::exists(e) || std::filesystem::last_write_time(e) > t) return false;
+  for (const auto& a : sc.knn_agreement)
+    if (!std::filesystem::exists(a) || std::filesystem::last_write_time(a) > t) return false;
   auto old = json::read_file(report);
-  const bool same = old.value("keep", -1.0) == sc.keep && old.value("per_class", false) == sc.per_class;
+  const bool same = old.value("keep", -1.0) == sc.keep && old.value("per_class", false) == sc.per_class &&
+                    old.value("criterion", std::string("loss")) == to_string(sc.criterion);
   if (same && report_out) *report_out = std::move(old);
   return same;
 }
@@ -118,6 +159,16 @@ nlohmann::json Selector::run() {
       losses[m][static_cast<std::int64_t>(a[r][0])] = static_cast<float>(a[r][1 + m]);
   prog.finish(fmt::format("{} samples x {} experts{}", all.size(0), mods.size(),
                           W > 1 ? fmt::format(" ({} scored here)", seen) : std::string()));
+  if (sc.criterion != SelectCriterion::loss) {
+    NE_CHECK(sc.knn_agreement.size() == mods.size(), ConfigError, "select criterion {} needs one kNN agreement file per "
+             "modality, got {}", to_string(sc.criterion), sc.knn_agreement.size());
+    for (std::size_t m = 0; m < mods.size(); ++m) {
+      const auto agreement = npy::load<float>(sc.knn_agreement[m]);
+      NE_CHECK(static_cast<std::int64_t>(agreement.size()) == N, DataError, "{}: {} rows for a training split of {}",
+               sc.knn_agreement[m].string(), agreement.size(), N);
+      losses[m] = selection_scores(losses[m], &agreement, sc.criterion);
+    }
+  }
   std::vector<std::vector<std::int64_t>> per;
   auto clean = union_of_smallest(losses, keep, &per, sc.per_class ? &noisy : nullptr);
   const auto& truth = split.labels();
@@ -129,7 +180,8 @@ nlohmann::json Selector::run() {
                           {"precision", idx.empty() ? 0.0 : double(ok) / idx.size()},
                           {"recall", total_clean ? double(ok) / total_clean : 0.0}};
   };
-  nlohmann::json report = {{"dataset", ds.meta().name}, {"labels", cfg.labels}, {"keep", keep}, {"per_class", sc.per_class}, {"scored", N},
+  nlohmann::json report = {{"dataset", ds.meta().name}, {"labels", cfg.labels}, {"keep", keep}, {"per_class", sc.per_class},
+                           {"criterion", to_string(sc.criterion)}, {"scored", N},
                            {"scoring", "eval mode, no augmentation, test-time centre crop, every training sample"},
                            {"per_modality", nlohmann::json::object()}, {"union", stats(clean)},
                            {"noisy_label_fraction", 1.0 - [&] {

@@ -13,6 +13,17 @@
 
 namespace ne::train {
 
+// What ranks the training samples of a modality for the selection: its expert's loss on the noisy
+// label (the reference), the kNN label agreement in a pretrained embedding (higher = kept first;
+// ties by the loss), or the mean of the two percentile ranks.
+enum class SelectCriterion { loss, knn, loss_knn };
+void to_json(nlohmann::json& j, SelectCriterion c);
+void from_json(const nlohmann::json& j, SelectCriterion& c);
+std::string to_string(SelectCriterion c);
+// The per-sample ranking scores (smaller = cleaner) of one modality under criterion c; `agreement`
+// is needed unless c is loss.
+std::vector<float> selection_scores(const std::vector<float>& loss, const std::vector<float>* agreement, SelectCriterion c);
+
 struct SelectConfig {
   std::vector<data::Modality> modalities = {data::Modality::joint, data::Modality::bone, data::Modality::motion};
   std::vector<std::filesystem::path> experts;  // one checkpoint per modality
@@ -21,6 +32,8 @@ struct SelectConfig {
   // of all: the clean set's labels then follow the noisy labels' class counts, so experts that
   // favour a few classes cannot fill it with those classes' samples (default false: the reference)
   bool per_class = false;
+  SelectCriterion criterion = SelectCriterion::loss;
+  std::vector<std::filesystem::path> knn_agreement;  // per modality, unless criterion is loss: (N,) float32 .npy
   std::filesystem::path out_dir;
 };
 
@@ -31,7 +44,7 @@ std::vector<std::int64_t> union_of_smallest(const std::vector<std::vector<float>
                                             const std::vector<std::int64_t>* labels = nullptr);
 
 // True when sc.out_dir holds a selection made by these experts (none newer than its clean set)
-// with the same keep fraction and rule (per_class): a pipeline re-run can reuse it. With `report`,
+// with the same keep fraction, rule (per_class) and criterion (no agreement file newer): a pipeline re-run can reuse it. With `report`,
 // a current selection's select_report.json is left there (read once).
 bool selection_is_current(const SelectConfig& sc, nlohmann::json* report = nullptr);
 

@@ -7,15 +7,40 @@
 
 namespace ne::train {
 
+namespace {
+
+// ce-joint / sop-joint, and with pretraining their +pretrain rows (the same warm start as the method)
+void add_single_net_stages(StageGraph& g, const RunContext& ctx, TrainConfig c, const std::string& method) {
+  const bool pt = ctx.pc.pretrain && ctx.pc.pretrain->baselines;
+  g.add(make_train_node(c, method));
+  if (!pt) return;
+  TrainNodeSpec spec;
+  spec.node = method + "-pretrain-joint";
+  spec.method = method + "+pretrain";
+  spec.inputs = {"pretrain-joint"};
+  spec.input_files = {pretrained_encoder(ctx, data::Modality::joint)};
+  c.name = spec.node;
+  c.init_from = spec.input_files[0].string();
+  g.add(make_train_node(c, std::move(spec)));
+}
+
+}  // namespace
+
 StageGraph build_stage_graph(const RunContext& ctx) {
   const auto& pc = ctx.pc;
   StageGraph g;
+  if (pc.pretrain)
+    for (const auto m : pc.modalities) g.add(make_pretrain_node(ctx, m));
+  std::vector<std::string> pretrain_nodes;
+  for (const auto m : pc.modalities) pretrain_nodes.push_back(std::string("pretrain-") + data::modality_name(m));
+  if (pc.pretrain) g.add(make_knn_node(ctx, pretrain_nodes));
+
   TrainConfig ce = ctx.base;
   ce.name = "ce-joint";
   ce.method.name = MethodKind::ce;
   ce.modality = data::Modality::joint;
   ce.merge_json(pc.baseline, ctx.what + ": baseline");
-  if (pc.runs(RunMethod::ce)) g.add(make_train_node(ce, "ce"));
+  if (pc.runs(RunMethod::ce)) add_single_net_stages(g, ctx, ce, "ce");
 
   BaselinesSection bl = pc.baselines.value_or(BaselinesSection{});
   for (const auto m : pc.baseline_methods()) {
@@ -28,11 +53,12 @@ StageGraph build_stage_graph(const RunContext& ctx) {
     sop.method.name = MethodKind::sop;
     sop.modality = data::Modality::joint;
     sop.merge_json(bl.sop, ctx.what + ": baselines.sop");
-    g.add(make_train_node(sop, "sop"));
+    add_single_net_stages(g, ctx, sop, "sop");
   }
   if (!pc.runs(RunMethod::noiseerasar)) return g;
 
   std::vector<std::string> coteach;
+  const bool warm = pc.pretrain && pc.pretrain->coteach, knn_rate = pc.pretrain && pc.pretrain->forget_rate_from_knn;
   for (const auto m : pc.modalities) {
     const std::string name = data::modality_name(m);
     TrainConfig ct = ctx.base;
@@ -40,11 +66,31 @@ StageGraph build_stage_graph(const RunContext& ctx) {
     ct.method.name = MethodKind::coteach;
     ct.modality = m;
     ct.merge_json(pc.coteach, ctx.what + ": coteach");
-    g.add(make_coteach_node(ct, name));
+    TrainNodeSpec spec;
+    spec.rows = TrainNodeSpec::Rows::expert;
+    spec.method = "coteach";
+    if (warm) {
+      ct.init_from = pretrained_encoder(ctx, m).string();
+      spec.inputs.push_back("pretrain-" + name);
+      spec.input_files.push_back(ct.init_from);
+    }
+    if (knn_rate) {  // tau = the kNN estimate, known once the knn node has run
+      spec.inputs.push_back("knn");
+      spec.patch = [](TrainConfig& c, const RunContext& x) {
+        const auto r = knn_noise_rate(x);
+        if (!r) return false;
+        c.method.forget_rate.kind = ForgetRate::Kind::given;
+        c.method.forget_rate.value = std::clamp(*r, 0.0, 0.95);
+        return true;
+      };
+    }
+    g.add(make_train_node(ct, std::move(spec)));
     coteach.push_back(ct.name);
   }
   g.add(make_ensemble_node(coteach));
-  g.add(make_select_node(coteach));
+  auto select_inputs = coteach;
+  if (pc.pretrain && (pc.select.criterion != SelectCriterion::loss || knn_rate)) select_inputs.push_back("knn");
+  g.add(make_select_node(select_inputs));
   g.add(make_moe_node(ctx, coteach));
   return g;
 }

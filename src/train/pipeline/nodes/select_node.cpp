@@ -4,6 +4,7 @@
 // keep and rule is reused.
 #include <torch/torch.h>
 
+#include <algorithm>
 #include <chrono>
 
 #include "common/json_util.h"
@@ -18,11 +19,12 @@ namespace {
 
 class SelectNode : public StageNode {
  public:
-  explicit SelectNode(std::vector<std::string> coteach) : StageNode("select", std::move(coteach), false) {}
+  explicit SelectNode(std::vector<std::string> in) : StageNode("select", std::move(in), false) {}
 
   StageStatus status(const RunContext& ctx) const override {
     std::vector<double> estimates;
     for (const auto& name : inputs()) {
+      if (name.rfind("coteach-", 0) != 0) continue;
       const auto p = ctx.root / name / "result.json";
       if (!std::filesystem::exists(p)) return {StageStatus::start, "after its inputs"};
       const auto j = json::read_file(p);
@@ -36,7 +38,7 @@ class SelectNode : public StageNode {
   StageResult run(RunContext& ctx, const StageResults& in) override {
     std::vector<double> estimates;
     for (const auto& name : inputs())
-      if (in.at(name).noise_rate_estimate) estimates.push_back(*in.at(name).noise_rate_estimate);
+      if (name.rfind("coteach-", 0) == 0 && in.at(name).noise_rate_estimate) estimates.push_back(*in.at(name).noise_rate_estimate);
     nlohmann::json forget_rate;
     const auto sc = select_config(ctx, estimates, &forget_rate);
     nlohmann::json report;
@@ -71,7 +73,11 @@ class SelectNode : public StageNode {
     double mean = 0;
     for (double e : estimates) mean += e / estimates.size();
     nlohmann::json f;
-    if (fr.is_given())
+    const bool from_knn = ctx.pc.pretrain && ctx.pc.pretrain->forget_rate_from_knn;
+    if (from_knn)
+      f = {{"value", std::clamp(knn_noise_rate(ctx).value_or(0.0), 0.0, 0.95)},
+           {"source", "the kNN noise-rate estimate in the pretrained embeddings (pretrain.forget_rate_from_knn)"}};
+    else if (fr.is_given())
       f = {{"value", fr.value}, {"source", "method.forget_rate"}};
     else if (fr.is_auto())
       f = {{"value", mean},
@@ -81,10 +87,14 @@ class SelectNode : public StageNode {
       f = {{"value", label_noise_ratio(*ctx.ds, ctx.labels)}, {"source", "the label file's true noise ratio (as the official code)"}};
     SelectConfig sc;
     sc.modalities = ctx.pc.modalities;
-    for (const auto& name : inputs()) sc.experts.push_back(ctx.root / name / "expert.pt");
+    for (const auto& name : inputs())
+      if (name.rfind("coteach-", 0) == 0) sc.experts.push_back(ctx.root / name / "expert.pt");
     sc.out_dir = ctx.root / "select";
     sc.keep = ctx.pc.select.keep >= 0 ? ctx.pc.select.keep : 1.0 - f["value"].get<double>();
     sc.per_class = ctx.pc.select.per_class;
+    sc.criterion = ctx.pc.select.criterion;
+    if (sc.criterion != SelectCriterion::loss)
+      for (const auto m : ctx.pc.modalities) sc.knn_agreement.push_back(knn_agreement_file(ctx, m));
     if (forget_rate) *forget_rate = f;
     return sc;
   }

@@ -1,8 +1,15 @@
-// The training nodes: ce-joint / sop-joint (one network, rows best-val and last), co-teaching per
-// modality (a pair, its expert's row) and NPC's calibration of the ce-joint expert.
+// The training nodes: ce-joint / sop-joint / their +pretrain rows (one network, rows best-val and
+// last), co-teaching per modality (a pair, its expert's row), pretrain-<modality> (no rows) and
+// NPC's calibration of the ce-joint expert.
 #include <torch/torch.h>
 
+#include <chrono>
+#include <thread>
+
+#include "common/error.h"
+#include "common/log.h"
 #include "train/baselines/npc/npc_run.h"
+#include "train/engine/run_lock.h"
 #include "train/engine/trainer.h"
 #include "train/pipeline/stage_nodes.h"
 
@@ -11,31 +18,61 @@ namespace {
 
 class TrainNode : public StageNode {
  public:
-  TrainNode(TrainConfig cfg, std::string method, std::vector<std::string> inputs, std::string modality, bool coteach)
-      : StageNode(cfg.name, std::move(inputs), true),
-        cfg_(std::move(cfg)), method_(std::move(method)), modality_(std::move(modality)), coteach_(coteach) {}
-  StageStatus status(const RunContext& ctx) const override { return stage_status(train_stage(cfg_), ctx.fresh_for(name())); }
+  TrainNode(TrainConfig cfg, TrainNodeSpec spec)
+      : StageNode(spec.node.empty() ? cfg.name : spec.node, spec.inputs, true), cfg_(std::move(cfg)), spec_(std::move(spec)) {}
+  StageStatus status(const RunContext& ctx) const override {
+    TrainConfig c = cfg_;
+    if (spec_.patch && !spec_.patch(c, ctx)) return {StageStatus::start, "after its inputs"};
+    for (const auto& f : spec_.input_files)
+      if (!std::filesystem::exists(f)) return {StageStatus::start, "after its inputs"};
+    return stage_status(stage(c), ctx.fresh_for(name()));
+  }
   StageResult run(RunContext& ctx, const StageResults&) override {
+    TrainConfig c = cfg_;
+    NE_CHECK(!spec_.patch || spec_.patch(c, ctx), Error, "stage {}: its inputs' files are missing", name());
+    if (spec_.wait_for_lock) wait_until_free(c);
     StageResult r;
-    r.result = run_train_stage(cfg_, ctx.fresh_for(name()), [&](const RunOptions& ro) { return run_training(cfg_, ro); });
+    r.result = run_stage(stage(c), ctx.fresh_for(name()), [&](const RunOptions& ro) { return run_training(c, ro); });
     r.wall_s[name()] = r.result.value("wall_s", 0.0);
-    const auto dir = std::filesystem::path(cfg_.out) / cfg_.name;
+    const auto dir = std::filesystem::path(c.out) / c.name;
     r.expert = dir / "expert.pt";
     r.test_scores = dir / "test_scores.npy";
-    if (coteach_) {
-      r.rows.push_back(summary_row(method_, modality_, r.result["expert"], r.result["selected"]));
+    const std::string modality = data::modality_name(c.modality);
+    if (spec_.rows == TrainNodeSpec::Rows::expert) {
+      r.rows.push_back(summary_row(spec_.method, modality, r.result["expert"], r.result["selected"]));
       if (r.result.contains("noise_rate_estimate")) r.noise_rate_estimate = r.result["noise_rate_estimate"]["value"].get<double>();
-    } else {
-      r.rows.push_back(summary_row(method_, modality_, r.result["best_val"], "best-val"));
-      r.rows.push_back(summary_row(method_, modality_, r.result["last"], "last"));
+    } else if (spec_.rows == TrainNodeSpec::Rows::best_and_last) {
+      r.rows.push_back(summary_row(spec_.method, modality, r.result["best_val"], "best-val"));
+      r.rows.push_back(summary_row(spec_.method, modality, r.result["last"], "last"));
     }
     return r;
   }
 
  private:
+  Stage stage(const TrainConfig& c) const {
+    Stage s = train_stage(c);
+    s.name = name();  // the node's (a pretrain folder's name differs)
+    s.inputs = spec_.input_files;
+    if (!spec_.outputs.empty()) s.outputs = spec_.outputs;
+    return s;
+  }
+  // A shared folder another run is writing (its lock held by a live process): wait for it, then
+  // the stage is usually done.
+  void wait_until_free(const TrainConfig& c) const {
+    const auto dir = std::filesystem::path(c.out) / c.name;
+    for (int tries = 0;; ++tries) {
+      if (!std::filesystem::exists(dir / "lock")) return;
+      try {
+        RunLock probe(dir);  // taken (and released at once) when its holder is gone
+        return;
+      } catch (const ConfigError& e) {
+        if (tries % 30 == 0) NE_LOG_INFO("[run] stage {}: {} is being written by another run; waiting", name(), dir.string());
+        std::this_thread::sleep_for(std::chrono::seconds(2));
+      }
+    }
+  }
   TrainConfig cfg_;
-  std::string method_, modality_;
-  bool coteach_;
+  TrainNodeSpec spec_;
 };
 
 class NpcNode : public StageNode {
@@ -48,7 +85,10 @@ class NpcNode : public StageNode {
     c_.out = std::filesystem::path(base.out) / "npc-joint";
     if (sec.batch_size > 0) c_.base.batch_size = c_.base.test_batch_size = sec.batch_size;
   }
-  StageStatus status(const RunContext& ctx) const override { return stage_status(stage(), ctx.fresh_for(name())); }
+  StageStatus status(const RunContext& ctx) const override {
+    if (!std::filesystem::exists(c_.ckpt)) return {StageStatus::start, "after its inputs"};
+    return stage_status(stage(), ctx.fresh_for(name()));
+  }
   StageResult run(RunContext& ctx, const StageResults&) override {
     StageResult r;
     r.result = run_stage(stage(), ctx.fresh_for(name()), [&](const RunOptions& ro) {
@@ -76,13 +116,15 @@ class NpcNode : public StageNode {
 
 }  // namespace
 
-std::unique_ptr<StageNode> make_train_node(TrainConfig cfg, std::string method, std::vector<std::string> inputs) {
-  const std::string modality = data::modality_name(cfg.modality);
-  return std::make_unique<TrainNode>(std::move(cfg), std::move(method), std::move(inputs), modality, false);
+std::unique_ptr<StageNode> make_train_node(TrainConfig cfg, TrainNodeSpec spec) {
+  return std::make_unique<TrainNode>(std::move(cfg), std::move(spec));
 }
 
-std::unique_ptr<StageNode> make_coteach_node(TrainConfig cfg, std::string modality) {
-  return std::make_unique<TrainNode>(std::move(cfg), "coteach", std::vector<std::string>{}, std::move(modality), true);
+std::unique_ptr<StageNode> make_train_node(TrainConfig cfg, std::string method, std::vector<std::string> inputs) {
+  TrainNodeSpec spec;
+  spec.method = std::move(method);
+  spec.inputs = std::move(inputs);
+  return make_train_node(std::move(cfg), std::move(spec));
 }
 
 std::unique_ptr<StageNode> make_npc_node(const NpcSection& sec, const TrainConfig& base) {

@@ -1,0 +1,151 @@
+// The pretraining nodes: pretrain-<modality> (label-free MoCo pretraining of one encoder in the
+// shared folder, methods/moco.h) and knn (the run's labels in those embeddings: each training
+// sample's kNN label agreement and the kNN noise-rate estimate, select/knn_agreement.h).
+#include <torch/torch.h>
+
+#include <algorithm>
+#include <cstdint>
+
+#include "common/fs.h"
+#include "common/json_util.h"
+#include "common/log.h"
+#include "train/pretrain/encoder_eval.h"
+#include "train/pretrain/recipe.h"
+#include "train/pipeline/stage_nodes.h"
+#include "train/select/knn_agreement.h"
+
+namespace ne::train {
+namespace {
+
+// FNV-1a, 64 bits: a stable short name for a pretraining's identity
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
+std::filesystem::path shared_folder(const RunContext& ctx) {
+  return ctx.pc.pretrain->out.empty() ? std::filesystem::path(ctx.pc.out) / "pretrain" : std::filesystem::path(ctx.pc.pretrain->out);
+}
+
+}  // namespace
+
+TrainConfig pretrain_stage_config(const RunContext& ctx, data::Modality m) {
+  const auto& sec = *ctx.pc.pretrain;
+  TrainConfig c = pretrain_defaults();
+  c.dataset = ctx.base.dataset;
+  c.labels.clear();  // never the labels: one encoder serves every label file
+  c.model = ctx.base.model;
+  c.data = ctx.base.data;
+  c.device = ctx.base.device;
+  c.threads = ctx.base.threads;
+  c.merge_json(sec.train, ctx.what + ": pretrain.train");
+  c.val_fraction = 0;
+  c.seed = sec.seed;
+  c.modality = m;
+  c.parallel_nets = ctx.base.parallel_nets;
+  // the folder: dataset, modality and a hash of everything that changes the weights
+  nlohmann::json id = c.to_json();
+  id.erase("name");
+  id.erase("out");
+  id.erase("threads");
+  id.erase("parallel_nets");
+  id.erase("nan_policy");
+  c.out = shared_folder(ctx).string();
+  c.name = fmt::format("{}-{}-{:08x}", std::filesystem::path(c.dataset).filename().string(), data::modality_name(m),
+                       fnv1a(id.dump()) & 0xffffffffu);
+  return c;
+}
+
+std::filesystem::path pretrained_encoder(const RunContext& ctx, data::Modality m) {
+  const auto c = pretrain_stage_config(ctx, m);
+  return std::filesystem::path(c.out) / c.name / "encoder.pt";
+}
+
+std::unique_ptr<StageNode> make_pretrain_node(const RunContext& ctx, data::Modality m) {
+  TrainNodeSpec spec;
+  spec.node = std::string("pretrain-") + data::modality_name(m);
+  spec.rows = TrainNodeSpec::Rows::none;
+  spec.wait_for_lock = true;
+  spec.outputs = {"result.json", "encoder.pt"};
+  return make_train_node(pretrain_stage_config(ctx, m), std::move(spec));
+}
+
+std::filesystem::path knn_agreement_file(const RunContext& ctx, data::Modality m) {
+  return ctx.root / "knn" / (std::string("agreement_") + data::modality_name(m) + ".npy");
+}
+
+std::optional<double> knn_noise_rate(const RunContext& ctx) {
+  const auto p = ctx.root / "knn" / "report.json";
+  if (!std::filesystem::exists(p)) return std::nullopt;
+  return json::read_file(p).at("estimate").at("value").get<double>();
+}
+
+namespace {
+
+class KnnNode : public StageNode {
+ public:
+  KnnNode(std::vector<std::string> pretrain) : StageNode("knn", std::move(pretrain), false) {}
+  StageStatus status(const RunContext&) const override { return {StageStatus::start, "recomputed on every run (cheap)"}; }
+  StageResult run(RunContext& ctx, const StageResults&) override {
+    const auto& ds = *ctx.ds;
+    const auto& split = ds.split("train");
+    const auto given = ctx.labels.empty() ? split.labels() : ds.noisy_labels(ctx.labels, "train");
+    const auto& truth = split.labels();
+    const int k = ctx.pc.pretrain->knn_k;
+    nlohmann::json report = {{"labels", ctx.labels}, {"k", k}, {"per_modality", nlohmann::json::object()}};
+    std::int64_t wrong = 0;
+    for (std::size_t i = 0; i < given.size(); ++i) wrong += given[i] != truth[i];
+    report["realised_noise_rate"] = given.empty() ? 0.0 : double(wrong) / given.size();
+    double mean = 0, low = 0, high = 0;
+    fs::ensure_dir(ctx.root / "knn");
+    for (const auto m : ctx.pc.modalities) {
+      TrainConfig cfg = pretrain_stage_config(ctx, m);
+      models::Classifier net{nullptr};
+      auto features = encoder_features(pretrained_encoder(ctx, m), ds, cfg, false, net);
+      const auto a = encoder_knn_agreement(features, ds, cfg, given, k);
+      write_knn_agreement(knn_agreement_file(ctx, m), a.agreement);
+      auto e = a.noise_rate.to_json();
+      e["agreement_auc"] = agreement_auc(a.agreement, given, truth);
+      e["deconvolution"] = a.deconvolution;
+      report["per_modality"][data::modality_name(m)] = e;
+      const double n = ctx.pc.modalities.size();
+      mean += a.noise_rate.value / n, low += a.noise_rate.low / n, high += a.noise_rate.high / n;
+      NE_LOG_INFO("[knn] {}: noise-rate estimate {:.3f} [{:.3f}, {:.3f}] (realised {:.3f}); agreement AUC clean vs "
+                  "mislabelled {:.3f}", data::modality_name(m), a.noise_rate.value, a.noise_rate.low, a.noise_rate.high,
+                  report["realised_noise_rate"].get<double>(), e["agreement_auc"].get<double>());
+    }
+    report["estimate"] = {{"value", mean}, {"low", low}, {"high", high},
+                          {"method", "mean over the modalities of the Dawid-Skene kNN estimate"}};
+    json::write_file(ctx.root / "knn" / "report.json", report);
+    StageResult r;
+    r.result = report;
+    r.summary["noise_rate_knn"] = report;
+    return r;
+  }
+
+ private:
+  // P(a clean sample's agreement > a mislabelled one's), ties counting half: how well the
+  // agreement alone separates them (0.5: not at all)
+  static double agreement_auc(const std::vector<float>& a, const std::vector<std::int64_t>& given,
+                              const std::vector<std::int64_t>& truth) {
+    std::vector<float> clean, noisy;
+    for (std::size_t i = 0; i < a.size(); ++i) (given[i] == truth[i] ? clean : noisy).push_back(a[i]);
+    if (clean.empty() || noisy.empty()) return 0.5;
+    std::sort(noisy.begin(), noisy.end());
+    double s = 0;
+    for (float c : clean) {
+      const auto lo = std::lower_bound(noisy.begin(), noisy.end(), c), hi = std::upper_bound(noisy.begin(), noisy.end(), c);
+      s += (lo - noisy.begin()) + 0.5 * (hi - lo);
+    }
+    return s / (double(clean.size()) * noisy.size());
+  }
+};
+
+}  // namespace
+
+std::unique_ptr<StageNode> make_knn_node(const RunContext&, std::vector<std::string> pretrain_nodes) {
+  return std::make_unique<KnnNode>(std::move(pretrain_nodes));
+}
+
+}  // namespace ne::train

@@ -1,0 +1,102 @@
+// `run` with a "pretrain" section: one label-free encoder per modality in a shared folder, reused
+// by a second run on other labels; the +pretrain baseline rows; co-teaching warm-started from the
+// encoders; the kNN node's agreement files and noise-rate estimate feeding tau, keep and the
+// selection criterion.
+#include <catch2/catch.hpp>
+
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "common/json_util.h"
+#include "common/npy.h"
+#include "test_util.h"
+
+using namespace ne;
+
+namespace {
+const test::TempDir& workdir() {
+  static test::TempDir d("ne-pt-pipe");
+  return d;
+}
+}  // namespace
+
+TEST_CASE("run with pretrain: encoders shared across label files, +pretrain rows, kNN tau and selection", "[e2e][pretrain]") {
+  const auto ds = test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 12 --frames 32 --min-length 24 "
+                                      "--max-length 32 --persons 1 --jitter 0.004 --distractor-prob 0");
+  const auto cfg = workdir() / "pt.json";
+  const auto shared = workdir() / "encoders";
+  {
+    std::ofstream f(cfg);
+    f << R"({"name": "pt", "dataset": ")" << ds << R"(",
+      "noise": {"type": "symmetric", "ratio": 0.5, "seed": 1},
+      "methods": ["ce", "noiseerasar"],
+      "train": {"epochs": 1, "batch_size": 16, "model": {"base_channels": 8}, "data": {"window": 16, "min_crop": 16},
+                "schedule": {"kind": "step", "warmup_epochs": 0, "steps": [1]}},
+      "pretrain": {"out": ")" << shared.string() << R"(", "knn_k": 5, "forget_rate_from_knn": true,
+                   "train": {"epochs": 2, "batch_size": 16, "pretrain": {"queue": 32, "knn_every": 0}}},
+      "select": {"criterion": "loss+knn"},
+      "coteach": {"method": {"num_gradual": 1}},
+      "moe": {"train": {"epochs": 1, "batch_size": 16}, "cache_experts": true, "gate_base_channels": 8}})";
+  }
+  const auto out = workdir() / "runs";
+  const auto first = test::run_cli("run --threads 1 --seed 1 --config " + cfg.string() + " --out " + out.string());
+  INFO(first.output);
+  REQUIRE(first.code == 0);
+  const auto root = out / "pt-seed1";
+  const auto s = json::read_file(root / "summary.json");
+  std::set<std::string> methods;
+  for (const auto& r : s["rows"]) methods.insert(r["method"].get<std::string>());
+  CHECK(methods == std::set<std::string>{"ce", "ce+pretrain", "coteach", "ensemble", "noiseerasar"});
+  // the kNN node: one agreement per training sample and modality, in [0, 1]; an estimate in [0, 1]
+  const auto knn = json::read_file(root / "knn/report.json");
+  const double est = knn["estimate"]["value"];
+  CHECK(est >= 0.0);
+  CHECK(est <= 1.0);
+  CHECK(knn["realised_noise_rate"].get<double>() == Approx(0.5).margin(0.01));
+  for (const char* m : {"joint", "bone", "motion"}) {
+    const auto a = npy::load<float>(root / "knn" / (std::string("agreement_") + m + ".npy"));
+    REQUIRE(!a.empty());
+    for (float v : a) REQUIRE((v >= 0.f && v <= 1.f));
+    // co-teaching: warm-started from its modality's encoder, tau = the kNN estimate
+    const auto c = json::read_file(root / (std::string("coteach-") + m) / "config.json");
+    CHECK_THAT(c["init_from"].get<std::string>(), Catch::Contains(shared.string()));
+    CHECK_THAT(c["init_from"].get<std::string>(), Catch::Contains(std::string("-") + m + "-"));
+    CHECK(c["method"]["forget_rate"].get<double>() == Approx(est));
+  }
+  CHECK(s["forget_rate"]["value"].get<double>() == Approx(est));
+  CHECK_THAT(s["forget_rate"]["source"].get<std::string>(), Catch::Contains("kNN"));
+  CHECK(json::read_file(root / "select/select_report.json")["criterion"] == "loss+knn");
+  CHECK(json::read_file(root / "ce-pretrain-joint/config.json")["init_from"].get<std::string>().find("-joint-") !=
+        std::string::npos);
+  // the pretraining never reads a label: its stage config has none
+  for (const auto& e : std::filesystem::directory_iterator(shared))
+    CHECK(json::read_file(e.path() / "config.json")["labels"] == "");
+  // a second run on other labels (seed 2: another noise draw) reuses the three encoders
+  const auto second = test::run_cli("run --threads 1 --seed 2 --config " + cfg.string() + " --out " + out.string() +
+                                    " --list-stages");
+  INFO(second.output);
+  REQUIRE(second.code == 0);
+  for (const char* m : {"pretrain-joint", "pretrain-bone", "pretrain-motion"}) {
+    INFO(m);
+    const auto at = second.output.find(std::string("\n") + m + " ");
+    REQUIRE(at != std::string::npos);
+    const auto line = second.output.substr(at + 1, second.output.find('\n', at + 1) - at - 1);
+    CHECK_THAT(line, Catch::EndsWith(" done"));
+  }
+  const auto again = test::run_cli("run --threads 1 --seed 2 --config " + cfg.string() + " --out " + out.string());
+  INFO(again.output);
+  REQUIRE(again.code == 0);
+  for (const char* m : {"joint", "bone", "motion"})
+    CHECK(again.output.find(std::string("stage pretrain-") + m + ": done already") != std::string::npos);
+  CHECK(again.output.find("stage pretrain-joint: starting") == std::string::npos);
+}
+
+TEST_CASE("run config: a kNN selection criterion without pretraining is refused naming the key", "[smoke][pretrain][config]") {
+  test::TempDir d("ne-pt-cfg");
+  const auto cfg = d / "bad.json";
+  std::ofstream(cfg) << R"({"name": "x", "select": {"criterion": "knn"}})";
+  const auto r = test::run_cli("run --list-stages --config " + cfg.string());
+  CHECK(r.code != 0);
+  CHECK_THAT(r.output, Catch::Contains("select.criterion") && Catch::Contains("pretrain"));
+}
