@@ -192,3 +192,21 @@ TEST_CASE("eval --knn: kNN top-1 against given and true labels, agreement file a
   CHECK(t.code == 0);
   CHECK(t.output.find("init_from") != std::string::npos);
 }
+
+TEST_CASE("pretrain and init_from through the same code for ST-GCN: its head fcn.* is left out and stays fresh",
+          "[smoke][pretrain][init]") {
+  const auto enc = encoder("stgcn", " --backbone stgcn");
+  const auto file = models::read_backbone_file(enc);
+  CHECK(file.spec.backbone == models::Backbone::stgcn);
+  for (const auto& [k, v] : file.entries) CHECK(k.rfind("fcn.", 0) != 0);
+  data::Dataset ds(tiny_dataset());
+  auto cfg = init_config(enc.string());
+  cfg.model.backbone = models::Backbone::stgcn;
+  auto m = train::make_method(cfg, ds, torch::kCPU);
+  auto own = m->net_module(0).named_parameters(true);
+  for (const auto& [key, t] : file.entries)
+    if (own.contains(key)) REQUIRE(torch::equal(own[key], t));
+  torch::manual_seed(derive_seed(cfg.seed, seed_stream::kNetInit));
+  auto fresh = models::make_classifier(train::model_spec(cfg, ds.meta(), ds.meta().channels))->named_parameters(true);
+  CHECK(torch::equal(own["fcn.weight"], fresh["fcn.weight"]));
+}

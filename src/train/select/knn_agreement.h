@@ -18,8 +18,13 @@
 // per wrong class, so k = 20 neighbours often rank a wrong class first, and the hard assignment
 // counts those clean samples as noisy, while the EM weighs every label at once (soft). Both
 // overestimate where neighbourhoods are impure (a neighbour of another class looks like noise):
-// with 20% impure neighbours the EM gave 0.84 at 0.8. Interval: the 2.5-97.5% range of the
-// same fit on bootstrap resamples of the samples (their neighbourhoods fixed).
+// with 20% impure neighbours the EM gave 0.84 at 0.8. A clean sample whose neighbourhood is
+// mostly another class cannot be told from a mislabelled one, so on a weak embedding the estimate
+// is biased up by about (1 - r) x the kNN error: the built-in synthetic set (540 training
+// sequences, 12 classes) with a 12-epoch width-8 encoder (kNN test top-1 0.728 on true labels)
+// gave 0.464 / 0.667 / 0.829 at symmetric 0.2 / 0.5 / 0.8 and 0.579 at asymmetric 0.4 (docs/pretrain.md).
+// Interval: the 2.5-97.5% range of the same fit on bootstrap resamples of the samples (their
+// neighbourhoods fixed).
 #include <torch/torch.h>
 
 #include <cstdint>
