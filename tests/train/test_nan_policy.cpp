@@ -1,6 +1,6 @@
 // --nan-policy at the method level: a batch whose loss is not finite changes no weight and no
 // optimiser state (the step after it equals the same step of a method that never saw it), for
-// every method the Trainer runs on one modality. The loop's side (stop vs skip-batch through the
+// every method the Trainer runs on one modality (moco: also no momentum update, no enqueued key). The loop's side (stop vs skip-batch through the
 // binary) is in tests/cli/test_failure_behaviour.cpp.
 #include <catch2/catch.hpp>
 
@@ -37,7 +37,7 @@ bool bit_equal(const std::vector<torch::Tensor>& a, const std::vector<torch::Ten
 }  // namespace
 
 TEST_CASE("nan policy: a non-finite batch updates nothing, the next step equals a run without it", "[unit][nan]") {
-  const auto method = GENERATE(as<std::string>{}, "ce", "coteach", "sop");
+  const auto method = GENERATE(as<std::string>{}, "ce", "coteach", "sop", "moco");
   const bool skip = GENERATE(true, false);
   INFO(method << (skip ? " skip-batch" : " stop"));
   data::Dataset ds(test::synth_dataset(kSynth));
@@ -47,6 +47,11 @@ TEST_CASE("nan policy: a non-finite batch updates nothing, the next step equals 
   cfg.model.base_channels = 8;
   cfg.data.window = 16;
   cfg.batch_size = 8;
+  if (method == "moco") {  // label-free pretraining: a queue smaller than this tiny training set
+    cfg.pretrain = PretrainConfig{};
+    cfg.pretrain->queue = 16;
+    cfg.val_fraction = 0;
+  }
   auto lo = loader_options(cfg, /*train=*/true, {data::Modality::joint});
   data::Loader loader(ds.split("train"), ds.meta().layout, lo);
   loader.start_epoch(0);

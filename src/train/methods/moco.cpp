@@ -51,6 +51,9 @@ StepStats MocoMethod::train_step(const data::Batch& b, int epoch) {
   auto r1 = view_rngs(b, epoch, 0), r2 = view_rngs(b, epoch, 1);
   auto v1 = augment_view(x, p_, r1).to(device_), v2 = augment_view(x, p_, r2).to(device_);
   auto q = net_->query(v1);
+  // the key encoder's forward (train mode) moves its BatchNorm statistics: kept to put back if the step is skipped
+  std::vector<torch::Tensor> key_stats;
+  for (auto& t : net_->encoder_k->buffers()) key_stats.push_back(t.clone());
   auto k = net_->key(v2);
   auto loss = info_nce(q, k, net_->queue, p_.temperature);
   StepStats s;
@@ -66,6 +69,10 @@ StepStats MocoMethod::train_step(const data::Batch& b, int epoch) {
   if (!s.skipped) {
     net_->momentum_update(p_.momentum);
     net_->enqueue(k);
+  } else {  // --nan-policy skip-batch: nothing of the run changes
+    torch::NoGradGuard ng;
+    auto now = net_->encoder_k->buffers();
+    for (std::size_t i = 0; i < now.size(); ++i) now[i].copy_(key_stats[i]);
   }
   return s;
 }
