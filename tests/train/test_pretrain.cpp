@@ -183,5 +183,13 @@ TEST_CASE("kNN noise-rate estimate: within 0.05 of the realised rate on tight cl
     CHECK(est.low <= est.value);
     CHECK(est.value <= est.high);
     CHECK(est.samples == N);
+    // the per-sample posterior that the own label is right separates the flipped samples
+    const auto post = knn_clean_posterior(emb, given, C, 20);
+    double clean_mean = 0, flipped_mean = 0;
+    for (int i = 0; i < N; ++i) (given[i] == i / per ? clean_mean : flipped_mean) += post[i];
+    clean_mean /= N - wrong, flipped_mean /= wrong;
+    INFO("mean posterior: clean " << clean_mean << " flipped " << flipped_mean);
+    CHECK(clean_mean > 3 * flipped_mean);
+    if (r <= 0.5) CHECK((clean_mean > 0.9 && flipped_mean < 0.1));  // at 80% a true class holds 0.2 of a neighbourhood: less sure
   }
 }

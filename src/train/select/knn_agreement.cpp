@@ -44,7 +44,7 @@ std::vector<float> knn_label_distribution(const torch::Tensor& emb, const std::v
   return {dist.data_ptr<float>(), dist.data_ptr<float>() + dist.numel()};
 }
 
-double dawid_skene_noise_rate(const torch::Tensor& counts, const torch::Tensor& own, int max_iter) {
+torch::Tensor dawid_skene_clean_posterior(const torch::Tensor& counts, const torch::Tensor& own, int max_iter) {
   const auto C = counts.size(1);
   auto obs = counts.to(torch::kDouble) + torch::one_hot(own, C).to(torch::kDouble);  // every label seen at a sample
   // start: the majority of the labels seen (ties shared)
@@ -59,7 +59,15 @@ double dawid_skene_noise_rate(const torch::Tensor& counts, const torch::Tensor& 
     w = next;
     if (change < 1e-9) break;
   }
-  return (1.0 - w.gather(1, own.unsqueeze(1))).mean().item<double>();
+  return w.gather(1, own.unsqueeze(1)).squeeze(1);
+}
+
+std::vector<float> knn_clean_posterior(const torch::Tensor& emb, const std::vector<std::int64_t>& labels,
+                                       int num_classes, int k) {
+  auto p = dawid_skene_clean_posterior(label_counts(emb, labels, k, num_classes), torch::tensor(labels, torch::kLong))
+               .to(torch::kFloat)
+               .contiguous();
+  return {p.data_ptr<float>(), p.data_ptr<float>() + p.numel()};
 }
 
 NoiseRateEstimate estimate_noise_rate_knn(const torch::Tensor& emb, const std::vector<std::int64_t>& labels,
@@ -68,13 +76,14 @@ NoiseRateEstimate estimate_noise_rate_knn(const torch::Tensor& emb, const std::v
   const auto counts = label_counts(emb, labels, k, num_classes);
   auto own = torch::tensor(labels, torch::kLong);
   NoiseRateEstimate est;
-  est.value = dawid_skene_noise_rate(counts, own);
+  auto rate = [](const torch::Tensor& c, const torch::Tensor& o) { return 1.0 - dawid_skene_clean_posterior(c, o).mean().item<double>(); };
+  est.value = rate(counts, own);
   est.samples = N;
   est.method = fmt::format("Dawid-Skene EM on the labels of each sample's k = {} nearest neighbours (cosine, label-free "
                            "embedding), {} bootstrap resamples", k, bootstrap);
   std::tie(est.low, est.high) = bootstrap_interval(N, seed, bootstrap, est.value, [&](const std::vector<std::size_t>& rows) {
     auto idx = torch::tensor(std::vector<std::int64_t>(rows.begin(), rows.end()), torch::kLong);
-    return dawid_skene_noise_rate(counts.index_select(0, idx), own.index_select(0, idx));
+    return rate(counts.index_select(0, idx), own.index_select(0, idx));
   });
   return est;
 }

@@ -45,9 +45,14 @@ std::vector<float> knn_label_distribution(const torch::Tensor& emb, const std::v
 // The noise rate of `labels` from the embedding (see above); value, low, high.
 NoiseRateEstimate estimate_noise_rate_knn(const torch::Tensor& emb, const std::vector<std::int64_t>& labels,
                                           int num_classes, int k, std::uint64_t seed, int bootstrap = 200);
+// Per sample, the fitted model's posterior probability that its own label is its true class (a
+// selection score beside the agreement: it weighs every neighbour's label by the fitted noise).
+std::vector<float> knn_clean_posterior(const torch::Tensor& emb, const std::vector<std::int64_t>& labels,
+                                       int num_classes, int k);
 // The Dawid-Skene fit itself. counts: (N, C) how many of each sample's neighbours carry each label;
-// own: (N,) long, its own label. Returns the mean posterior probability that the own label is wrong.
-double dawid_skene_noise_rate(const torch::Tensor& counts, const torch::Tensor& own, int max_iter = 100);
+// own: (N,) long, its own label. Returns (N,) double: the posterior probability that the own label
+// is the true class; the noise-rate estimate is 1 - its mean.
+torch::Tensor dawid_skene_clean_posterior(const torch::Tensor& counts, const torch::Tensor& own, int max_iter = 100);
 // knn_agreement.npy: (N,) float32, row i = split position i (written atomically).
 void write_knn_agreement(const std::filesystem::path& path, const std::vector<float>& agreement);
 
