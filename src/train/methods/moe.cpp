@@ -18,6 +18,9 @@ constexpr int kMoeFormat = 1;
 MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const SkeletonLayout& layout, int persons,
                      torch::Device d)
     : mc_(mc), device_(d) {
+  if (!cfg.init_from.empty())  // the experts come trained (their own runs take init_from); the gate is no backbone
+    NE_LOG_WARN("[moe] init_from {} is not used: the CM-MoE's experts are loaded from their checkpoints and its "
+                "gate is not a backbone of that shape; warm-start the experts' training runs instead", cfg.init_from);
   models::Classifier ex[3];
   const std::filesystem::path paths[3] = {mc.joint, mc.bone, mc.motion};
   int channels = 0;  // per modality: 3 (x, y, z) or 2 (2-D skeletons); the gate sees all three modalities
