@@ -18,8 +18,13 @@
 // per wrong class, so k = 20 neighbours often rank a wrong class first, and the hard assignment
 // counts those clean samples as noisy, while the EM weighs every label at once (soft). Both
 // overestimate where neighbourhoods are impure (a neighbour of another class looks like noise):
-// with 20% impure neighbours the EM gave 0.84 at 0.8. Interval: the 2.5-97.5% range of the
-// same fit on bootstrap resamples of the samples (their neighbourhoods fixed).
+// with 20% impure neighbours the EM gave 0.84 at 0.8. A clean sample whose neighbourhood is
+// mostly another class cannot be told from a mislabelled one, so on a weak embedding the estimate
+// is biased up by about (1 - r) x the kNN error: the built-in synthetic set (540 training
+// sequences, 12 classes) with a 12-epoch width-8 encoder (kNN test top-1 0.728 on true labels)
+// gave 0.464 / 0.667 / 0.829 at symmetric 0.2 / 0.5 / 0.8 and 0.579 at asymmetric 0.4 (docs/pretrain.md).
+// Interval: the 2.5-97.5% range of the same fit on bootstrap resamples of the samples (their
+// neighbourhoods fixed).
 #include <torch/torch.h>
 
 #include <cstdint>
@@ -40,9 +45,14 @@ std::vector<float> knn_label_distribution(const torch::Tensor& emb, const std::v
 // The noise rate of `labels` from the embedding (see above); value, low, high.
 NoiseRateEstimate estimate_noise_rate_knn(const torch::Tensor& emb, const std::vector<std::int64_t>& labels,
                                           int num_classes, int k, std::uint64_t seed, int bootstrap = 200);
+// Per sample, the fitted model's posterior probability that its own label is its true class (a
+// selection score beside the agreement: it weighs every neighbour's label by the fitted noise).
+std::vector<float> knn_clean_posterior(const torch::Tensor& emb, const std::vector<std::int64_t>& labels,
+                                       int num_classes, int k);
 // The Dawid-Skene fit itself. counts: (N, C) how many of each sample's neighbours carry each label;
-// own: (N,) long, its own label. Returns the mean posterior probability that the own label is wrong.
-double dawid_skene_noise_rate(const torch::Tensor& counts, const torch::Tensor& own, int max_iter = 100);
+// own: (N,) long, its own label. Returns (N,) double: the posterior probability that the own label
+// is the true class; the noise-rate estimate is 1 - its mean.
+torch::Tensor dawid_skene_clean_posterior(const torch::Tensor& counts, const torch::Tensor& own, int max_iter = 100);
 // The deconvolution estimate (symmetric noise): with T the C x C noise matrix of rate r, the
 // co-occurrence M of (own label, neighbour label) over every (sample, neighbour) pair is
 // T' D T, D the joint of their true classes, which has no negative entry; T^-1 M T^-1 loses that
