@@ -99,14 +99,15 @@ double deconvolution_noise_rate(const torch::Tensor& counts, const torch::Tensor
   const auto J = torch::ones({C, C}, torch::kDouble), I = torch::eye(C, torch::kDouble);
   const auto n_off = C * (C - 1);
   const auto q = std::max<std::int64_t>(1, static_cast<std::int64_t>(quantile * n_off));
-  // the score of a rate: the mean of the q smallest off-diagonal entries of T^-1 M T^-1 (the
-  // joint of the pairs' true classes if the rate is right), relative to the mean entry
+  // the score of a rate: the q-th smallest off-diagonal entry of T^-1 M T^-1 (the joint of the
+  // pairs' true classes if the rate is right), relative to the mean entry; an order statistic, not
+  // the mean of the q smallest, which sampling noise drags below 0 before the true rate
   auto score = [&](double r) {
     const double beta = r / (C - 1), alpha = 1 - r * C / (C - 1.0);
     const auto A = (I - beta * J) / alpha;
     const auto X = A.mm(M).mm(A);
     auto vals = X.masked_select(off.to(torch::kBool));
-    return std::get<0>(vals.sort()).slice(0, 0, q).mean().item<double>() * C * C;
+    return std::get<0>(vals.sort())[q - 1].item<double>() * C * C;
   };
   const double top = 0.98 * (C - 1.0) / C;
   // the score falls as r grows past the truth: the largest r on a 0.0025 grid with score >= 0,

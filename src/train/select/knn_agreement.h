@@ -57,8 +57,8 @@ torch::Tensor dawid_skene_clean_posterior(const torch::Tensor& counts, const tor
 // co-occurrence M of (own label, neighbour label) over every (sample, neighbour) pair is
 // T' D T, D the joint of their true classes, which has no negative entry; T^-1 M T^-1 loses that
 // as r passes the truth. If some class pairs are (almost) never neighbours (D's smallest
-// off-diagonal entries near 0), the rate is the largest r at which the mean of the `quantile`
-// smallest off-diagonal entries of T^-1 M T^-1 is still >= 0. Unlike the Dawid-Skene fit it does
+// off-diagonal entries near 0), the rate is the largest r at which the `quantile` quantile of the
+// off-diagonal entries of T^-1 M T^-1 (the median by default) is still >= 0. Unlike the Dawid-Skene fit it does
 // not take neighbours for the sample's class: impure neighbourhoods stay in D.
 double deconvolution_noise_rate(const torch::Tensor& counts, const torch::Tensor& own, double quantile = 0.5);
 // The same from an embedding (counts of each sample's k nearest neighbours' labels).
