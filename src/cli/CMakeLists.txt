@@ -6,3 +6,5 @@ ne_use_torch_pch(noiseerasar)
 set_target_properties(noiseerasar PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 # where `suspects` finds tools/draw_suspects.py (override with NE_TOOLS_DIR)
 target_compile_definitions(noiseerasar PRIVATE NE_TOOLS_DIR="${PROJECT_SOURCE_DIR}/tools")
+# `cmake --install build --prefix PREFIX` puts the binary in PREFIX/bin
+install(TARGETS noiseerasar RUNTIME DESTINATION bin)

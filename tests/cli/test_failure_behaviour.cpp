@@ -1,4 +1,4 @@
-// Failure behaviour through the binary (README "Failure behaviour"): a NaN in the input data is
+// Failure behaviour through the binary (docs/robustness.md): a NaN in the input data is
 // named with its sample, a diverging loss stops naming epoch and step, and a write that fails
 // (file size limit = a full disk) leaves the previous file intact and no temporary behind.
 #include <catch2/catch.hpp>
