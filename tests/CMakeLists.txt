@@ -71,3 +71,12 @@ foreach(src IN LISTS _ne_fuzz_srcs)
            WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   set_tests_properties("fuzz-replay: ${corpus}" PROPERTIES LABELS fuzz-replay TIMEOUT 300)
 endforeach()
+
+# The example commands of README.md and docs/*.md: subcommands, options and config files exist.
+if(Python3_FOUND)
+  add_test(NAME "docs: the README's and docs' example commands name real subcommands, options and configs"
+           COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/check_doc_commands.py $<TARGET_FILE:noiseerasar>
+                   ${PROJECT_SOURCE_DIR})
+  set_tests_properties("docs: the README's and docs' example commands name real subcommands, options and configs"
+                       PROPERTIES LABELS smoke)
+endif()
