@@ -189,6 +189,12 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[e2e][pipeline
   }
   REQUIRE(methods == std::set<std::string>{"ce", "coteach", "ensemble", "noiseerasar"});
   REQUIRE(std::filesystem::exists(root / "summary.md"));
+  // the verdict: ce or NoiseEraSAR, whichever scores higher on the noisy validation split
+  REQUIRE(s.contains("verdict"));
+  const auto& v = s["verdict"];
+  const double ce_val = v["val_acc"]["ce"], ne_val = v["val_acc"]["noiseerasar"];
+  CHECK(v["choice"] == (ne_val > ce_val ? "noiseerasar" : "ce"));
+  CHECK(std::filesystem::exists(v["checkpoint"].get<std::string>()));
   // score files: (N_test, K) with rows in test order
   data::Dataset d(ds);
   std::vector<std::int64_t> shape;

@@ -3,6 +3,7 @@
 #include "train/pipeline/pipeline.h"
 
 #include <algorithm>
+#include <cmath>
 
 #include "common/child_process.h"
 #include "common/error.h"
@@ -14,6 +15,7 @@
 #include "models/kinds.h"
 #include "train/pipeline/noise_labels.h"
 #include "train/pipeline/stage_nodes.h"
+#include "train/pipeline/verdict.h"
 
 namespace ne::train {
 namespace {
@@ -124,6 +126,9 @@ nlohmann::json Pipeline::summary(const std::vector<std::string>& order, const St
     for (const auto& [k, v] : r.wall_s) s["wall_s"][k] = v;
     for (const auto& [k, v] : r.summary.items()) s[k] = v;
   }
+  const auto n_val = static_cast<std::int64_t>(std::llround(ctx_.base.val_fraction * ds.split("train").size()));
+  const auto verdict = pipeline_verdict(order, results, n_val);
+  if (!verdict.is_null()) s["verdict"] = verdict;
   return s;
 }
 

@@ -45,6 +45,10 @@ struct StageResult {
   std::filesystem::path test_scores;     // its expert's test logits (.npy), if any
   std::optional<double> noise_rate_estimate;  // co-teaching with method.forget_rate "auto"
   std::vector<std::int64_t> clean;       // select: the clean set
+  // a method's final model (ce, sop, their +pretrain rows, NoiseEraSAR): its name and its chosen
+  // checkpoint's accuracy on the noisy validation split, for the summary's verdict
+  std::string candidate;
+  std::optional<double> val_acc;
 };
 using StageResults = std::map<std::string, StageResult>;
 

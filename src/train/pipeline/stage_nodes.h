@@ -52,6 +52,10 @@ std::unique_ptr<StageNode> make_select_node(std::vector<std::string> coteach_nod
 // The CM-MoE on the clean set, with the three experts.
 std::unique_ptr<StageNode> make_moe_node(const RunContext& ctx, std::vector<std::string> coteach_nodes);
 
+// The noisy-validation accuracy of the checkpoint a training stage's result.json reports as its
+// model (nets[expert_net]: best_val, or final_val when it selected the last epoch).
+std::optional<double> chosen_val_acc(const nlohmann::json& result);
+
 // The graph of a run config: ce-joint, the baselines, co-teaching per modality, ensemble, select,
 // moe (the groups the config runs), in the order of summary.md's rows.
 StageGraph build_stage_graph(const RunContext& ctx);

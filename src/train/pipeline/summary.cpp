@@ -1,4 +1,5 @@
 #include "train/pipeline/pipeline.h"
+#include "train/pipeline/verdict.h"
 
 #include <fmt/format.h>
 
@@ -32,6 +33,7 @@ std::string format_summary_md(const nlohmann::json& s) {
       w += fmt::format("{}{} {:.1f} min", w.empty() ? "" : ", ", it.key(), it.value().get<double>() / 60);
     out += "Wall time per stage (of the sitting that ran it; a resumed stage counts from the resume): " + w + ".\n";
   }
+  if (s.contains("verdict")) out += format_verdict_md(s["verdict"]);
   out += "\n`best-val`: the epoch with the best accuracy on the held-out (noisy) validation split; `last`: the final epoch.\n";
   return out;
 }

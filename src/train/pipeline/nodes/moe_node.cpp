@@ -39,6 +39,9 @@ class MoeNode : public StageNode {
     r.rows.push_back(summary_row("noiseerasar", "joint+bone+motion", r.result["best_val"], "best-val"));
     r.rows.push_back(summary_row("noiseerasar", "joint+bone+motion", r.result["last"], "last"));
     r.summary["noiseerasar_selected"] = r.result["selected"];
+    r.candidate = "noiseerasar";
+    r.expert = stage_.dir / "expert.pt";
+    r.val_acc = chosen_val_acc(r.result);
     const auto& g = r.result["gate_weights_test"];
     r.summary["gate_weights_test"] = {{"joint", g["joint"]}, {"bone", g["bone"]}, {"motion", g["motion"]}};
     return r;

@@ -14,6 +14,18 @@
 #include "train/pipeline/stage_nodes.h"
 
 namespace ne::train {
+
+std::optional<double> chosen_val_acc(const nlohmann::json& result) {
+  if (!result.contains("nets") || !result["nets"].is_array()) return std::nullopt;
+  const auto k = result.value("expert_net", 0);
+  if (k < 0 || k >= static_cast<int>(result["nets"].size())) return std::nullopt;
+  const auto& n = result["nets"][k];
+  const bool last = result.value("selected", std::string()) == "last";
+  const char* key = last ? "final_val" : "best_val";
+  if (!n.contains(key) || !n[key].is_number()) return std::nullopt;
+  return n[key].get<double>();
+}
+
 namespace {
 
 class TrainNode : public StageNode {
@@ -44,6 +56,8 @@ class TrainNode : public StageNode {
     } else if (spec_.rows == TrainNodeSpec::Rows::best_and_last) {
       r.rows.push_back(summary_row(spec_.method, modality, r.result["best_val"], "best-val"));
       r.rows.push_back(summary_row(spec_.method, modality, r.result["last"], "last"));
+      r.candidate = spec_.method;
+      r.val_acc = chosen_val_acc(r.result);
     }
     return r;
   }
