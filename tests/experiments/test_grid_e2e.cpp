@@ -29,16 +29,8 @@ const test::TempDir& workdir() {
 }
 
 std::string tiny_dataset() {
-  static bool made = false;
-  const auto dir = workdir() / "tiny";
-  if (!made) {
-    auto r = test::run_cli("synth --out " + dir.string() +
-                           " --classes 4 --subjects 4 --views 2 --reps 8 --frames 32 --min-length 24 --max-length 32 "
-                           "--persons 1 --distractor-prob 0 --quiet");
-    REQUIRE(r.code == 0);
-    made = true;
-  }
-  return dir.string();
+  return test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 8 --frames 32 --min-length 24 --max-length 32 "
+                              "--persons 1 --distractor-prob 0");
 }
 
 // datasets: the tiny one and one that does not exist (its cells fail at run time)

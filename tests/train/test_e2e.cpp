@@ -27,25 +27,14 @@ const test::TempDir& workdir() {
   static test::TempDir d("ne-e2e");
   return d;
 }
-// A synthetic dataset made once per test process under workdir()/name.
-std::string synth_dataset(const std::string& name, const std::string& flags) {
-  static std::set<std::string> made;
-  auto dir = workdir() / name;
-  if (!made.count(name)) {
-    auto r = test::run_cli("synth --out " + dir.string() + " " + flags + " --quiet");
-    REQUIRE(r.code == 0);
-    made.insert(name);
-  }
-  return dir.string();
-}
 std::string tiny_dataset() {
-  return synth_dataset("tiny", "--classes 4 --subjects 4 --views 2 --reps 8 --frames 48 --min-length 32 "
+  return test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 8 --frames 48 --min-length 32 "
                                "--max-length 48 --distractor-prob 0");
 }
 // Single-person, low-jitter variant for the pipeline test: big enough (365 training samples) that
 // co-teaching at 50% noise learns within a few epochs, cheap enough for a ~3 minute run.
 std::string easy_dataset() {
-  return synth_dataset("easy", "--classes 4 --subjects 4 --views 2 --reps 24 --frames 32 --min-length 24 "
+  return test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 24 --frames 32 --min-length 24 "
                                "--max-length 32 --persons 1 --jitter 0.004 --fidget 0.04 --drop-prob 0 "
                                "--distractor-prob 0");
 }

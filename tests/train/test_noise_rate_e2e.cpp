@@ -14,10 +14,8 @@ using namespace ne;
 TEST_CASE("forget-rate auto estimates the noise rate, suspects finds the wrong labels, the relabelled file trains",
           "[e2e][noise-rate][suspects]") {
   test::TempDir dir("ne-nr");
-  const auto ds = (dir / "easy").string();
-  REQUIRE(test::run_cli("synth --out " + ds + " --classes 4 --subjects 4 --views 2 --reps 24 --frames 32 --min-length 24 "
-                        "--max-length 32 --persons 1 --jitter 0.004 --fidget 0.04 --drop-prob 0 --distractor-prob 0 --quiet")
-              .code == 0);
+  const auto ds = test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 24 --frames 32 --min-length 24 "
+                                      "--max-length 32 --persons 1 --jitter 0.004 --fidget 0.04 --drop-prob 0 --distractor-prob 0");
   const std::string common = " --dataset " + ds + " --base-channels 8 --batch-size 16 --window 32 --threads 1 --out " +
                              dir.path.string() + " --quiet";
   auto tr = test::run_cli("train --noise 0.5 --method coteach --forget-rate auto --warmup-epochs 8 --epochs 12 --name ct" + common);

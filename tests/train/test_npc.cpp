@@ -107,10 +107,7 @@ TEST_CASE("NPC prior, latent sample and loss", "[unit][npc]") {
 
 TEST_CASE("npc CLI on a tiny classifier writes scores, confusion and result", "[e2e][npc]") {
   test::TempDir dir("ne-npc");
-  auto ds = (dir / "synth").string();
-  auto s = test::run_cli("synth --out " + ds +
-                         " --classes 4 --subjects 4 --views 2 --reps 4 --frames 48 --min-length 32 --max-length 48 --quiet");
-  REQUIRE(s.code == 0);
+  const auto ds = test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 4 --frames 48 --min-length 32 --max-length 48");
   auto t = test::run_cli("train --dataset " + ds + " --noise 0.5 --base-channels 8 --window 16 --batch-size 8 "
                          "--epochs 2 --set schedule.warmup_epochs=1 --out " + (dir / "runs").string() +
                          " --name ce");
