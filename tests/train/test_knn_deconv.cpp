@@ -57,3 +57,13 @@ TEST_CASE("deconvolution noise rate: within 0.05 of the realised rate with impur
   const auto clean = simulate(500, 10, 20, 0.7, 0.0, 9);
   CHECK(deconvolution_noise_rate(clean.counts, clean.own) <= 0.02);
 }
+
+TEST_CASE("separation AUC: clean above mislabelled, ties half, by hand", "[unit][knn]") {
+  // given == truth for rows 0-2 (clean), rows 3-4 mislabelled
+  const std::vector<std::int64_t> truth = {0, 1, 2, 0, 1}, given = {0, 1, 2, 1, 0};
+  // clean 0.9, 0.5, 0.2; mislabelled 0.5, 0.1: pairs (clean > noisy) = 2 + (1 + 0.5) + 1 = 4.5 of 6
+  CHECK(separation_auc({0.9f, 0.5f, 0.2f, 0.5f, 0.1f}, given, truth) == Approx(4.5 / 6));
+  CHECK(separation_auc({1.f, 1.f, 1.f, 0.f, 0.f}, given, truth) == Approx(1.0));
+  CHECK(separation_auc({0.f, 0.f, 0.f, 1.f, 1.f}, given, truth) == Approx(0.0));
+  CHECK(separation_auc({0.5f, 0.5f}, {0, 1}, {0, 1}) == Approx(0.5));  // no mislabelled sample
+}

@@ -90,6 +90,20 @@ TEST_CASE("run with pretrain: encoders shared across label files, +pretrain rows
   for (const char* m : {"joint", "bone", "motion"})
     CHECK(again.output.find(std::string("stage pretrain-") + m + ": done already") != std::string::npos);
   CHECK(again.output.find("stage pretrain-joint: starting") == std::string::npos);
+  // suspects takes the kNN agreement as evidence: a column, and its separation against the truth
+  const auto sus = test::run_cli("suspects --threads 1 " + root.string());
+  INFO(sus.output);
+  REQUIRE(sus.code == 0);
+  const auto rep = json::read_file(root / "suspects.json");
+  CHECK(rep["knn_evidence"]["files"].size() == 3);
+  const double auc = rep["truth"]["auc_knn_agreement"];
+  CHECK((auc >= 0.0 && auc <= 1.0));
+  std::ifstream csv(root / "suspects.csv");
+  std::string header, row1;
+  std::getline(csv, header);
+  std::getline(csv, row1);
+  CHECK_THAT(header, Catch::EndsWith(",knn_agreement"));
+  CHECK(row1.back() != ',');  // the value is there
 }
 
 TEST_CASE("run config: a kNN selection criterion without pretraining is refused naming the key", "[smoke][pretrain][config]") {

@@ -2,6 +2,8 @@
 
 #include "train/select/knn_agreement.h"
 
+#include <algorithm>
+
 
 #include <tuple>
 
@@ -125,6 +127,21 @@ double deconvolution_noise_rate(const torch::Tensor& counts, const torch::Tensor
 double deconvolution_noise_rate_knn(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int num_classes,
                                     int k, double quantile) {
   return deconvolution_noise_rate(label_counts(emb, labels, k, num_classes), torch::tensor(labels, torch::kLong), quantile);
+}
+
+// P(a clean sample's value > a mislabelled one's), ties half: how well `v` separates them.
+double separation_auc(const std::vector<float>& v, const std::vector<std::int64_t>& given,
+                      const std::vector<std::int64_t>& truth) {
+  std::vector<float> clean, noisy;
+  for (std::size_t i = 0; i < v.size(); ++i) (given[i] == truth[i] ? clean : noisy).push_back(v[i]);
+  if (clean.empty() || noisy.empty()) return 0.5;
+  std::sort(noisy.begin(), noisy.end());
+  double s = 0;
+  for (float c : clean) {
+    const auto lo = std::lower_bound(noisy.begin(), noisy.end(), c), hi = std::upper_bound(noisy.begin(), noisy.end(), c);
+    s += (lo - noisy.begin()) + 0.5 * (hi - lo);
+  }
+  return s / (double(clean.size()) * noisy.size());
 }
 
 void write_knn_agreement(const std::filesystem::path& path, const std::vector<float>& agreement) {

@@ -64,6 +64,10 @@ double deconvolution_noise_rate(const torch::Tensor& counts, const torch::Tensor
 // The same from an embedding (counts of each sample's k nearest neighbours' labels).
 double deconvolution_noise_rate_knn(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int num_classes,
                                     int k, double quantile = 0.5);
+// P(a correctly labelled sample's v > a mislabelled one's), ties counting half (an AUC): how well
+// a per-sample score separates them against the true labels (0.5: not at all).
+double separation_auc(const std::vector<float>& v, const std::vector<std::int64_t>& given,
+                      const std::vector<std::int64_t>& truth);
 // knn_agreement.npy: (N,) float32, row i = split position i (written atomically).
 void write_knn_agreement(const std::filesystem::path& path, const std::vector<float>& agreement);
 

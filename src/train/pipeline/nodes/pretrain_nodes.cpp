@@ -106,7 +106,7 @@ class KnnNode : public StageNode {
       const auto a = encoder_knn_agreement(features, ds, cfg, given, k);
       write_knn_agreement(knn_agreement_file(ctx, m), a.agreement);
       auto e = a.noise_rate.to_json();
-      e["agreement_auc"] = agreement_auc(a.agreement, given, truth);
+      e["agreement_auc"] = separation_auc(a.agreement, given, truth);
       e["deconvolution"] = a.deconvolution;
       report["per_modality"][data::modality_name(m)] = e;
       const double n = ctx.pc.modalities.size();
@@ -124,22 +124,6 @@ class KnnNode : public StageNode {
     return r;
   }
 
- private:
-  // P(a clean sample's agreement > a mislabelled one's), ties counting half: how well the
-  // agreement alone separates them (0.5: not at all)
-  static double agreement_auc(const std::vector<float>& a, const std::vector<std::int64_t>& given,
-                              const std::vector<std::int64_t>& truth) {
-    std::vector<float> clean, noisy;
-    for (std::size_t i = 0; i < a.size(); ++i) (given[i] == truth[i] ? clean : noisy).push_back(a[i]);
-    if (clean.empty() || noisy.empty()) return 0.5;
-    std::sort(noisy.begin(), noisy.end());
-    double s = 0;
-    for (float c : clean) {
-      const auto lo = std::lower_bound(noisy.begin(), noisy.end(), c), hi = std::upper_bound(noisy.begin(), noisy.end(), c);
-      s += (lo - noisy.begin()) + 0.5 * (hi - lo);
-    }
-    return s / (double(clean.size()) * noisy.size());
-  }
 };
 
 }  // namespace
