@@ -10,6 +10,7 @@
 #include "common/fs.h"
 #include "common/json_util.h"
 #include "common/log.h"
+#include "common/npy.h"
 #include "data/synth.h"
 #include "dist/world.h"
 #include "models/kinds.h"
@@ -126,7 +127,18 @@ nlohmann::json Pipeline::summary(const std::vector<std::string>& order, const St
     for (const auto& [k, v] : r.wall_s) s["wall_s"][k] = v;
     for (const auto& [k, v] : r.summary.items()) s[k] = v;
   }
-  const auto n_val = static_cast<std::int64_t>(std::llround(ctx_.base.val_fraction * ds.split("train").size()));
+  // the validation split's size: a candidate stage's val_index.npy (the split is drawn per label
+  // file and seed, the same for every stage), else the configured fraction
+  auto n_val = static_cast<std::int64_t>(std::llround(ctx_.base.val_fraction * ds.split("train").size()));
+  for (const auto& name : order) {
+    const auto it = results.find(name);
+    if (it == results.end() || it->second.candidate.empty()) continue;
+    const auto idx = it->second.expert.parent_path() / "val_index.npy";
+    if (std::filesystem::exists(idx)) {
+      n_val = static_cast<std::int64_t>(npy::load<std::int64_t>(idx).size());
+      break;
+    }
+  }
   const auto verdict = pipeline_verdict(order, results, n_val);
   if (!verdict.is_null()) s["verdict"] = verdict;
   return s;
