@@ -51,25 +51,25 @@ StepStats MocoMethod::train_step(const data::Batch& b, int epoch) {
   auto r1 = view_rngs(b, epoch, 0), r2 = view_rngs(b, epoch, 1);
   auto v1 = augment_view(x, p_, r1).to(device_), v2 = augment_view(x, p_, r2).to(device_);
   auto q = net_->query(v1);
-  // the key encoder's forward (train mode) moves its BatchNorm statistics: kept to put back if the step is skipped
+  // the key encoder's forward (train mode) moves its BatchNorm statistics: with --nan-policy
+  // skip-batch they are kept to put back if the step is skipped (with stop the run ends there)
+  const bool may_skip = cfg_.nan_policy == NanPolicy::skip_batch;
   std::vector<torch::Tensor> key_stats;
-  for (auto& t : net_->encoder_k->buffers()) key_stats.push_back(t.clone());
+  if (may_skip)
+    for (auto& t : net_->encoder_k->buffers()) key_stats.push_back(t.clone());
   auto k = net_->key(v2);
-  auto loss = info_nce(q, k, net_->queue, p_.temperature);
+  const auto [logits, target] = info_nce_logits(q, k, net_->queue);
+  auto loss = torch::nn::functional::cross_entropy(logits / p_.temperature, target);
   StepStats s;
   s.samples = x.size(0);
   s.loss = loss.item<double>() * s.samples;
-  {
-    torch::NoGradGuard ng;  // instance discrimination accuracy: the positive is the most similar key
-    auto pos = (q * k).sum(1, true);
-    auto neg = net_->queue.size(0) > 0 ? q.matmul(net_->queue.t()) : q.matmul(k.t()).fill_diagonal_(-2.0);
-    s.correct = pos.squeeze(1).gt(std::get<0>(neg.max(1))).sum().item<std::int64_t>();
-  }
+  // instance discrimination accuracy: the positive is the most similar key (the same logits)
+  s.correct = logits.detach().argmax(1).eq(target).sum().item<std::int64_t>();
   s.skipped = !backward_and_step(loss, {opt_.get()});
   if (!s.skipped) {
     net_->momentum_update(p_.momentum);
     net_->enqueue(k);
-  } else {  // --nan-policy skip-batch: nothing of the run changes
+  } else if (may_skip) {  // --nan-policy skip-batch: nothing of the run changes
     torch::NoGradGuard ng;
     auto now = net_->encoder_k->buffers();
     for (std::size_t i = 0; i < now.size(); ++i) now[i].copy_(key_stats[i]);

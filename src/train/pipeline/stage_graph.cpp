@@ -49,12 +49,10 @@ std::string StageGraph::describe(const RunContext& ctx) const {
   std::string s = fmt::format("{:<{}}  {:<{}}  {}\n", "stage", wn, "inputs", wi, "state");
   for (const auto& n : nodes_) {
     const auto st = n->status(ctx);
-    // stale: it ran, but its configuration or an input changed since, or an output is gone
-    const bool first = st.why == "not run yet" || st.why == "--fresh" || st.why == "after its inputs" || !n->trains();
     std::string state = st.kind == StageStatus::done     ? "done"
                         : st.kind == StageStatus::resume ? "to run: resumes (" + st.why + ")"
-                        : first                          ? "to run: " + st.why
-                                                         : "stale: " + st.why;
+                        : st.stale                       ? "stale: " + st.why
+                                                         : "to run: " + st.why;
     s += fmt::format("{:<{}}  {:<{}}  {}\n", n->name(), wn,
                      n->inputs().empty() ? "-" : fmt::format("{}", fmt::join(n->inputs(), ", ")), wi, state);
   }

@@ -40,8 +40,9 @@ std::filesystem::path pretrained_encoder(const RunContext& ctx, data::Modality m
 // noise-rate estimate (knn/agreement_<modality>.npy, knn/report.json); recomputed every run.
 std::unique_ptr<StageNode> make_knn_node(const RunContext& ctx, std::vector<std::string> pretrain_nodes);
 std::filesystem::path knn_agreement_file(const RunContext& ctx, data::Modality m);
-// The kNN noise-rate estimate knn/report.json holds (nullopt: not there yet).
-std::optional<double> knn_noise_rate(const RunContext& ctx);
+// The forget rate from the kNN noise-rate estimate knn/report.json holds, clamped to [0, 0.95]
+// (nullopt: not there yet).
+std::optional<double> knn_forget_rate(const RunContext& ctx);
 // NPC's post-hoc calibration of the ce-joint expert.
 std::unique_ptr<StageNode> make_npc_node(const NpcSection& sec, const TrainConfig& base);
 // The fixed-weight (and, with ensemble.choose "val", validation-chosen) score ensemble of the

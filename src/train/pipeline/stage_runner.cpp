@@ -42,14 +42,14 @@ StageStatus stage_status(const Stage& s, bool fresh) {
     }
   }
   if (fresh) return {StageStatus::start, "--fresh"};
-  if (!same) return {StageStatus::start, why};
+  if (!same) return {StageStatus::start, why, std::filesystem::exists(id_path)};
   for (const auto& o : s.outputs)
     if (!std::filesystem::exists(s.dir / o))
       return {std::filesystem::exists(s.dir / "state.pt") ? StageStatus::resume : StageStatus::start,
-              fmt::format("{} is missing", o)};
+              fmt::format("{} is missing", o), true};
   for (const auto& in : s.inputs)
     if (std::filesystem::last_write_time(s.dir / "result.json") < std::filesystem::last_write_time(in))
-      return {StageStatus::start, fmt::format("its input {} is newer", in.string())};
+      return {StageStatus::start, fmt::format("its input {} is newer", in.string()), true};
   return {StageStatus::done, ""};
 }
 

@@ -35,6 +35,7 @@ struct Stage {
 struct StageStatus {
   enum Kind { done, resume, start } kind = start;
   std::string why;
+  bool stale = false;  // it ran before, but its configuration or an input changed, or an output is gone
 };
 StageStatus stage_status(const Stage& s, bool fresh);
 // Returns result.json's content (read back when skipped).

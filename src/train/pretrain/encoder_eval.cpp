@@ -42,8 +42,11 @@ KnnReadout knn_readout(const torch::Tensor& bank, const std::vector<std::int64_t
   r.noisy = noisy;
   r.bank = bank.size(0);
   r.queries = queries.size(0);
-  r.top1_given = top1(knn_predict(bank, given, queries, r.k, num_classes), query_truth);
-  r.top1_true = noisy ? top1(knn_predict(bank, truth, queries, r.k, num_classes), query_truth) : r.top1_given;
+  NE_CHECK(given.size() == truth.size() && static_cast<std::int64_t>(given.size()) == bank.size(0), Error,
+           "kNN readout: {} given and {} true labels for {} bank rows", given.size(), truth.size(), bank.size(0));
+  const auto nn = cosine_knn(bank, queries, r.k, false);  // one search, two votes
+  r.top1_given = top1(knn_vote(nn, given, num_classes), query_truth);
+  r.top1_true = noisy ? top1(knn_vote(nn, truth, num_classes), query_truth) : r.top1_given;
   return r;
 }
 
@@ -81,11 +84,14 @@ FeatureFn encoder_features(const std::filesystem::path& encoder, const data::Dat
 KnnAgreement encoder_knn_agreement(const FeatureFn& features, const data::Dataset& ds, const TrainConfig& cfg,
                                    const std::vector<std::int64_t>& given, int k) {
   const auto emb = split_embedding(features, ds, "train", cfg);
+  // one kNN search: the agreement, both estimates from the same neighbour-label counts
+  const auto counts = knn_label_counts(emb, given, k, ds.meta().num_classes);
+  const auto own = torch::tensor(given, torch::kLong);
+  const auto share = (counts.gather(1, own.unsqueeze(1)).squeeze(1) / static_cast<float>(k)).contiguous();
   KnnAgreement out;
-  out.agreement = knn_label_agreement(emb, given, k);
-  out.noise_rate = estimate_noise_rate_knn(emb, given, ds.meta().num_classes, k,
-                                           derive_seed(cfg.seed, seed_stream::kNoiseRate));
-  out.deconvolution = deconvolution_noise_rate_knn(emb, given, ds.meta().num_classes, k);
+  out.agreement.assign(share.data_ptr<float>(), share.data_ptr<float>() + share.numel());
+  out.noise_rate = estimate_noise_rate_counts(counts, given, k, derive_seed(cfg.seed, seed_stream::kNoiseRate));
+  out.deconvolution = deconvolution_noise_rate(counts, own);
   return out;
 }
 

@@ -49,9 +49,12 @@ torch::Tensor knn_predict(const torch::Tensor& bank, const std::vector<std::int6
                           const torch::Tensor& query, int k, int num_classes) {
   NE_CHECK(static_cast<std::int64_t>(bank_labels.size()) == bank.size(0), Error, "knn_predict: {} labels for {} bank rows",
            bank_labels.size(), bank.size(0));
-  const auto nn = cosine_knn(bank, query, k, false);
+  return knn_vote(cosine_knn(bank, query, k, false), bank_labels, num_classes);
+}
+
+torch::Tensor knn_vote(const Neighbours& nn, const std::vector<std::int64_t>& bank_labels, int num_classes) {
   auto labels = torch::tensor(bank_labels, torch::kLong).index_select(0, nn.index.reshape({-1})).view(nn.index.sizes());
-  auto votes = torch::zeros({query.size(0), num_classes}, torch::kDouble);
+  auto votes = torch::zeros({nn.index.size(0), num_classes}, torch::kDouble);
   votes.scatter_add_(1, labels, (nn.similarity.to(torch::kDouble) / 0.1).exp());
   return votes.argmax(1);  // the first maximum: ties to the lower class
 }

@@ -31,6 +31,8 @@ Neighbours cosine_knn(const torch::Tensor& bank, const torch::Tensor& query, int
 // InstDisc / MoCo: closer neighbours count more, so a wrong label far out in the neighbourhood
 // weighs less than plain majority would give it); the class with the largest sum wins, ties to the
 // lower class. Returns (M,) long.
+// The weighted vote of knn_predict over neighbours found already (nn: of each query in the bank).
+torch::Tensor knn_vote(const Neighbours& nn, const std::vector<std::int64_t>& bank_labels, int num_classes);
 torch::Tensor knn_predict(const torch::Tensor& bank, const std::vector<std::int64_t>& bank_labels,
                           const torch::Tensor& query, int k, int num_classes);
 // Share of predictions equal to the truth.

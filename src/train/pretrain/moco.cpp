@@ -2,6 +2,8 @@
 
 #include "train/pretrain/moco.h"
 
+#include <algorithm>
+
 #include "common/error.h"
 #include "common/rng.h"
 #include "common/seed_streams.h"
@@ -70,17 +72,19 @@ void MocoNetImpl::momentum_update(double m) {
 
 void MocoNetImpl::enqueue(const torch::Tensor& keys) { train::enqueue(queue, queue_ptr, keys); }
 
-torch::Tensor info_nce(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& queue, double temperature) {
+std::pair<torch::Tensor, torch::Tensor> info_nce_logits(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& queue) {
   NE_CHECK(q.dim() == 2 && q.sizes() == k.sizes(), Error, "info_nce: queries {} and keys {} must both be (N, D)",
            c10::str(q.sizes()), c10::str(k.sizes()));
   const auto N = q.size(0);
-  if (queue.defined() && queue.size(0) > 0) {
-    auto pos = (q * k).sum(1, true);
-    auto logits = torch::cat({pos, q.matmul(queue.t())}, 1) / temperature;
-    return F::cross_entropy(logits, torch::zeros({N}, torch::TensorOptions().dtype(torch::kLong).device(q.device())));
-  }
-  auto logits = q.matmul(k.t()) / temperature;
-  return F::cross_entropy(logits, torch::arange(N, torch::TensorOptions().dtype(torch::kLong).device(q.device())));
+  const auto opt = torch::TensorOptions().dtype(torch::kLong).device(q.device());
+  if (queue.defined() && queue.size(0) > 0)
+    return {torch::cat({(q * k).sum(1, true), q.matmul(queue.t())}, 1), torch::zeros({N}, opt)};
+  return {q.matmul(k.t()), torch::arange(N, opt)};
+}
+
+torch::Tensor info_nce(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& queue, double temperature) {
+  const auto [logits, target] = info_nce_logits(q, k, queue);
+  return F::cross_entropy(logits / temperature, target);
 }
 
 void momentum_update(const std::vector<torch::Tensor>& key, const std::vector<torch::Tensor>& query, double m) {
@@ -93,9 +97,12 @@ void enqueue(torch::Tensor& queue, torch::Tensor& ptr, const torch::Tensor& keys
   const auto K = queue.size(0);
   if (K == 0) return;
   torch::NoGradGuard ng;
-  std::int64_t p = ptr.item<std::int64_t>();
-  for (std::int64_t i = 0; i < keys.size(0); ++i, p = (p + 1) % K) queue[p].copy_(keys[i]);
-  ptr.fill_(p);
+  // one copy: the last min(n, K) keys into slots p, p + 1, ... (mod K); with n > K the earlier keys
+  // would be overwritten within the same call anyway
+  const auto n = keys.size(0), m = std::min(n, K);
+  const std::int64_t p = ptr.item<std::int64_t>(), start = (p + n - m) % K;
+  queue.index_copy_(0, (torch::arange(m, torch::kLong) + start).remainder(K).to(queue.device()), keys.narrow(0, n - m, m));
+  ptr.fill_((p + n) % K);
 }
 
 }  // namespace ne::train

@@ -48,6 +48,9 @@ TORCH_MODULE(MocoNet);
 // [q.k, q.queue^T] / t, the positive first (MoCo); queue empty: in-batch negatives, logits
 // q.k^T / t with the positive of row i at column i.
 torch::Tensor info_nce(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& queue, double temperature);
+// The logits InfoNCE scores (before the temperature) and their targets: [q.k, q.queue] with target 0,
+// or with an empty queue q.k' (in-batch negatives) with target i; info_nce is their cross-entropy.
+std::pair<torch::Tensor, torch::Tensor> info_nce_logits(const torch::Tensor& q, const torch::Tensor& k, const torch::Tensor& queue);
 // key = key * m + query * (1 - m) for every pair (no grad), exactly that expression.
 void momentum_update(const std::vector<torch::Tensor>& key, const std::vector<torch::Tensor>& query, double m);
 // Writes keys' rows into the queue from row ptr on, wrapping around at its end (a FIFO: the

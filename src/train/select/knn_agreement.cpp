@@ -30,20 +30,17 @@ std::vector<float> knn_label_agreement(const torch::Tensor& emb, const std::vect
   return {share.data_ptr<float>(), share.data_ptr<float>() + share.numel()};
 }
 
-namespace {
-// (N, C) float: how many of each sample's k nearest neighbours carry each label
-torch::Tensor label_counts(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int k, int num_classes) {
+torch::Tensor knn_label_counts(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int k, int num_classes) {
   for (auto y : labels)
     NE_CHECK(y >= 0 && y < num_classes, DataError, "kNN agreement: label {} outside 0..{}", y, num_classes - 1);
   auto nl = neighbour_labels(emb, labels, k);
   auto counts = torch::zeros({nl.size(0), num_classes}, torch::kFloat);
   return counts.scatter_add_(1, nl, torch::ones(nl.sizes(), torch::kFloat));
 }
-}  // namespace
 
 std::vector<float> knn_label_distribution(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int k,
                                           int num_classes) {
-  auto dist = (label_counts(emb, labels, k, num_classes) / static_cast<float>(k)).contiguous();
+  auto dist = (knn_label_counts(emb, labels, k, num_classes) / static_cast<float>(k)).contiguous();
   return {dist.data_ptr<float>(), dist.data_ptr<float>() + dist.numel()};
 }
 
@@ -67,7 +64,7 @@ torch::Tensor dawid_skene_clean_posterior(const torch::Tensor& counts, const tor
 
 std::vector<float> knn_clean_posterior(const torch::Tensor& emb, const std::vector<std::int64_t>& labels,
                                        int num_classes, int k) {
-  auto p = dawid_skene_clean_posterior(label_counts(emb, labels, k, num_classes), torch::tensor(labels, torch::kLong))
+  auto p = dawid_skene_clean_posterior(knn_label_counts(emb, labels, k, num_classes), torch::tensor(labels, torch::kLong))
                .to(torch::kFloat)
                .contiguous();
   return {p.data_ptr<float>(), p.data_ptr<float>() + p.numel()};
@@ -75,8 +72,12 @@ std::vector<float> knn_clean_posterior(const torch::Tensor& emb, const std::vect
 
 NoiseRateEstimate estimate_noise_rate_knn(const torch::Tensor& emb, const std::vector<std::int64_t>& labels,
                                           int num_classes, int k, std::uint64_t seed, int bootstrap) {
+  return estimate_noise_rate_counts(knn_label_counts(emb, labels, k, num_classes), labels, k, seed, bootstrap);
+}
+
+NoiseRateEstimate estimate_noise_rate_counts(const torch::Tensor& counts, const std::vector<std::int64_t>& labels, int k,
+                                             std::uint64_t seed, int bootstrap) {
   const auto N = static_cast<std::int64_t>(labels.size());
-  const auto counts = label_counts(emb, labels, k, num_classes);
   auto own = torch::tensor(labels, torch::kLong);
   NoiseRateEstimate est;
   auto rate = [](const torch::Tensor& c, const torch::Tensor& o) { return 1.0 - dawid_skene_clean_posterior(c, o).mean().item<double>(); };
@@ -112,8 +113,7 @@ double deconvolution_noise_rate(const torch::Tensor& counts, const torch::Tensor
     return std::get<0>(vals.sort())[q - 1].item<double>() * C * C;
   };
   const double top = 0.98 * (C - 1.0) / C;
-  // the score falls as r grows past the truth: the largest r on a 0.0025 grid with score >= 0,
-  // refined by bisection
+  // the score falls as r grows past the truth: the largest r with score >= 0, by bisection
   double lo = 0, hi = top;
   if (score(0) < 0) return 0.0;
   if (score(top) >= 0) return top;
@@ -122,11 +122,6 @@ double deconvolution_noise_rate(const torch::Tensor& counts, const torch::Tensor
     (score(mid) >= 0 ? lo : hi) = mid;
   }
   return lo;
-}
-
-double deconvolution_noise_rate_knn(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int num_classes,
-                                    int k, double quantile) {
-  return deconvolution_noise_rate(label_counts(emb, labels, k, num_classes), torch::tensor(labels, torch::kLong), quantile);
 }
 
 // P(a clean sample's value > a mislabelled one's), ties half: how well `v` separates them.

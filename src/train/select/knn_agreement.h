@@ -43,6 +43,12 @@ std::vector<float> knn_label_agreement(const torch::Tensor& emb, const std::vect
 std::vector<float> knn_label_distribution(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int k,
                                           int num_classes);
 // The noise rate of `labels` from the embedding (see above); value, low, high.
+// (N, C) float: how many of each sample's k nearest neighbours (cosine, itself excluded) carry each
+// label; the one kNN search the functions below need (DataError on a label outside 0..C-1).
+torch::Tensor knn_label_counts(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int k, int num_classes);
+// The estimate below from those counts (k: the neighbours counted, for the method's text).
+NoiseRateEstimate estimate_noise_rate_counts(const torch::Tensor& counts, const std::vector<std::int64_t>& labels, int k,
+                                             std::uint64_t seed, int bootstrap = 200);
 NoiseRateEstimate estimate_noise_rate_knn(const torch::Tensor& emb, const std::vector<std::int64_t>& labels,
                                           int num_classes, int k, std::uint64_t seed, int bootstrap = 200);
 // Per sample, the fitted model's posterior probability that its own label is its true class (a
@@ -61,9 +67,6 @@ torch::Tensor dawid_skene_clean_posterior(const torch::Tensor& counts, const tor
 // off-diagonal entries of T^-1 M T^-1 (the median by default) is still >= 0. Unlike the Dawid-Skene fit it does
 // not take neighbours for the sample's class: impure neighbourhoods stay in D.
 double deconvolution_noise_rate(const torch::Tensor& counts, const torch::Tensor& own, double quantile = 0.5);
-// The same from an embedding (counts of each sample's k nearest neighbours' labels).
-double deconvolution_noise_rate_knn(const torch::Tensor& emb, const std::vector<std::int64_t>& labels, int num_classes,
-                                    int k, double quantile = 0.5);
 // P(a correctly labelled sample's v > a mislabelled one's), ties counting half (an AUC): how well
 // a per-sample score separates them against the true labels (0.5: not at all).
 double separation_auc(const std::vector<float>& v, const std::vector<std::int64_t>& given,

@@ -77,10 +77,10 @@ StageGraph build_stage_graph(const RunContext& ctx) {
     if (knn_rate) {  // tau = the kNN estimate, known once the knn node has run
       spec.inputs.push_back("knn");
       spec.patch = [](TrainConfig& c, const RunContext& x) {
-        const auto r = knn_noise_rate(x);
+        const auto r = knn_forget_rate(x);
         if (!r) return false;
         c.method.forget_rate.kind = ForgetRate::Kind::given;
-        c.method.forget_rate.value = std::clamp(*r, 0.0, 0.95);
+        c.method.forget_rate.value = *r;
         return true;
       };
     }

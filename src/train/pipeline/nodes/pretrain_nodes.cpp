@@ -75,10 +75,10 @@ std::filesystem::path knn_agreement_file(const RunContext& ctx, data::Modality m
   return ctx.root / "knn" / (std::string("agreement_") + data::modality_name(m) + ".npy");
 }
 
-std::optional<double> knn_noise_rate(const RunContext& ctx) {
+std::optional<double> knn_forget_rate(const RunContext& ctx) {
   const auto p = ctx.root / "knn" / "report.json";
   if (!std::filesystem::exists(p)) return std::nullopt;
-  return json::read_file(p).at("estimate").at("value").get<double>();
+  return std::clamp(json::read_file(p).at("estimate").at("value").get<double>(), 0.0, 0.95);
 }
 
 namespace {

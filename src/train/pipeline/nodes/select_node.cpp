@@ -75,7 +75,7 @@ class SelectNode : public StageNode {
     nlohmann::json f;
     const bool from_knn = ctx.pc.pretrain && ctx.pc.pretrain->forget_rate_from_knn;
     if (from_knn)
-      f = {{"value", std::clamp(knn_noise_rate(ctx).value_or(0.0), 0.0, 0.95)},
+      f = {{"value", knn_forget_rate(ctx).value_or(0.0)},
            {"source", "the kNN noise-rate estimate in the pretrained embeddings (pretrain.forget_rate_from_knn)"}};
     else if (fr.is_given())
       f = {{"value", fr.value}, {"source", "method.forget_rate"}};
