@@ -4,6 +4,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <stdexcept>
 #include <random>
 #include <string>
@@ -45,6 +46,14 @@ inline RunResult run_shell(const std::string& cmd) {
 
 // Runs `noiseerasar <args>` through the shell and captures its output and exit code.
 inline RunResult run_cli(const std::string& args) { return run_shell(std::string(NE_BINARY) + " " + args); }
+
+// One folder per test process and tag (created on first use, removed when the process ends).
+inline const TempDir& process_dir(const std::string& tag) {
+  static std::map<std::string, std::unique_ptr<TempDir>> dirs;
+  auto& d = dirs[tag];
+  if (!d) d = std::make_unique<TempDir>(tag);
+  return *d;
+}
 
 // A synthetic dataset made by `noiseerasar synth ARGS --quiet` once per test process and shared by
 // every test case asking with the same ARGS; its folder lives until the process ends.

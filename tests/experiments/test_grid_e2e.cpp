@@ -23,10 +23,7 @@ namespace sfs = std::filesystem;
 
 namespace {
 
-const test::TempDir& workdir() {
-  static test::TempDir d("ne-grid");
-  return d;
-}
+const test::TempDir& workdir() { return test::process_dir("ne-grid"); }
 
 std::string tiny_dataset() {
   return test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 8 --frames 32 --min-length 24 --max-length 32 "

@@ -23,10 +23,7 @@
 using namespace ne;
 
 namespace {
-const test::TempDir& workdir() {
-  static test::TempDir d("ne-e2e");
-  return d;
-}
+const test::TempDir& workdir() { return test::process_dir("ne-e2e"); }
 std::string tiny_dataset() {
   return test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 8 --frames 48 --min-length 32 "
                                "--max-length 48 --distractor-prob 0");

@@ -21,10 +21,7 @@
 using namespace ne;
 
 namespace {
-const test::TempDir& workdir() {
-  static test::TempDir d("ne-pretrain");
-  return d;
-}
+const test::TempDir& workdir() { return test::process_dir("ne-pretrain"); }
 std::string tiny_dataset() {
   static const std::string ds = [] {
     const auto dir = test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 8 --frames 48 --min-length 32 "

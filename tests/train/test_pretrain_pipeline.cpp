@@ -15,10 +15,7 @@
 using namespace ne;
 
 namespace {
-const test::TempDir& workdir() {
-  static test::TempDir d("ne-pt-pipe");
-  return d;
-}
+const test::TempDir& workdir() { return test::process_dir("ne-pt-pipe"); }
 }  // namespace
 
 TEST_CASE("run with pretrain: encoders shared across label files, +pretrain rows, kNN tau and selection", "[e2e][pretrain]") {
