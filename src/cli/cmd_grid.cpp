@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "cli/command.h"
+#include "common/child_process.h"
 #include "common/error.h"
 #include "common/log.h"
 #include "experiments/grid.h"
@@ -59,9 +60,7 @@ int run_grid_cmd(int argc, char** argv) {
   }
   experiments::GridRunOptions o;
   o.out = out;
-  std::error_code ec;
-  o.executable = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (ec) o.executable = std::filesystem::absolute(argv[0]);
+  o.executable = self_executable();
   o.jobs = r["jobs"].as<int>();
   NE_CHECK(o.jobs >= 0, ConfigError, "--jobs must be >= 0, got {}", o.jobs);
   o.threads = r["threads"].as<int>();

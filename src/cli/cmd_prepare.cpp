@@ -1,4 +1,4 @@
-// noiseerasar prepare <ntu|ntu-npz|nw-ucla|generic> ...: import a real dataset into the dataset
+// noiseerasar prepare <ntu|ntu-npz|nw-ucla|generic|subset> ...: import a real dataset into the dataset
 // folder format (docs/importers.md).
 #include <iostream>
 #include <sstream>
@@ -10,6 +10,7 @@
 #include "data/importers/ntu_import.h"
 #include "data/importers/ntu_npz.h"
 #include "data/importers/nw_ucla.h"
+#include "data/importers/subset.h"
 
 namespace ne::cli {
 namespace {
@@ -108,13 +109,40 @@ int run_generic(int argc, char** argv) {
   return finish(imp::import_generic(o));
 }
 
+int run_subset(int argc, char** argv) {
+  cxxopts::Options opts("noiseerasar prepare subset",
+                        "a dataset whose training split is a seeded per-class subset (or a listed subset) of another "
+                        "dataset's; the other splits copied unchanged");
+  opts.add_options()("from", "the parent dataset folder", cxxopts::value<std::string>())(
+      "out", "dataset folder to write", cxxopts::value<std::string>())(
+      "per-class", "keep N samples of every class (a seeded draw)", cxxopts::value<int>())(
+      "names", "keep the samples listed in FILE (one name per line; a subset's train_names.txt reproduces it)",
+      cxxopts::value<std::string>())(
+      "seed", "--per-class: the draw's seed", cxxopts::value<std::uint64_t>()->default_value("1"))(
+      "split", "the split to subsample", cxxopts::value<std::string>()->default_value("train"));
+  add_common(opts);
+  cxxopts::ParseResult r;
+  if (!parse(opts, argc, argv, r)) return 0;
+  imp::SubsetOptions o;
+  o.from = req(r, "from");
+  o.out = req(r, "out");
+  if (r.count("per-class")) o.per_class = r["per-class"].as<int>();
+  if (r.count("names")) o.names = r["names"].as<std::string>();
+  NE_CHECK(r.count("per-class") != r.count("names"), ConfigError, "prepare subset: give one of --per-class N, --names FILE");
+  NE_CHECK(!r.count("per-class") || o.per_class >= 1, ConfigError, "--per-class must be >= 1, got {}", o.per_class);
+  o.seed = r["seed"].as<std::uint64_t>();
+  o.split = r["split"].as<std::string>();
+  return finish(imp::make_subset(o));
+}
+
 const char* kUsage =
     "usage: noiseerasar prepare <kind> [options]   (noiseerasar prepare <kind> --help)\n"
     "kinds:\n"
     "  ntu       --raw SKELETON_DIR --stats STATISTICS_DIR --out DIR [--benchmarks xsub,xview] [--skip-bad]\n"
     "  ntu-npz   --npz FILE --out DIR [--benchmark NAME]\n"
     "  nw-ucla   --raw ALL_SQE_DIR --out DIR\n"
-    "  generic   --manifest FILE --out DIR [--skip-bad] [--strict] [--dry-run]\n";
+    "  generic   --manifest FILE --out DIR [--skip-bad] [--strict] [--dry-run]\n"
+    "  subset    --from DATASET --out DIR (--per-class N [--seed S] | --names FILE) [--split train]\n";
 
 int run_prepare(int argc, char** argv) {
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
@@ -129,10 +157,11 @@ int run_prepare(int argc, char** argv) {
   if (kind == "ntu-npz") return run_ntu_npz(argc - 1, argv + 1);
   if (kind == "generic") return run_generic(argc - 1, argv + 1);
   if (kind == "nw-ucla") return run_nw_ucla(argc - 1, argv + 1);
-  throw ConfigError(fmt::format("unknown kind '{}' (valid: ntu, ntu-npz, nw-ucla, generic)", kind));
+  if (kind == "subset") return run_subset(argc - 1, argv + 1);
+  throw ConfigError(fmt::format("unknown kind '{}' (valid: ntu, ntu-npz, nw-ucla, generic, subset)", kind));
 }
 
-NE_COMMAND("prepare", "import a dataset: ntu (raw .skeleton), ntu-npz, nw-ucla, generic", run_prepare);
+NE_COMMAND("prepare", "import a dataset: ntu (raw .skeleton), ntu-npz, nw-ucla, generic; subset (a per-class subset of one)", run_prepare);
 
 }  // namespace
 }  // namespace ne::cli

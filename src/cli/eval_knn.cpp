@@ -7,6 +7,7 @@
 #include "common/error.h"
 #include "common/fs.h"
 #include "common/json_util.h"
+#include "common/npy.h"
 #include "data/dataset.h"
 #include "train/engine/loaders.h"
 #include "train/pretrain/encoder_eval.h"
@@ -21,7 +22,10 @@ void add_knn_eval_flags(cxxopts::Options& opts) {
       cxxopts::value<int>()->default_value("20"))(
       "agreement-out", "--knn: also write each training sample's kNN label agreement (the share of its k nearest "
       "training neighbours carrying its given label; .npy, rows = training split order) and print the kNN "
-      "noise-rate estimate", cxxopts::value<std::string>());
+      "noise-rate estimate", cxxopts::value<std::string>())(
+      "embedding-out", "--knn: also write the training split's embedding (.npy float32, N x D, rows = training "
+      "split order; un-augmented, as the kNN search sees it) for analysis outside the tool",
+      cxxopts::value<std::string>());
 }
 
 int run_knn_eval(const cxxopts::ParseResult& r, train::TrainConfig cfg) {
@@ -51,6 +55,14 @@ int run_knn_eval(const cxxopts::ParseResult& r, train::TrainConfig cfg) {
                              a.noise_rate.value, a.noise_rate.low, a.noise_rate.high, a.noise_rate.method);
     std::cout << fmt::format("  deconvolution estimate (symmetric noise model, for comparison): {:.3f}\n", a.deconvolution);
     j["agreement"] = {{"file", out.string()}, {"noise_rate", a.noise_rate.to_json()}, {"deconvolution", a.deconvolution}};
+  }
+  if (r.count("embedding-out")) {
+    const std::filesystem::path out = r["embedding-out"].as<std::string>();
+    const auto emb = train::split_embedding(features, ds, "train", cfg).to(torch::kFloat).contiguous();
+    npy::save(out, {emb.size(0), emb.size(1)}, emb.data_ptr<float>());
+    std::cout << fmt::format("  embedding of the {} training samples ({} dims) -> {}\n", emb.size(0), emb.size(1),
+                             out.string());
+    j["embedding"] = out.string();
   }
   if (r.count("eval-out")) {
     const std::filesystem::path out = r["eval-out"].as<std::string>();

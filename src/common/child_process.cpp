@@ -76,10 +76,13 @@ std::optional<ChildExit> poll_child() {
 }
 
 std::filesystem::path self_executable() {
+  // The running image itself, not the file its path names now: a rebuild replaces the binary while
+  // a long run is in flight (its path then reads "... (deleted)" and the new file is other code),
+  // and every child must run the parent's code. exec of /proc/self/exe starts that image.
   std::error_code ec;
-  auto p = std::filesystem::read_symlink("/proc/self/exe", ec);
-  NE_CHECK(!ec, Error, "cannot find this program's executable (/proc/self/exe): {}", ec.message());
-  return p;
+  const auto image = std::filesystem::read_symlink("/proc/self/exe", ec);
+  NE_CHECK(!ec && !image.empty(), Error, "cannot find this program's executable (/proc/self/exe): {}", ec.message());
+  return "/proc/self/exe";
 }
 
 std::string last_error_line(const std::filesystem::path& log) {

@@ -23,7 +23,8 @@ struct ChildExit {
 };
 // A child that ended, without blocking for more than ~100 ms; nullopt when none ended meanwhile.
 std::optional<ChildExit> poll_child();
-// This process's executable (/proc/self/exe).
+// This process's executable for spawning children: /proc/self/exe, the running image (the same
+// code as the parent even after a rebuild replaced the file on disk).
 std::filesystem::path self_executable();
 // The last line of `log` that reads like an error (for a failed child's one-line report).
 std::string last_error_line(const std::filesystem::path& log);

@@ -16,5 +16,6 @@ constexpr std::uint64_t kNoiseRate = 0x4E52;   // the noise-rate estimate's boot
 constexpr std::uint64_t kPretrainHead = 0x5052;   // pretraining's projection head ("PR")
 constexpr std::uint64_t kPretrainQueue = 0x5051;  // pretraining's initial queue of negatives
 constexpr std::uint64_t kPretrainViews = 0x5056;  // pretraining's two augmented views per sample
+constexpr std::uint64_t kSubset = 0x5342;         // prepare subset: the per-class draw ("SB")
 
 }  // namespace ne::seed_stream
