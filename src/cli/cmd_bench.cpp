@@ -30,6 +30,8 @@ int run_bench(int argc, char** argv) {
       "malloc", "glibc allocator: default | tuned (no mmap/trim for large blocks)",
       cxxopts::value<std::string>()->default_value("tuned"))(
       "json", "one JSON object per line per measurement")(
+      "precision", "fp32 | bf16 (autocast; fp32 with a warning on a CPU without bf16 instructions) | fp16 (CUDA, "
+      "--mode infer); also times a 2048^2 matrix product in it, the reference rate", cxxopts::value<std::string>()->default_value("fp32"))(
       "profile", "write a per-operator trace of the timed steps (chrome://tracing JSON) to this file",
       cxxopts::value<std::string>())(
       "procs", "N >= 2: training throughput of N processes (a Gloo job on 127.0.0.1; --threads and --batch per "
@@ -82,6 +84,8 @@ int run_bench(int argc, char** argv) {
   bo.warmup = r["warmup"].as<int>();
   bo.mode = r["mode"].as<std::string>();
   bo.device = r["device"].as<std::string>();
+  bo.measure_mm = !dist::active();  // a process of a --procs job: its launcher compares
+  bo.precision = parse_precision(r["precision"].as<std::string>());
   if (r.count("profile")) bo.profile = r["profile"].as<std::string>();
   const std::string malloc_mode = r["malloc"].as<std::string>();
   NE_CHECK(malloc_mode == "default" || malloc_mode == "tuned", ConfigError, "--malloc must be default or tuned");
@@ -104,7 +108,8 @@ int run_bench(int argc, char** argv) {
                           {"ms_per_step", res.ms_per_step}, {"gflops_per_s", res.gflops_per_s},
                           {"peak_rss_mb", res.peak_rss_mb},    {"width", spec.base_channels},
                           {"macs_per_sample", macs},   {"malloc", malloc_mode}, {"steps", steps},
-                          {"topo", topo_path}};
+                          {"topo", topo_path}, {"precision", precision_name(rep.precision)},
+                          {"mm_gflops_per_s", rep.mm_gflops_per_s}, {"mm_fraction", res.mm_fraction}};
       j["peak_cuda_mb"] = nullptr;  // not exposed by this LibTorch build's C++ API
       if (dist::active() && res.mode == "train") {
         const auto [early, buckets] = dist::last_overlap();
@@ -116,13 +121,15 @@ int run_bench(int argc, char** argv) {
     return 0;
   }
   std::cout << fmt::format(
-      "{} width {} | batch {} | T {} | M {} | {} threads | {} | {:.3f} GMAC/sample | malloc {} | topology {}\n",
+      "{} width {} | batch {} | T {} | M {} | {} threads | {} | {:.3f} GMAC/sample | malloc {} | topology {} | {} "
+      "(mm {:.1f} GFLOP/s)\n",
       models::backbone_name(spec.backbone), spec.base_channels, batch, frames, spec.persons, threads, device_name, macs / 1e9, malloc_mode,
-      topo_path);
-  std::cout << fmt::format("{:<6} {:>12} {:>12} {:>10} {:>12}\n", "mode", "samples/s", "ms/step", "GFLOP/s", "peak RSS MB");
+      topo_path, precision_name(rep.precision), rep.mm_gflops_per_s);
+  std::cout << fmt::format("{:<6} {:>12} {:>12} {:>10} {:>9} {:>12}\n", "mode", "samples/s", "ms/step", "GFLOP/s", "of mm",
+                           "peak RSS MB");
   for (auto& res : results)
-    std::cout << fmt::format("{:<6} {:>12.2f} {:>12.1f} {:>10.1f} {:>12.0f}\n", res.mode, res.samples_per_s, res.ms_per_step,
-                             res.gflops_per_s, res.peak_rss_mb);
+    std::cout << fmt::format("{:<6} {:>12.2f} {:>12.1f} {:>10.1f} {:>8.0f}% {:>12.0f}\n", res.mode, res.samples_per_s,
+                             res.ms_per_step, res.gflops_per_s, 100 * res.mm_fraction, res.peak_rss_mb);
   return 0;
 }
 

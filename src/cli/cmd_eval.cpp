@@ -14,6 +14,7 @@
 #include "train/engine/evaluator.h"
 #include "train/engine/trainer.h"
 #include "train/engine/loaders.h"
+#include "models/autocast.h"
 #include "train/engine/device.h"
 #include "train/methods/moe.h"
 
@@ -36,6 +37,7 @@ int run_eval(int argc, char** argv) {
   NE_CHECK(r.count("ckpt"), ConfigError, "--ckpt is required");
   auto cfg = train_config_from_flags(r);
   if (dump_config_if_asked(r, cfg.to_json())) return 0;
+  models::apply_precision(cfg.precision_value(), train::parse_device(cfg.device));  // --precision
   if (r.count("knn")) return run_knn_eval(r, cfg);
   data::Dataset ds(cfg.dataset);
   const auto device = train::parse_device(cfg.device);

@@ -6,6 +6,7 @@
 #include "common/error.h"
 #include "common/log.h"
 #include "common/npy.h"
+#include "models/autocast.h"
 #include "models/checkpoint_io.h"
 
 namespace ne::cli {
@@ -17,13 +18,16 @@ int run_predict(int argc, char** argv) {
       "input", "float32 .npy of shape (N, C, T, V, M)", cxxopts::value<std::string>())(
       "out", "float32 .npy (N, K) to write", cxxopts::value<std::string>())(
       "probs", "write softmax probabilities instead of logits")(
-      "batch", "samples per forward pass", cxxopts::value<int>()->default_value("32"));
+      "batch", "samples per forward pass", cxxopts::value<int>()->default_value("32"))(
+      "precision", "fp32 | bf16 (autocast; fp32 on a CPU without bf16 instructions, with a warning)",
+      cxxopts::value<std::string>()->default_value("fp32"));
   add_common(opts);
   cxxopts::ParseResult r;
   if (!parse(opts, argc, argv, r)) return 0;
   NE_CHECK(r.count("ckpt") && r.count("input") && r.count("out"), ConfigError, "--ckpt, --input and --out are required");
   const int batch = r["batch"].as<int>();
   NE_CHECK(batch >= 1, ConfigError, "--batch must be >= 1");
+  models::apply_precision(parse_precision(r["precision"].as<std::string>()), torch::kCPU);
   auto [spec, model] = models::load_classifier(r["ckpt"].as<std::string>(), torch::kCPU);
   const std::string in = r["input"].as<std::string>();
   std::vector<int64_t> shape;

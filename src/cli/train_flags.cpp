@@ -47,6 +47,9 @@ void add_train_flags(cxxopts::Options& opts) {
       "parallel-nets", "a co-teaching pair's two networks (the CM-MoE's gate + joint expert, bone + motion experts) "
       "side by side on two threads, the same numbers: auto (on the CPU when 2 x --threads fits the cores) | on | off",
       cxxopts::value<std::string>())(
+      "precision", "forward passes in fp32 | bf16 (mixed: convolutions and matrix products in bf16, losses and "
+      "weights fp32; a CPU without bf16 instructions falls back to fp32 with a warning) | fp16 (CUDA only)",
+      cxxopts::value<std::string>())(
       "init-from", "warm start: load this pretrained backbone (a `pretrain` run's encoder.pt, or a classifier "
       "checkpoint) into every network, the classifier head fresh (train.init_from)", cxxopts::value<std::string>())(
       "resume", "continue the run from its last checkpoint")("overwrite", "start the run over")(
@@ -118,6 +121,10 @@ train::TrainConfig train_config_from_flags(const cxxopts::ParseResult& r, train:
   if (r.count("checkpoint-every")) cfg.checkpoint_every_steps = r["checkpoint-every"].as<int>();
   if (r.count("nan-policy")) cfg.nan_policy = train::parse_nan_policy(r["nan-policy"].as<std::string>());
   if (r.count("parallel-nets")) cfg.parallel_nets = train::parse_parallel_nets(r["parallel-nets"].as<std::string>());
+  if (r.count("precision")) {
+    cfg.precision = parse_precision(r["precision"].as<std::string>());
+    if (cfg.precision == Precision::fp32) cfg.precision.reset();  // stored as absent (config.h)
+  }
   if (r.count("init-from")) cfg.init_from = r["init-from"].as<std::string>();
   if (r.count("threads")) cfg.threads = r["threads"].as<int>();
   if (cfg.dataset.empty()) cfg.dataset = default_dataset();

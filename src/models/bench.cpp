@@ -8,10 +8,14 @@
 
 #include <sys/resource.h>
 
+#include <ATen/CPUGeneratorImpl.h>
+
+#include <algorithm>
 #include <chrono>
 #include <functional>
 
 #include "common/error.h"
+#include "models/autocast.h"
 #include "models/topo_product.h"
 
 namespace ne::models {
@@ -25,6 +29,26 @@ double peak_rss_mb() {
 
 }  // namespace
 
+double mm_gflops_per_s(Precision p, const torch::Device& device, int64_t n, int reps) {
+  const auto dtype = p == Precision::bf16 ? torch::kBFloat16 : p == Precision::fp16 ? torch::kHalf : torch::kFloat;
+  torch::InferenceMode g;
+  auto gen = at::make_generator<at::CPUGeneratorImpl>(7);  // seeded: the same matrices every run
+  auto a = torch::randn({n, n}, gen).to(device, dtype), b = torch::randn({n, n}, gen).to(device, dtype);
+  auto sync = [&] {
+    if (device.is_cuda()) torch::cuda::synchronize();
+  };
+  auto c = torch::mm(a, b);
+  sync();
+  double best = 1e30;
+  for (int i = 0; i < reps; ++i) {
+    const auto t0 = std::chrono::steady_clock::now();
+    torch::mm_out(c, a, b);
+    sync();
+    best = std::min(best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  }
+  return 2.0 * n * n * n / best / 1e9;
+}
+
 BenchReport run_bench(const BenchOptions& o) {
   NE_CHECK(o.batch >= 1 && o.frames >= 4 && o.steps >= 1 && o.warmup >= 0, ConfigError,
            "--batch >= 1, --frames >= 4, --steps >= 1, --warmup >= 0 required");
@@ -34,6 +58,9 @@ BenchReport run_bench(const BenchOptions& o) {
   const std::string& mode = o.mode;
   torch::Device device(o.device);
   NE_CHECK(!device.is_cuda() || torch::cuda::is_available(), ConfigError, "--device cuda: no CUDA device in this build");
+  const Precision precision = apply_precision(o.precision, device);
+  NE_CHECK(precision != Precision::fp16 || o.mode == "infer", ConfigError,
+           "bench --precision fp16: training needs a loss scaler (not implemented); use --mode infer or bf16");
   auto model = models::make_classifier(spec);
   const double macs = static_cast<double>(models::macs_per_sample(*model, spec, frames));
   model->to(device);
@@ -81,6 +108,11 @@ BenchReport run_bench(const BenchOptions& o) {
         loss.backward();
       opt.step();
     }, 3.0);
+  }
+  rep.precision = precision;
+  if (o.measure_mm) {
+    rep.mm_gflops_per_s = mm_gflops_per_s(precision, device);
+    for (auto& res : results) res.mm_fraction = res.gflops_per_s / rep.mm_gflops_per_s;
   }
   rep.macs_per_sample = macs;
   rep.threads = torch::get_num_threads();

@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "common/precision.h"
 #include "models/factory.h"
 
 namespace ne::models {
@@ -15,6 +16,8 @@ struct BenchOptions {
   std::string mode = "both";   // infer | train | both
   std::string device = "cpu";
   std::string profile;         // per-operator trace prefix (empty: none)
+  Precision precision = Precision::fp32;  // the forward passes' (models/autocast.h)
+  bool measure_mm = true;      // time a 2048^2 matrix product in that precision (the reference rate)
   // replaces loss.backward() in every training step (a multi-process benchmark's backward with
   // its gradient all-reduce)
   std::function<void(const torch::Tensor& loss, const std::vector<torch::Tensor>& params)> backward;
@@ -23,6 +26,7 @@ struct BenchOptions {
 struct BenchResult {
   std::string mode;
   double ms_per_step = 0, samples_per_s = 0, gflops_per_s = 0, peak_rss_mb = 0;
+  double mm_fraction = 0;  // gflops_per_s / BenchReport::mm_gflops_per_s (0: not measured)
 };
 
 struct BenchReport {
@@ -30,8 +34,13 @@ struct BenchReport {
   double macs_per_sample = 0;
   int threads = 0;
   std::string device, topo;
+  Precision precision = Precision::fp32;  // in force (bf16 falls back to fp32 on CPUs without it)
+  double mm_gflops_per_s = 0;             // torch::mm, 2048^2, in `precision`, this process (0: not measured)
 };
 
 BenchReport run_bench(const BenchOptions& o);  // throws ConfigError on bad options
+// GFLOP/s of torch::mm on two n x n matrices in `p` (fp32, bf16, fp16) on `device`: the best of
+// `reps` timed products after one untimed one.
+double mm_gflops_per_s(Precision p, const torch::Device& device, int64_t n = 2048, int reps = 5);
 
 }  // namespace ne::models

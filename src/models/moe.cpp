@@ -3,6 +3,7 @@
 #include <torch/torch.h>
 
 #include "common/error.h"
+#include "models/autocast.h"
 #include "models/graph.h"
 #include "models/init.h"
 #include "models/trunk.h"
@@ -24,11 +25,16 @@ torch::Tensor GateImpl::forward(torch::Tensor x) {
   TORCH_CHECK(x.dim() == 5 && x.size(1) == opt.in_channels && x.size(4) == opt.persons,
               "gate: expected (N, ", opt.in_channels, ", T, V, M=", opt.persons, "), got ", x.sizes());
   const int64_t n = x.size(0), m = x.size(4);
-  auto y = apply_data_bn(data_bn, x);
-  y = l1->as<TcnGcnUnitImpl>()->forward(y);
-  y = l2->as<TcnGcnUnitImpl>()->forward(y);
-  y = y.view({n, m, y.size(1), -1}).mean(3).mean(1);
-  return torch::softmax(fc(drop_out(y)), 1);
+  torch::Tensor logits;
+  {
+    AutocastScope mixed(x);  // the process's precision (models/autocast.h); the softmax in fp32
+    auto y = apply_data_bn(data_bn, x);
+    y = l1->as<TcnGcnUnitImpl>()->forward(y);
+    y = l2->as<TcnGcnUnitImpl>()->forward(y);
+    y = y.view({n, m, y.size(1), -1}).mean(3).mean(1);
+    logits = to_fp32(fc(drop_out(y)));
+  }
+  return torch::softmax(logits, 1);
 }
 
 MoEImpl::MoEImpl(Classifier joint, Classifier bone, Classifier motion, Gate g, MoeFuse f) : gate(std::move(g)), fuse(f) {

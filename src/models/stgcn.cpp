@@ -2,6 +2,7 @@
 
 #include <torch/torch.h>
 
+#include "models/autocast.h"
 #include "models/graph.h"
 #include "models/macs.h"
 
@@ -71,17 +72,19 @@ torch::Tensor StGcnImpl::forward_features(torch::Tensor x) {
   TORCH_CHECK(x.dim() == 5 && x.size(1) == opt.in_channels && x.size(3) == num_joints && x.size(4) == opt.persons,
               "expected input (N, C=", opt.in_channels, ", T, V=", num_joints, ", M=", opt.persons, "), got ", x.sizes());
   const int64_t n = x.size(0), c = x.size(1), t = x.size(2), v = x.size(3), m = x.size(4);
+  AutocastScope mixed(x);  // the process's precision (models/autocast.h); fp32 out
   // data_bn shares statistics across persons: (N*M, V*C, T).
   auto y = data_bn(x.permute({0, 4, 3, 1, 2}).contiguous().view({n * m, v * c, t}));
   y = y.view({n, m, v, c, t}).permute({0, 1, 3, 4, 2}).contiguous().view({n * m, c, t, v});
   for (size_t i = 0; i < blocks.size(); ++i) y = blocks[i]->forward(y, A * edge_importance[i]);
   // global average pool over (T, V), then mean over persons
-  return y.mean({2, 3}).view({n, m, -1}).mean(1);
+  return to_fp32(y.mean({2, 3}).view({n, m, -1}).mean(1));
 }
 
 torch::Tensor StGcnImpl::classify(torch::Tensor f) {
   add_macs(f.size(0) * f.size(1) * opt.num_classes);
-  return fcn(f.view({f.size(0), f.size(1), 1, 1})).view({f.size(0), -1});
+  AutocastScope mixed(f);
+  return to_fp32(fcn(f.view({f.size(0), f.size(1), 1, 1})).view({f.size(0), -1}));
 }
 
 torch::Tensor StGcnImpl::forward(torch::Tensor x) { return classify(forward_features(x)); }

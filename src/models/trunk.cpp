@@ -6,6 +6,7 @@
 
 #include "common/error.h"
 #include "models/init.h"
+#include "models/autocast.h"
 #include "models/macs.h"
 
 namespace ne::models {
@@ -74,15 +75,17 @@ torch::Tensor TrunkClassifierImpl::forward_features(torch::Tensor x) {
   TORCH_CHECK(x.size(1) == opt.in_channels && x.size(3) == opt.num_joints && m == opt.persons,
               "expected input (N, C=", opt.in_channels, ", T, V=", opt.num_joints, ", M=", opt.persons, "), got ",
               x.sizes());
+  AutocastScope mixed(x);  // the process's precision (models/autocast.h); fp32 out
   auto y = apply_data_bn(data_bn, x);
   for (auto& l : layers) y = l(y);
-  return y.view({n, m, y.size(1), -1}).mean(3).mean(1);
+  return to_fp32(y.view({n, m, y.size(1), -1}).mean(3).mean(1));
 }
 
 torch::Tensor TrunkClassifierImpl::classify(torch::Tensor f) {
   add_macs(f.size(0) * f.size(1) * opt.num_classes);
+  AutocastScope mixed(f);
   if (opt.dropout > 0) f = drop_out(f);
-  return fc(f);
+  return to_fp32(fc(f));
 }
 
 torch::Tensor TrunkClassifierImpl::forward(torch::Tensor x) { return classify(forward_features(x)); }

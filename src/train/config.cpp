@@ -47,6 +47,11 @@ struct EnumNames<train::ParallelNets> {
 };
 }  // namespace ne::config
 
+namespace ne {
+void to_json(nlohmann::json& j, Precision p) { j = precision_name(p); }
+void from_json(const nlohmann::json& j, Precision& p) { p = parse_precision(j.get<std::string>()); }
+}  // namespace ne
+
 namespace ne::train {
 
 std::string to_string(MethodKind k) { return config::enum_name(k); }
@@ -131,6 +136,8 @@ void TrainConfig::validate() const {
            method.small_loss_groups);
   NE_CHECK(method.warmup_epochs >= 0, ConfigError, "method.warmup_epochs must be >= 0");
   NE_CHECK(device == "cpu" || device.rfind("cuda", 0) == 0, ConfigError, "device must be cpu or cuda[:i], got '{}'", device);
+  NE_CHECK(precision_value() != Precision::fp16 || device.rfind("cuda", 0) == 0, ConfigError,
+           "precision fp16 is for CUDA devices only (device is '{}'); on the CPU use bf16 or fp32", device);
   NE_CHECK(schedule.warmup_epochs >= 0, ConfigError, "schedule.warmup_epochs must be >= 0, got {}", schedule.warmup_epochs);
   NE_CHECK(schedule.gamma > 0 && schedule.gamma <= 1, ConfigError, "schedule.gamma must be in (0, 1], got {}", schedule.gamma);
   if (schedule.kind == ScheduleKind::step)  // (steps >= epochs never fire: the Trainer warns about them)
@@ -142,6 +149,9 @@ void TrainConfig::validate() const {
 
 nlohmann::json TrainConfig::to_json() const { return config::section_to_json(*this); }
 
-void TrainConfig::merge_json(const nlohmann::json& j, const std::string& what) { config::merge_section(*this, j, what); }
+void TrainConfig::merge_json(const nlohmann::json& j, const std::string& what) {
+  config::merge_section(*this, j, what);
+  if (precision == Precision::fp32) precision.reset();  // fp32 is stored as absent (config.h)
+}
 
 }  // namespace ne::train

@@ -11,9 +11,15 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/precision.h"
 #include "data/kinds.h"
 #include "models/kinds.h"
 #include "train/pretrain/pretrain_config.h"
+
+namespace ne {
+void to_json(nlohmann::json& j, Precision p);
+void from_json(const nlohmann::json& j, Precision& p);
+}  // namespace ne
 
 namespace ne::train {
 
@@ -143,12 +149,21 @@ struct MethodConfig {
   // predicts on average, so a near-chance network that favours a class does not keep only the
   // samples labelled with it (default false: the reference's plain small-loss rank)
   bool small_loss_debias = false;
+  // co-teaching: also rank by the given label's support in a label-free embedding: rank +
+  // knn_weight * -log((a k + 1) / (k + C)), a the sample's kNN label agreement (the share of its
+  // knn_k nearest neighbours carrying its label; small_loss_knn: a .npy of one float per
+  // training-split row, `eval --knn --agreement-out` or a pipeline run's knn/agreement_<m>.npy).
+  // Both terms are negative log-likelihoods of the label: the network's and the neighbours'.
+  std::string small_loss_knn;
+  double knn_weight = 1.0;
+  int knn_k = 20;
   double lr_u = 1.0, lr_v = 10.0, sop_balance = 0.0, sop_consistency = 0.0;  // SOP
   template <class S, class V>
   static void fields(S& s, V&& v) {
     v("name", s.name), v("forget_rate", s.forget_rate), v("num_gradual", s.num_gradual),
         v("warmup_epochs", s.warmup_epochs), v("exponent", s.exponent), v("small_loss_groups", s.small_loss_groups),
-        v("small_loss_debias", s.small_loss_debias), v("lr_u", s.lr_u), v("lr_v", s.lr_v),
+        v("small_loss_debias", s.small_loss_debias), v("small_loss_knn", s.small_loss_knn),
+        v("knn_weight", s.knn_weight), v("knn_k", s.knn_k), v("lr_u", s.lr_u), v("lr_v", s.lr_v),
         v("sop_balance", s.sop_balance), v("sop_consistency", s.sop_consistency);
   }
 };
@@ -184,6 +199,11 @@ struct TrainConfig {
   ExpertCheckpoint expert_checkpoint = ExpertCheckpoint::best_val;
   NanPolicy nan_policy = NanPolicy::stop;  // --nan-policy stop|skip-batch
   ParallelNets parallel_nets = ParallelNets::auto_;  // --parallel-nets auto|on|off (speed only)
+  // --precision fp32|bf16|fp16: the forward passes' precision (models/autocast.h). Absent = fp32,
+  // and fp32 is stored as absent (merge_json), so an fp32 run's config.json is what it was before
+  // the key existed (stage identities, and binaries from before it, read it unchanged).
+  std::optional<Precision> precision;
+  Precision precision_value() const { return precision.value_or(Precision::fp32); }
   OptimConfig optim;
   ScheduleConfig schedule;
   DataConfig data;
@@ -202,7 +222,8 @@ struct TrainConfig {
         v("test_batch_size", s.test_batch_size), v("val_fraction", s.val_fraction), v("seed", s.seed),
         v("device", s.device), v("threads", s.threads), v("report_test_best", s.report_test_best),
         v("checkpoint_every_steps", s.checkpoint_every_steps), v("log_every_steps", s.log_every_steps),
-        v("expert_checkpoint", s.expert_checkpoint), v("nan_policy", s.nan_policy), v("parallel_nets", s.parallel_nets), v("optim", s.optim), v("schedule", s.schedule), v("data", s.data),
+        v("expert_checkpoint", s.expert_checkpoint), v("nan_policy", s.nan_policy), v("parallel_nets", s.parallel_nets),
+        v("precision", s.precision), v("optim", s.optim), v("schedule", s.schedule), v("data", s.data),
         v("method", s.method), v("model", s.model), v("init_from", s.init_from), v("pretrain", s.pretrain);
   }
 

@@ -47,8 +47,10 @@ TEST_CASE("train config: parse -> to_json -> parse keeps every field's changed v
   j["expert_checkpoint"] = "last";
   j["labels"] = "sym50";
   j["init_from"] = "enc.pt";
+  j["method"]["small_loss_knn"] = "agreement.npy";
   j["method"]["forget_rate"] = 0.3;  // a given rate (the default, the true ratio, is written as -1)
   j["pretrain"] = nlohmann::json::object();  // the optional section present
+  j["precision"] = "bf16";  // absent by default (fp32 is stored as absent)
   TrainConfig with_section;
   with_section.merge_json(j, "defaults of the optional sections");
   auto want = perturbed(with_section.to_json());
@@ -93,4 +95,23 @@ TEST_CASE("ensemble: the weighted sum of the streams' softmax, against hand-comp
   // a zero weight drops a stream
   auto g = ensemble_scores({s0, s1}, {0.0, 1.0});
   CHECK(g[0][1].item<float>() == Approx(0.2f).margin(1e-6));
+}
+
+TEST_CASE("train config: precision fp32 is stored as absent, bf16 and fp16 by name, others refused", "[unit][config]") {
+  TrainConfig c;
+  CHECK_FALSE(c.to_json().contains("precision"));  // an fp32 run's config.json is what it was before the key
+  CHECK(c.precision_value() == ne::Precision::fp32);
+  c.merge_json({{"precision", "fp32"}}, "fp32.json");
+  CHECK_FALSE(c.to_json().contains("precision"));
+  c.merge_json({{"precision", "bf16"}}, "bf16.json");
+  CHECK(c.to_json().at("precision") == "bf16");
+  CHECK(c.precision_value() == ne::Precision::bf16);
+  TrainConfig back;
+  back.merge_json(c.to_json(), "round trip");
+  CHECK(back.precision_value() == ne::Precision::bf16);
+  CHECK_THROWS_WITH(c.merge_json({{"precision", "int8"}}, "bad.json"), Catch::Contains("valid: fp32, bf16, fp16"));
+  TrainConfig f16;
+  f16.dataset = "d";
+  f16.merge_json({{"precision", "fp16"}}, "fp16.json");
+  CHECK_THROWS_WITH(f16.validate(), Catch::Contains("CUDA devices only"));
 }

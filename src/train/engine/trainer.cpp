@@ -15,6 +15,7 @@
 #include "common/seed_streams.h"
 #include "common/signal.h"
 #include "dist/world.h"
+#include "models/autocast.h"
 #include "train/engine/device.h"
 #include "train/engine/evaluator.h"
 #include "train/engine/loaders.h"
@@ -137,6 +138,12 @@ void Trainer::prepare(Run& r) {
   if (cfg.threads > 0) torch::set_num_threads(cfg.threads);  // the config's "threads" (0: the CLI's choice)
   warn_unused_steps(cfg);
   r.device = parse_device(cfg.device);
+  NE_CHECK(cfg.precision_value() != Precision::fp16, ConfigError,
+           "precision fp16: training needs a loss scaler, which is not implemented; use bf16 (inference: eval, predict, "
+           "bench --mode infer take fp16 on CUDA)");
+  if (models::apply_precision(cfg.precision_value(), r.device) != Precision::fp32)
+    NE_LOG_INFO("[train] {}: forward passes in {} (autocast; weights, losses and checkpoints fp32)", cfg.name,
+                precision_name(cfg.precision_value()));
   r.ds = std::make_unique<data::Dataset>(cfg.dataset);
   const auto& meta = r.ds->meta();
   const auto& train_split = r.ds->split("train");

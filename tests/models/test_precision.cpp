@@ -1,0 +1,224 @@
+// Mixed precision (issue 30): bf16 autocast forwards agree with fp32 within a stated tolerance for
+// every backbone and the gate, a bf16 training step updates fp32 weights, checkpoints cross
+// precisions both ways, the autocast scope restores the state it found, and bf16 falls back to
+// fp32 where the CPU lacks it (forced with NE_FORCE_NO_BF16=1).
+#include <catch2/catch.hpp>
+#include <torch/torch.h>
+
+#include <ATen/CPUGeneratorImpl.h>
+#include <ATen/autocast_mode.h>
+
+#include <cstdlib>
+
+#include "common/error.h"
+#include "models/autocast.h"
+#include "models/checkpoint_io.h"
+#include "models/factory.h"
+#include "models/moe.h"
+#include "test_util.h"
+
+using namespace ne;
+using namespace ne::models;
+
+namespace {
+// Tolerance of a bf16 forward against fp32: bf16 keeps 8 significant bits (relative rounding
+// 2^-9 = 0.002 per value); through ~10 layers of convolutions and graph products the logits'
+// relative L2 error stays below 2% (measured 0.27-0.88% at width 16, T 16, eval and train mode).
+// Above 1e-5 proves autocast was in force (an fp32 forward repeats to ~1e-7).
+constexpr double kBf16RelTol = 0.02;
+constexpr double kInForce = 1e-5;
+
+double rel_l2(const torch::Tensor& a, const torch::Tensor& ref) {
+  return (a - ref).norm().item<double>() / ref.norm().item<double>();
+}
+
+// sets the process's forward precision for one scope, restoring fp32 after
+struct WithPrecision {
+  explicit WithPrecision(Precision p) { set_forward_precision(p); }
+  ~WithPrecision() { set_forward_precision(Precision::fp32); }
+};
+
+ModelSpec small_spec(Backbone b) {
+  ModelSpec s;
+  s.backbone = b;
+  s.base_channels = 16;
+  s.num_classes = 7;
+  return s;
+}
+
+torch::Tensor seeded_input(int64_t n, int64_t c, int64_t seed) {
+  auto g = at::make_generator<at::CPUGeneratorImpl>(seed);
+  return torch::randn({n, c, 16, 25, 2}, g);
+}
+}  // namespace
+
+TEST_CASE("bf16 forward of each backbone agrees with fp32 within 2% (relative L2 of the logits)", "[unit][precision]") {
+  for (auto b : {Backbone::ctrgcn, Backbone::stgcn, Backbone::hdgcn}) {
+    INFO("backbone " << backbone_name(b));
+    torch::manual_seed(11);
+    auto spec = small_spec(b);
+    auto net = make_classifier(spec);
+    auto x = seeded_input(4, 3, 5);
+    for (bool train : {false, true}) {
+      INFO((train ? "train" : "eval") << " mode");
+      net->train(train);
+      torch::NoGradGuard ng;
+      auto y32 = net->forward(x);
+      torch::Tensor y16, f16;
+      {
+        WithPrecision p(Precision::bf16);
+        y16 = net->forward(x);
+        f16 = net->forward_features(x);
+      }
+      REQUIRE(y16.scalar_type() == torch::kFloat);  // logits and embeddings come back fp32
+      REQUIRE(f16.scalar_type() == torch::kFloat);
+      const double e = rel_l2(y16, y32);
+      INFO("relative L2 error " << e);
+      CHECK(e < kBf16RelTol);
+      CHECK(e > kInForce);
+      CHECK(rel_l2(f16, net->forward_features(x)) < kBf16RelTol);
+    }
+  }
+}
+
+TEST_CASE("bf16 gate weights agree with fp32 within 0.02 and sum to 1 in fp32", "[unit][precision]") {
+  torch::manual_seed(3);
+  GateOptions o;
+  o.base_channels = 16;
+  Gate g(o, ntu25_layout());
+  g->eval();
+  torch::NoGradGuard ng;
+  auto x = seeded_input(6, 9, 8);
+  auto w32 = g(x);
+  torch::Tensor w16;
+  {
+    WithPrecision p(Precision::bf16);
+    w16 = g(x);
+  }
+  REQUIRE(w16.scalar_type() == torch::kFloat);
+  CHECK((w16 - w32).abs().max().item<double>() < 0.02);
+  CHECK(torch::allclose(w16.sum(1), torch::ones(6), 0, 1e-6));
+}
+
+TEST_CASE("a bf16 training step moves the weights fp32 moves, by the same step within 50%; they stay fp32",
+          "[unit][precision]") {
+  auto x = seeded_input(4, 3, 9);
+  auto y = torch::tensor({0, 1, 2, 3}, torch::kLong);
+  // one SGD step from the same initial weights in `p`: each parameter's change
+  auto step = [&](Precision p) {
+    torch::manual_seed(4);
+    auto net = make_classifier(small_spec(Backbone::ctrgcn));
+    net->train();
+    std::vector<torch::Tensor> before;
+    for (auto& q : net->parameters()) before.push_back(q.detach().clone());
+    torch::optim::SGD opt(net->parameters(), torch::optim::SGDOptions(0.1).momentum(0.9));
+    {
+      WithPrecision wp(p);
+      auto logits = net->forward(x);
+      REQUIRE(logits.scalar_type() == torch::kFloat);
+      auto loss = torch::nn::functional::cross_entropy(logits, y);
+      REQUIRE(loss.scalar_type() == torch::kFloat);
+      opt.zero_grad();
+      loss.backward();
+      opt.step();
+    }
+    REQUIRE_FALSE(at::autocast::is_cpu_enabled());  // the forward's scope closed
+    std::vector<torch::Tensor> delta;
+    std::size_t i = 0;
+    for (auto& q : net->parameters()) {
+      REQUIRE(q.scalar_type() == torch::kFloat);  // master weights
+      if (q.grad().defined()) REQUIRE(q.grad().scalar_type() == torch::kFloat);
+      delta.push_back((q.detach() - before[i++]).flatten());
+    }
+    for (auto& b : net->buffers()) REQUIRE((b.scalar_type() == torch::kFloat || b.scalar_type() == torch::kLong));
+    return delta;
+  };
+  const auto d16 = step(Precision::bf16), d32 = step(Precision::fp32);
+  REQUIRE(d16.size() == d32.size());
+  int moved16 = 0, moved32 = 0;
+  for (std::size_t i = 0; i < d16.size(); ++i) {
+    moved16 += d16[i].abs().max().item<double>() > 0;
+    moved32 += d32[i].abs().max().item<double>() > 0;
+  }
+  // CTR-GCN's conv1/conv2/conv4 get no gradient while alpha is 0 (its initial value), in either precision
+  CHECK(moved32 > static_cast<int>(d32.size()) / 2);
+  CHECK(moved16 == moved32);
+  const double e = rel_l2(torch::cat(d16), torch::cat(d32));
+  INFO("relative L2 difference of the updates " << e);
+  // measured 0.34-0.36 (width 16, batch 4, train-mode BatchNorm): the gradients of a random network
+  // are sums that nearly cancel, and bf16's 8-bit activations and output gradients carry that into
+  // every layer's weight gradient; the update still points the same way (cosine > 0.9)
+  CHECK(e < 0.5);
+  const auto a = torch::cat(d16), b = torch::cat(d32);
+  CHECK((a * b).sum().item<double>() / (a.norm() * b.norm()).item<double>() > 0.9);
+  CHECK(e > kInForce);
+}
+
+TEST_CASE("checkpoints cross precisions: bf16-trained loads in fp32 exactly, fp32 runs in bf16", "[unit][precision]") {
+  const auto& dir = test::process_dir("ne-precision");
+  auto spec = small_spec(Backbone::ctrgcn);
+  torch::manual_seed(5);
+  auto net = make_classifier(spec);
+  auto x = seeded_input(3, 3, 10);
+  {  // one bf16 step, then save
+    WithPrecision p(Precision::bf16);
+    net->train();
+    torch::optim::SGD opt(net->parameters(), torch::optim::SGDOptions(0.05));
+    auto loss = torch::nn::functional::cross_entropy(net->forward(x), torch::tensor({1, 2, 3}, torch::kLong));
+    loss.backward();
+    opt.step();
+  }
+  net->eval();
+  save_classifier(dir / "bf16.pt", spec, *net);
+  auto [spec2, loaded] = load_classifier(dir / "bf16.pt", torch::kCPU);
+  loaded->eval();
+  torch::NoGradGuard ng;
+  for (auto& p : loaded->parameters()) REQUIRE(p.scalar_type() == torch::kFloat);
+  const auto y32 = net->forward(x);
+  CHECK(torch::equal(loaded->forward(x), y32));  // fp32 forward of the loaded weights: identical
+  torch::Tensor y16;
+  {
+    WithPrecision p(Precision::bf16);
+    y16 = loaded->forward(x);
+  }
+  CHECK(rel_l2(y16, y32) < kBf16RelTol);
+}
+
+TEST_CASE("autocast scope: fp32 does nothing, bf16 nests and restores the state it found", "[unit][precision]") {
+  REQUIRE_FALSE(at::autocast::is_cpu_enabled());
+  {
+    AutocastScope off(Precision::fp32, c10::DeviceType::CPU);
+    CHECK_FALSE(off.active());
+    CHECK_FALSE(at::autocast::is_cpu_enabled());
+  }
+  {
+    AutocastScope outer(Precision::bf16, c10::DeviceType::CPU);
+    CHECK(at::autocast::is_cpu_enabled());
+    CHECK(at::autocast::get_autocast_cpu_dtype() == at::kBFloat16);
+    {
+      AutocastScope inner(Precision::bf16, c10::DeviceType::CPU);
+      auto y = torch::mm(torch::ones({2, 2}), torch::ones({2, 2}));
+      CHECK(y.scalar_type() == torch::kBFloat16);  // mm is on autocast's lower-precision list
+    }
+    CHECK(at::autocast::is_cpu_enabled());  // the inner scope restored the outer's state
+  }
+  CHECK_FALSE(at::autocast::is_cpu_enabled());
+  CHECK_THROWS_AS(AutocastScope(Precision::fp16, c10::DeviceType::CPU), ConfigError);
+}
+
+TEST_CASE("bf16 falls back to fp32 on a CPU without it (NE_FORCE_NO_BF16=1); fp16 is CUDA only", "[unit][precision]") {
+  const bool native = cpu_has_bf16();
+  CHECK(resolve_precision(Precision::bf16, torch::kCPU) == (native ? Precision::bf16 : Precision::fp32));
+  ::setenv("NE_FORCE_NO_BF16", "1", 1);
+  CHECK_FALSE(cpu_has_bf16());
+  CHECK(resolve_precision(Precision::bf16, torch::kCPU) == Precision::fp32);
+  CHECK(apply_precision(Precision::bf16, torch::kCPU) == Precision::fp32);
+  CHECK(forward_precision() == Precision::fp32);
+  ::unsetenv("NE_FORCE_NO_BF16");
+  CHECK(cpu_has_bf16() == native);
+  CHECK(resolve_precision(Precision::fp32, torch::kCPU) == Precision::fp32);
+  CHECK_THROWS_AS(resolve_precision(Precision::fp16, torch::kCPU), ConfigError);
+  CHECK(parse_precision("bf16") == Precision::bf16);
+  CHECK_THROWS_WITH(parse_precision("bf8"), Catch::Contains("valid: fp32, bf16, fp16"));
+  set_forward_precision(Precision::fp32);
+}
