@@ -51,6 +51,13 @@ void set_autocast(bool cuda, bool on, c10::ScalarType dtype) {
 }
 }  // namespace
 
+torch::Tensor to_autocast_dtype(const torch::Tensor& x) {
+  if (x.scalar_type() != torch::kFloat) return x;
+  const bool cuda = x.device().is_cuda();
+  if ((!cuda && !x.device().is_cpu()) || !autocast_enabled(cuda)) return x;
+  return x.to(autocast_dtype(cuda));
+}
+
 void set_forward_precision(Precision p) { g_precision.store(p); }
 Precision forward_precision() { return g_precision.load(); }
 

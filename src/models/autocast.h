@@ -43,6 +43,11 @@ class AutocastScope {
   c10::ScalarType prev_dtype_ = c10::ScalarType::BFloat16;
 };
 
+// x in autocast's lower precision when autocast is on for x's device (CPU, CUDA) and x is fp32;
+// otherwise x. For the activations an op of ours hands on in fp32 (the topology product), so that
+// the convolutions after it do not each cast the same tensor again.
+torch::Tensor to_autocast_dtype(const torch::Tensor& x);
+
 // x as fp32 (a no-op when it is already)
 inline torch::Tensor to_fp32(const torch::Tensor& x) { return x.scalar_type() == torch::kFloat ? x : x.to(torch::kFloat); }
 

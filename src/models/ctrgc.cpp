@@ -4,6 +4,7 @@
 
 #include <algorithm>
 
+#include "models/autocast.h"
 #include "models/init.h"
 #include "models/macs.h"
 #include "models/topo_product.h"
@@ -100,7 +101,7 @@ torch::Tensor UnitGcnImpl::forward(torch::Tensor x) {
   auto y = topo_product(f.view({n * c, num_subset, t, v}), torch::stack(topos, 2).view({n * c, num_subset, v, v}));
   // MACs as the reference evaluates them (conv1/conv2 at every frame).
   add_macs(num_subset * n * (2 * r * in_channels * t * v + c * in_channels * t * v + c * r * v * v + c * t * v * v));
-  y = bn(y.view({n, c, t, v}));
+  y = to_autocast_dtype(bn(y.view({n, c, t, v})));  // the kernels' fp32 back to bf16 under autocast
   auto d = down_forward(x);
   if (d.defined()) y = y + d;
   return torch::relu_(y);

@@ -103,15 +103,24 @@ template <int D>
 torch::Tensor BatchNormNdImpl<D>::forward(const torch::Tensor& x) {
   NE_CHECK(D == 2 ? x.dim() == 4 : (x.dim() == 2 || x.dim() == 3), Error, "BatchNorm{}d: expected a {} input, got {}-D", D,
            D == 2 ? "4-D" : "2-D or 3-D", x.dim());
+  // bf16 / fp16 input (autocast) on the CPU: normalised in fp32 and handed on in the input's
+  // precision. LibTorch 1.13's CPU batch norm on bf16 input is correct, but its backward is ~4x
+  // slower than fp32's (docs/perf.md, issue 30); the two casts cost less.
+  const bool low = x.device().is_cpu() && (x.scalar_type() == torch::kBFloat16 || x.scalar_type() == torch::kHalf);
+  const auto xin = low ? x.to(torch::kFloat) : x;
   const bool train = this->is_training();
   double momentum = options.momentum().value_or(0.0);
+  torch::Tensor y;
   if (train) {
     num_batches_tracked.add_(1);
     if (!options.momentum().has_value()) momentum = 1.0 / num_batches_tracked.template item<double>();  // cumulative average
-    if (reducer()) return sync_batch_norm(x, weight, bias, running_mean, running_var, momentum, options.eps());
   }
-  return torch::batch_norm(x, weight, bias, running_mean, running_var, train, momentum, options.eps(),
-                           at::globalContext().userEnabledCuDNN());
+  if (train && reducer())
+    y = sync_batch_norm(xin, weight, bias, running_mean, running_var, momentum, options.eps());
+  else
+    y = torch::batch_norm(xin, weight, bias, running_mean, running_var, train, momentum, options.eps(),
+                          at::globalContext().userEnabledCuDNN());
+  return low ? y.to(x.scalar_type()) : y;
 }
 
 template class BatchNormNdImpl<1>;

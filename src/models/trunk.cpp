@@ -76,7 +76,7 @@ torch::Tensor TrunkClassifierImpl::forward_features(torch::Tensor x) {
               "expected input (N, C=", opt.in_channels, ", T, V=", opt.num_joints, ", M=", opt.persons, "), got ",
               x.sizes());
   AutocastScope mixed(x);  // the process's precision (models/autocast.h); fp32 out
-  auto y = apply_data_bn(data_bn, x);
+  auto y = to_autocast_dtype(apply_data_bn(data_bn, x));  // bf16 from the first layer on (autocast)
   for (auto& l : layers) y = l(y);
   return to_fp32(y.view({n, m, y.size(1), -1}).mean(3).mean(1));
 }

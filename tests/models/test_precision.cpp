@@ -15,6 +15,7 @@
 #include "models/checkpoint_io.h"
 #include "models/factory.h"
 #include "models/moe.h"
+#include "models/topo_product.h"
 #include "test_util.h"
 
 using namespace ne;
@@ -147,7 +148,8 @@ TEST_CASE("a bf16 training step moves the weights fp32 moves, by the same step w
   INFO("relative L2 difference of the updates " << e);
   // measured 0.34-0.36 (width 16, batch 4, train-mode BatchNorm): the gradients of a random network
   // are sums that nearly cancel, and bf16's 8-bit activations and output gradients carry that into
-  // every layer's weight gradient; the update still points the same way (cosine > 0.9)
+  // every layer's weight gradient; the update still points the same way (cosine > 0.9). PyTorch's
+  // own autocast on the official CTR-GCN (width 64, the same batch shape) differs by 0.55 (cosine 0.88).
   CHECK(e < 0.5);
   const auto a = torch::cat(d16), b = torch::cat(d32);
   CHECK((a * b).sum().item<double>() / (a.norm() * b.norm()).item<double>() > 0.9);
@@ -221,4 +223,22 @@ TEST_CASE("bf16 falls back to fp32 on a CPU without it (NE_FORCE_NO_BF16=1); fp1
   CHECK(parse_precision("bf16") == Precision::bf16);
   CHECK_THROWS_WITH(parse_precision("bf8"), Catch::Contains("valid: fp32, bf16, fp16"));
   set_forward_precision(Precision::fp32);
+}
+
+TEST_CASE("topology product of a bf16 x: the fp32 kernels' values and gradients, bf16 gradient for x", "[unit][precision]") {
+  auto g = at::make_generator<at::CPUGeneratorImpl>(21);
+  auto x16 = torch::randn({6, 3, 10, 25}, g).to(torch::kBFloat16).requires_grad_();
+  auto a = torch::randn({6, 3, 25, 25}, g).requires_grad_();
+  auto x32 = x16.detach().to(torch::kFloat).requires_grad_();  // the same values, exactly
+  auto y16 = topo_product(x16, a);
+  REQUIRE(y16.scalar_type() == torch::kFloat);
+  auto a2 = a.detach().clone().requires_grad_();
+  auto y32 = topo_product(x32, a2);
+  CHECK(torch::equal(y16, y32));  // same kernels, same summation order
+  auto dy = torch::randn(y32.sizes(), g);
+  (y16 * dy).sum().backward();
+  (y32 * dy).sum().backward();
+  REQUIRE(x16.grad().scalar_type() == torch::kBFloat16);
+  CHECK(torch::equal(a.grad(), a2.grad()));
+  CHECK(torch::equal(x16.grad(), x32.grad().to(torch::kBFloat16)));
 }
