@@ -55,17 +55,16 @@ struct Operand {
 };
 
 struct TopoProductFn : torch::autograd::Function<TopoProductFn> {
-  // x: fp32 or bf16, a: fp32; y: fp32
+  // x, a: fp32 or bf16 each; y: fp32
   static torch::Tensor forward(AutogradContext* ctx, const torch::Tensor& x_in, const torch::Tensor& a_in) {
     auto x = x_in.contiguous(), a = a_in.contiguous();
     const std::int64_t B = x.size(0), K = x.size(1), T = x.size(2), V = x.size(3), U = a.size(2);
-    auto y = torch::empty({B, T, U}, a.options());
-    const Operand xo(x);
-    const float* ap = a.data_ptr<float>();
+    auto y = torch::empty({B, T, U}, a.options().dtype(torch::kFloat));
+    const Operand xo(x), ao(a);
     float* yp = y.data_ptr<float>();
-    const std::int64_t ks = topo::scratch_floats(K, T, V, U);
-    for_each_slice(B, ks + K * T * V, [&](std::int64_t b, float* s) {
-      topo::forward(xo.slice(b * K * T * V, K * T * V, s + ks), ap + b * K * U * V, yp + b * T * U, K, T, V, U, s);
+    const std::int64_t ks = topo::scratch_floats(K, T, V, U), xs = K * T * V, as = K * U * V;
+    for_each_slice(B, ks + xs + as, [&](std::int64_t b, float* s) {
+      topo::forward(xo.slice(b * xs, xs, s + ks), ao.slice(b * as, as, s + ks + xs), yp + b * T * U, K, T, V, U, s);
     });
     ctx->save_for_backward({x, a});
     return y;
@@ -137,8 +136,15 @@ torch::Tensor topo_product(const torch::Tensor& x, const torch::Tensor& a) {
                   x.size(3) == a.size(3),
               "topo_product: x (B, K, T, V) and a (B, K, U, V) expected, got ", x.sizes(), " and ", a.sizes());
   if (!kernels_apply(x, a)) return topo_product_bmm(x, a);
-  // fp32 out (the following BatchNorm then runs in fp32 too); a bf16 x is read as it is
-  auto xf = x.scalar_type() == torch::kBFloat16 ? x : to_fp32(x), af = to_fp32(a);
+  // without gradients (eval, inference), oneDNN's bf16 bmm beats the fp32 kernels (issue 30:
+  // 89 vs 141 ms of a batch-16 inference step); with them the bmm's backward is far slower
+  const bool grads = torch::GradMode::is_enabled() && (x.requires_grad() || a.requires_grad());
+  if (x.scalar_type() == torch::kBFloat16 && !grads) return topo_product_bmm(x, a.to(torch::kBFloat16));
+  // fp32 out (the following BatchNorm then runs in fp32 too). A bf16 x is read as it is and the
+  // topologies go bf16 with it: both are saved for backward in bf16, the largest tensors of a
+  // CTR-GCN training step (a: N*C*K*V*V, x: N*C*K*T*V)
+  const bool bf16 = x.scalar_type() == torch::kBFloat16;
+  auto xf = bf16 ? x : to_fp32(x), af = bf16 ? a.to(torch::kBFloat16) : to_fp32(a);
   RECORD_FUNCTION("ne::topo_product", std::vector<c10::IValue>());  // a row of its own in bench --profile
   return TopoProductFn::apply(xf, af);
 }

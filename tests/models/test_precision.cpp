@@ -225,20 +225,23 @@ TEST_CASE("bf16 falls back to fp32 on a CPU without it (NE_FORCE_NO_BF16=1); fp1
   set_forward_precision(Precision::fp32);
 }
 
-TEST_CASE("topology product of a bf16 x: the fp32 kernels' values and gradients, bf16 gradient for x", "[unit][precision]") {
+TEST_CASE("topology product of a bf16 x: the fp32 kernels' values and gradients (bf16-rounded), bf16 for x",
+          "[unit][precision]") {
   auto g = at::make_generator<at::CPUGeneratorImpl>(21);
   auto x16 = torch::randn({6, 3, 10, 25}, g).to(torch::kBFloat16).requires_grad_();
-  auto a = torch::randn({6, 3, 25, 25}, g).requires_grad_();
+  // fp32 topologies that bf16 holds exactly (the product rounds them to bf16 with a bf16 x)
+  auto a = torch::randn({6, 3, 25, 25}, g).to(torch::kBFloat16).to(torch::kFloat).requires_grad_();
   auto x32 = x16.detach().to(torch::kFloat).requires_grad_();  // the same values, exactly
   auto y16 = topo_product(x16, a);
   REQUIRE(y16.scalar_type() == torch::kFloat);
   auto a2 = a.detach().clone().requires_grad_();
   auto y32 = topo_product(x32, a2);
-  CHECK(torch::equal(y16, y32));  // same kernels, same summation order
+  CHECK(torch::equal(y16, y32));  // same kernels, same values, same summation order
   auto dy = torch::randn(y32.sizes(), g);
   (y16 * dy).sum().backward();
   (y32 * dy).sum().backward();
   REQUIRE(x16.grad().scalar_type() == torch::kBFloat16);
-  CHECK(torch::equal(a.grad(), a2.grad()));
+  REQUIRE(a.grad().scalar_type() == torch::kFloat);
+  CHECK(torch::equal(a.grad(), a2.grad().to(torch::kBFloat16).to(torch::kFloat)));
   CHECK(torch::equal(x16.grad(), x32.grad().to(torch::kBFloat16)));
 }
