@@ -136,10 +136,6 @@ torch::Tensor topo_product(const torch::Tensor& x, const torch::Tensor& a) {
                   x.size(3) == a.size(3),
               "topo_product: x (B, K, T, V) and a (B, K, U, V) expected, got ", x.sizes(), " and ", a.sizes());
   if (!kernels_apply(x, a)) return topo_product_bmm(x, a);
-  // without gradients (eval, inference), oneDNN's bf16 bmm beats the fp32 kernels (issue 30:
-  // 89 vs 141 ms of a batch-16 inference step); with them the bmm's backward is far slower
-  const bool grads = torch::GradMode::is_enabled() && (x.requires_grad() || a.requires_grad());
-  if (x.scalar_type() == torch::kBFloat16 && !grads) return topo_product_bmm(x, a.to(torch::kBFloat16));
   // fp32 out (the following BatchNorm then runs in fp32 too). A bf16 x is read as it is and the
   // topologies go bf16 with it: both are saved for backward in bf16, the largest tensors of a
   // CTR-GCN training step (a: N*C*K*V*V, x: N*C*K*T*V)
