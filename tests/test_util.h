@@ -7,6 +7,7 @@
 #include <memory>
 #include <stdexcept>
 #include <random>
+#include <sstream>
 #include <string>
 
 namespace ne::test {
@@ -53,6 +54,15 @@ inline const TempDir& process_dir(const std::string& tag) {
   auto& d = dirs[tag];
   if (!d) d = std::make_unique<TempDir>(tag);
   return *d;
+}
+
+// The line of `run --list-stages` output that starts with the stage's name ("(no line for X)" if none).
+inline std::string stage_line(const std::string& listing, const std::string& stage) {
+  std::istringstream in(listing);
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind(stage + " ", 0) == 0) return line;
+  return "(no line for " + stage + ")";
 }
 
 // A synthetic dataset made by `noiseerasar synth ARGS --quiet` once per test process and shared by

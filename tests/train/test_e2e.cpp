@@ -192,6 +192,31 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[e2e][pipeline
   REQUIRE(frac >= 0.5 - 1e-9);
   REQUIRE(frac <= 1.0);
   REQUIRE(sel["union"]["precision"].get<double>() > 0.5);
+  // one validation hold-out for every stage, and the MoE never learns from it: the clean set is
+  // selected over the whole training split (validation rows included), the MoE trains on the clean
+  // set minus the hold-out
+  {
+    const auto val = npy::load<std::int64_t>(root / "ce-joint/val_index.npy");
+    REQUIRE_FALSE(val.empty());
+    for (const char* stage : {"coteach-joint", "coteach-bone", "coteach-motion", "moe"})
+      CHECK(npy::load<std::int64_t>(root / stage / "val_index.npy") == val);
+    const std::set<std::int64_t> held(val.begin(), val.end());
+    const auto clean = npy::load<std::int64_t>(root / "select/clean_indices.npy");
+    const std::set<std::int64_t> kept(clean.begin(), clean.end());
+    const auto moe_rows = npy::load<std::int64_t>(root / "moe/train_index.npy");
+    REQUIRE_FALSE(moe_rows.empty());
+    std::int64_t clean_val = 0;
+    for (auto i : clean) clean_val += held.count(i);
+    CHECK(clean_val > 0);  // the selector saw validation rows: the exclusion below is not vacuous
+    for (auto i : moe_rows) {
+      CHECK(held.count(i) == 0);
+      CHECK(kept.count(i) == 1);
+    }
+    CHECK(static_cast<std::int64_t>(moe_rows.size()) == static_cast<std::int64_t>(clean.size()) - clean_val);
+    // and the co-taught experts learned from every training row but the hold-out
+    const auto expert_rows = npy::load<std::int64_t>(root / "coteach-joint/train_index.npy");
+    CHECK(static_cast<std::int64_t>(expert_rows.size() + val.size()) == d.split("train").size());
+  }
   // co-teaching keeps exactly int((1 - tau) * B) per batch once the ramp is over (tau = 0.5), and
   // the samples it keeps are cleaner than the labels (half of which are wrong). Which stream
   // learns within 6 epochs on this tiny set depends on the draws (with the per-batch augmentation
@@ -233,20 +258,13 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[e2e][pipeline
   REQUIRE(again.output.find("stage moe: done already") != std::string::npos);
   REQUIRE(again.output.find("stage coteach-motion: done already") != std::string::npos);
   // --list-stages: every node with its inputs and state, nothing run
-  auto state_of = [](const std::string& listing, const std::string& stage) {
-    std::istringstream in(listing);
-    std::string line;
-    while (std::getline(in, line))
-      if (line.rfind(stage + " ", 0) == 0) return line;
-    return std::string("(no line for ") + stage + ")";
-  };
   const auto listed = test::run_cli("run --list-stages --config " + cfg.string() + " --out " + (workdir() / "pipe").string());
   INFO(listed.output);
   REQUIRE(listed.code == 0);
   for (const std::string stage : {"ce-joint", "coteach-joint", "coteach-bone", "coteach-motion", "select", "moe"})
-    CHECK_THAT(state_of(listed.output, stage), Catch::EndsWith(" done"));
-  CHECK_THAT(state_of(listed.output, "moe"), Catch::Contains("coteach-joint, coteach-bone, coteach-motion, select"));
-  CHECK_THAT(state_of(listed.output, "ensemble"), Catch::Contains("to run: recomputed on every run"));
+    CHECK_THAT(test::stage_line(listed.output, stage), Catch::EndsWith(" done"));
+  CHECK_THAT(test::stage_line(listed.output, "moe"), Catch::Contains("coteach-joint, coteach-bone, coteach-motion, select"));
+  CHECK_THAT(test::stage_line(listed.output, "ensemble"), Catch::Contains("to run: recomputed on every run"));
   // a changed MoE option (not part of the MoE's training config) reruns the MoE stage alone
   {
     std::string text;
@@ -262,8 +280,8 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[e2e][pipeline
   const auto stale = test::run_cli("run --list-stages --config " + (workdir() / "tiny-probs.json").string() + " --out " +
                                    (workdir() / "pipe").string());
   INFO(stale.output);
-  CHECK_THAT(state_of(stale.output, "moe"), Catch::EndsWith("stale: its configuration changed"));
-  CHECK_THAT(state_of(stale.output, "coteach-motion"), Catch::EndsWith(" done"));
+  CHECK_THAT(test::stage_line(stale.output, "moe"), Catch::EndsWith("stale: its configuration changed"));
+  CHECK_THAT(test::stage_line(stale.output, "coteach-motion"), Catch::EndsWith(" done"));
   auto probs = test::run_cli("run --config " + (workdir() / "tiny-probs.json").string() + " --out " +
                              (workdir() / "pipe").string());
   INFO(probs.output);

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <sstream>
 
 #include "common/json_util.h"
 #include "common/npy.h"
@@ -110,4 +111,27 @@ TEST_CASE("run config: a kNN selection criterion without pretraining is refused 
   const auto r = test::run_cli("run --list-stages --config " + cfg.string());
   CHECK(r.code != 0);
   CHECK_THAT(r.output, Catch::Contains("select.criterion") && Catch::Contains("pretrain"));
+}
+
+TEST_CASE("run config: pretrain.coteach_knn wires the kNN node into co-teaching, a negative weight is refused",
+          "[smoke][pretrain][config]") {
+  test::TempDir d("ne-pt-knnrank");
+  const auto ds = test::synth_dataset("--classes 4");
+  auto list = [&](const std::string& name, const std::string& extra) {
+    const auto cfg = d / (name + ".json");
+    std::ofstream(cfg) << R"({"name": ")" << name << R"(", "dataset": ")" << ds << R"(", "out": ")" << d.path.string()
+                       << R"(", "noise": {"type": "symmetric", "ratio": 0.5}, "pretrain": {)" << extra << "}}";
+    return test::run_cli("run --list-stages --config " + cfg.string());
+  };
+  const auto plain = list("plain", "");
+  INFO(plain.output);
+  REQUIRE(plain.code == 0);
+  CHECK_THAT(test::stage_line(plain.output, "coteach-bone"), !Catch::Contains("knn"));
+  const auto ranked = list("ranked", R"("coteach_knn": 2.0)");
+  INFO(ranked.output);
+  REQUIRE(ranked.code == 0);
+  CHECK_THAT(test::stage_line(ranked.output, "coteach-bone"), Catch::Contains("pretrain-bone, knn"));
+  const auto bad = list("bad", R"("coteach_knn": -0.5)");
+  CHECK(bad.code != 0);
+  CHECK_THAT(bad.output, Catch::Contains("pretrain.coteach_knn must be >= 0"));
 }

@@ -11,6 +11,8 @@
 #include "common/error.h"
 #include "train/config.h"
 #include "common/json_util.h"
+#include "common/npy.h"
+#include "data/dataset.h"
 #include "train/pipeline/ensemble.h"
 #include "train/pipeline/stage_runner.h"
 #include "train/engine/evaluator.h"
@@ -255,6 +257,58 @@ TEST_CASE("ensemble weights chosen on validation: keep the prior unless a grid p
   auto w2 = choose_ensemble_weights(same, y, {0.6, 0.6, 0.4}, 10, &acc);
   REQUIRE(w2 == std::vector<double>{0.6, 0.6, 0.4});
   REQUIRE(acc == Approx(1.0));
+}
+
+TEST_CASE("ensemble.choose val: the stream weights from the co-teaching stages' validation files, labels at their rows",
+          "[unit][ensemble]") {
+  // the dataset's own (clean) labels at the validation rows: rows whose labels differ from the
+  // first rows', so reading labels by position instead of by val_index changes the choice
+  const auto ds_dir = test::synth_dataset("--classes 3");
+  data::Dataset ds(ds_dir);
+  const auto& truth = ds.split("train").labels();
+  const int K = ds.meta().num_classes;
+  std::vector<std::int64_t> rows;
+  for (std::int64_t i = truth.size() - 1; i >= 0 && rows.size() < 6; --i)
+    if (truth[i] != 0) rows.insert(rows.begin(), i);  // six rows of classes 1 and 2, ascending
+  REQUIRE(rows.size() == 6);
+  test::TempDir d("ne-ensemble-val");
+  // joint: always class 0 (wrong on every row); bone: right on every row; motion: right on half
+  auto write_stage = [&](const std::string& m, const std::vector<std::int64_t>& pred, const std::vector<std::int64_t>& idx) {
+    const auto dir = d / ("coteach-" + m);
+    std::filesystem::create_directories(dir);
+    std::vector<float> logits(idx.size() * K, 0.0f);
+    for (std::size_t r = 0; r < idx.size(); ++r) logits[r * K + pred[r]] = 8.0f;
+    npy::save(dir / "val_scores.npy", {static_cast<std::int64_t>(idx.size()), K}, logits.data());
+    npy::save(dir / "val_index.npy", idx);
+  };
+  std::vector<std::int64_t> right, half, zero(6, 0);
+  for (std::size_t r = 0; r < rows.size(); ++r) {
+    right.push_back(truth[rows[r]]);
+    half.push_back(r % 2 ? truth[rows[r]] : 0);
+  }
+  write_stage("joint", zero, rows);
+  write_stage("bone", right, rows);
+  write_stage("motion", half, rows);
+  nlohmann::json rep;
+  const auto w = choose_stream_weights(d.path, {"joint", "bone", "motion"}, ds, "", {0.6, 0.6, 0.4}, rep);
+  // every stream equally confident: a row is right when bone's weight beats the others' on it, i.e.
+  // w_bone > w_joint + w_motion where motion says 0 (even rows) and w_bone + w_motion > w_joint on
+  // odd rows. The prior (0.375 / 0.375 / 0.25 normalised) gets the odd rows only (3 of 6); the first
+  // grid point (joint weight ascending, then bone's) with 6 of 6 is (0, 0.6, 0.4): (0, 0.5, 0.5)
+  // is an exact tie on even rows, which argmax gives to class 0
+  REQUIRE(w.size() == 3);
+  CHECK(rep["val_samples"] == 6);
+  CHECK(rep["val_acc_noisy"].get<double>() == Approx(1.0));
+  CHECK(w[0] == Approx(0.0).margin(1e-12));
+  CHECK(w[1] == Approx(0.6));
+  CHECK(w[2] == Approx(0.4));
+  // a stream whose validation rows differ, and a stream without validation scores, are refused naming the folder
+  write_stage("motion", half, std::vector<std::int64_t>(rows.rbegin(), rows.rend()));
+  CHECK_THROWS_WITH(choose_stream_weights(d.path, {"joint", "bone", "motion"}, ds, "", {0.6, 0.6, 0.4}, rep),
+                    Catch::Contains("coteach-motion: validation rows differ"));
+  std::filesystem::remove(d / "coteach-bone" / "val_scores.npy");
+  CHECK_THROWS_WITH(choose_stream_weights(d.path, {"joint", "bone", "motion"}, ds, "", {0.6, 0.6, 0.4}, rep),
+                    Catch::Contains("coteach-bone/val_scores.npy"));
 }
 
 TEST_CASE("a finished stage whose stored config lacks a key added since is still done, a changed value reruns it",

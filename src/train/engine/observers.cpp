@@ -132,6 +132,8 @@ void ExpertExport::on_finish(const TrainContext& ctx, nlohmann::json& result) {
   const auto chosen = ctx.run_dir / fmt::format(use_last ? "net{}_last.pt" : "net{}_best.pt", expert);
   fs::copy_atomic(chosen, ctx.run_dir / "expert.pt");
   write_scores(ctx.run_dir / "test_scores.npy", expert_eval.scores);
+  // what the networks learned from: training-split rows, ascending (no validation row, no repeat)
+  npy::save(ctx.run_dir / "train_index.npy", ctx.train_positions);
   write_confusion_csv(ctx.run_dir / "confusion.csv", expert_eval, ctx.ds.meta().class_names);
   if (ctx.val_loader) {
     // the expert's logits on the (noisy) validation split, for choices made on validation data

@@ -15,6 +15,7 @@
 //   expert.pt        the chosen network (expert_checkpoint: best-val | last)
 //   test_scores.npy  expert's test logits (N x K, rows in test-split order), + confusion.csv
 //   val_scores.npy   expert's validation logits (rows in val_index.npy order)
+//   train_index.npy  the training-split rows the networks learned from (ascending)
 //   result.json      last / best-val (and test-best when asked) accuracies
 #include <filesystem>
 #include <functional>

@@ -3,6 +3,7 @@
 #include "train/methods/coteach.h"
 
 #include "common/error.h"
+#include "common/npy.h"
 #include "dist/world.h"
 #include "train/engine/lr_schedule.h"
 
@@ -57,10 +58,28 @@ CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2,
   return r;
 }
 
-CoTeachMethod::CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, double tau, torch::Device d)
+torch::Tensor knn_label_nll(const std::filesystem::path& file, std::int64_t rows, int k, int num_classes) {
+  NE_CHECK(k >= 1 && num_classes >= 2, ConfigError, "method.small_loss_knn: knn_k {} and {} classes", k, num_classes);
+  const auto a = npy::load<float>(file);
+  NE_CHECK(static_cast<std::int64_t>(a.size()) == rows, DataError,
+           "{}: {} kNN agreements for a training split of {} rows (method.small_loss_knn)", file.string(), a.size(), rows);
+  for (std::size_t i = 0; i < a.size(); ++i)
+    NE_CHECK(a[i] >= 0.0f && a[i] <= 1.0f, DataError, "{}: row {}: kNN agreement {} is not in [0, 1]", file.string(), i,
+             a[i]);
+  const auto t = torch::tensor(a, torch::kDouble);
+  return (-((t * k + 1) / double(k + num_classes)).log()).to(torch::kFloat);
+}
+
+CoTeachMethod::CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, double tau, torch::Device d,
+                             std::int64_t train_rows)
     : ClassifierMethod(spec, cfg, 2, d), tau_(tau), num_gradual_(cfg.method.num_gradual), exponent_(cfg.method.exponent),
       warmup_(cfg.method.warmup_epochs), groups_(cfg.method.small_loss_groups),
-      debias_(cfg.method.small_loss_debias) {}
+      debias_(cfg.method.small_loss_debias) {
+  if (!cfg.method.small_loss_knn.empty()) {
+    knn_nll_ = knn_label_nll(cfg.method.small_loss_knn, train_rows, cfg.method.knn_k, spec.num_classes).to(d);
+    knn_weight_ = cfg.method.knn_weight;
+  }
+}
 
 bool CoTeachMethod::set_parallel_nets(bool on) {
   if (on != pair_->parallel()) pair_ = std::make_unique<PairExecutor>(on);
@@ -80,6 +99,11 @@ StepStats CoTeachMethod::train_step(const data::Batch& b, int epoch) {
   if (debias_) {
     r1 = debiased_rank(l1, y, ce1, groups_);
     r2 = debiased_rank(l2, y, ce2, groups_);
+  }
+  if (knn_nll_.defined()) {  // the neighbours' vote on the label, the same for both networks
+    const auto knn = knn_weight_ * knn_nll_.index_select(0, b.index.to(device_));
+    r1 = (r1.defined() ? r1 : ce1.detach()) + knn;
+    r2 = (r2.defined() ? r2 : ce2.detach()) + knn;
   }
   auto [loss1, loss2, keep1, keep2] = coteach_losses(ce1, ce2, forget_rate(epoch), groups_, r1, r2);
   StepStats s;

@@ -6,6 +6,8 @@
 // an optional warm-up of warmup_epochs on every sample.
 #include <torch/torch.h>
 
+#include <filesystem>
+
 #include <memory>
 
 #include "train/engine/pair_exec.h"
@@ -33,9 +35,16 @@ CoTeachLosses coteach_losses(const torch::Tensor& ce1, const torch::Tensor& ce2,
 // groups-process run sees), detached.
 torch::Tensor debiased_rank(const torch::Tensor& logits, const torch::Tensor& y, const torch::Tensor& ce, int groups = 1);
 
+// The kNN term of the rank (method.small_loss_knn): per training-split row -log((a k + 1) / (k + C))
+// from the agreement file (DataError naming it when its length is not `rows` or a value is
+// outside [0, 1]).
+torch::Tensor knn_label_nll(const std::filesystem::path& agreement_file, std::int64_t rows, int k, int num_classes);
+
 class CoTeachMethod : public ClassifierMethod {
  public:
-  CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, double tau, torch::Device d);
+  // train_rows: the training split's size (the kNN agreement file must cover it)
+  CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, double tau, torch::Device d,
+                std::int64_t train_rows = 0);
   std::string name() const override { return "coteach"; }
   StepStats train_step(const data::Batch& b, int epoch) override;
   void reset_epoch_stats() override;
@@ -58,6 +67,8 @@ class CoTeachMethod : public ClassifierMethod {
   int warmup_;
   int groups_;
   bool debias_;
+  torch::Tensor knn_nll_;  // (train rows,) the kNN term, undefined without method.small_loss_knn
+  double knn_weight_ = 0;
   std::unique_ptr<PairExecutor> pair_ = std::make_unique<PairExecutor>(false);
   // this epoch: samples seen, and per network samples kept and how many of them are clean
   torch::Tensor stats_ = torch::zeros({5}, torch::kLong);  // seen, kept1, kept2, clean1, clean2

@@ -36,11 +36,14 @@ std::unique_ptr<Method> make_method(const TrainConfig& cfg, const data::Dataset&
       if (fr.is_auto()) {
         NE_LOG_INFO("[coteach] forget rate tau: estimated from the training losses after {} warm-up epoch(s)",
                     cfg.method.warmup_epochs);
-        return std::make_unique<CoTeachMethod>(spec, cfg, 0.0, device);
+        return std::make_unique<CoTeachMethod>(spec, cfg, 0.0, device, ds.split("train").size());
       }
       const double tau = fr.is_given() ? fr.value : label_noise_ratio(ds, cfg.labels);
       NE_LOG_INFO("[coteach] forget rate tau = {:.3f}{}", tau, fr.is_given() ? "" : " (the label file's noise ratio)");
-      return std::make_unique<CoTeachMethod>(spec, cfg, tau, device);
+      if (!cfg.method.small_loss_knn.empty())
+        NE_LOG_INFO("[coteach] small-loss rank + {} x the kNN label term of {}", cfg.method.knn_weight,
+                    cfg.method.small_loss_knn);
+      return std::make_unique<CoTeachMethod>(spec, cfg, tau, device, ds.split("train").size());
     }
     case MethodKind::sop: {
       SopOptions o;

@@ -4,6 +4,7 @@
 #include "common/error.h"
 
 #include <algorithm>
+#include <cmath>
 
 namespace ne::config {
 template <>
@@ -73,6 +74,8 @@ PipelineConfig PipelineConfig::from_json(const nlohmann::json& j, const std::str
            what, to_string(c.select.criterion));
   NE_CHECK(!c.pretrain || c.pretrain->knn_k >= 1, ConfigError, "{}: pretrain.knn_k must be >= 1, got {}", what,
            c.pretrain->knn_k);
+  NE_CHECK(!c.pretrain || (std::isfinite(c.pretrain->coteach_knn) && c.pretrain->coteach_knn >= 0), ConfigError,
+           "{}: pretrain.coteach_knn must be >= 0 (0: the loss alone), got {}", what, c.pretrain->coteach_knn);
   NE_CHECK(c.ensemble.weights.size() == c.modalities.size(), ConfigError,
            "{}: ensemble.weights needs one weight per modality ({}), got {}", what, c.modalities.size(),
            c.ensemble.weights.size());

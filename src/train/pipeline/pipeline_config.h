@@ -78,10 +78,13 @@ struct PretrainSection {
   // co-teaching's forget rate and the selector's keep fraction = the kNN noise-rate estimate
   // (mean over the modalities) instead of method.forget_rate's source
   bool forget_rate_from_knn = false;
+  // co-teaching's per-batch pick ranks by the loss + coteach_knn x the kNN label term of the
+  // modality's agreement file (method.small_loss_knn); 0: the loss alone
+  double coteach_knn = 0.0;
   template <class S, class V>
   static void fields(S& s, V&& v) {
     v("train", s.train), v("out", s.out), v("seed", s.seed), v("coteach", s.coteach), v("baselines", s.baselines),
-        v("knn_k", s.knn_k), v("forget_rate_from_knn", s.forget_rate_from_knn);
+        v("knn_k", s.knn_k), v("forget_rate_from_knn", s.forget_rate_from_knn), v("coteach_knn", s.coteach_knn);
   }
 };
 

@@ -74,6 +74,13 @@ StageGraph build_stage_graph(const RunContext& ctx) {
       spec.inputs.push_back("pretrain-" + name);
       spec.input_files.push_back(ct.init_from);
     }
+    const bool knn_rank = pc.pretrain && pc.pretrain->coteach_knn > 0;
+    if (knn_rank) {  // the per-batch pick also asks the label-free neighbours
+      ct.method.small_loss_knn = knn_agreement_file(ctx, m).string();
+      ct.method.knn_weight = pc.pretrain->coteach_knn;
+      ct.method.knn_k = pc.pretrain->knn_k;
+    }
+    if (knn_rank && !knn_rate) spec.inputs.push_back("knn");
     if (knn_rate) {  // tau = the kNN estimate, known once the knn node has run
       spec.inputs.push_back("knn");
       spec.patch = [](TrainConfig& c, const RunContext& x) {
