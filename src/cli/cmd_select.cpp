@@ -8,8 +8,6 @@
 #include "dist/world.h"
 #include "cli/train_flags.h"
 #include "common/error.h"
-#include "models/autocast.h"
-#include "train/engine/device.h"
 #include "train/select/selector.h"
 
 namespace ne::cli {
@@ -30,7 +28,6 @@ int run_select(int argc, char** argv) {
   if (!parse(opts, argc, argv, r)) return 0;
   auto cfg = train_config_from_flags(r);
   init_distributed(r, cfg.device);
-  models::apply_precision(cfg.precision_value(), train::parse_device(cfg.device));  // --precision
   train::SelectConfig sc;
   sc.modalities.clear();
   for (const char* m : {"joint", "bone", "motion"})

@@ -16,6 +16,7 @@
 #include "models/checkpoint_io.h"
 #include "train/engine/trainer.h"
 #include "train/engine/loaders.h"
+#include "models/autocast.h"
 #include "train/engine/device.h"
 #include "train/methods/method.h"
 #include "train/engine/progress.h"
@@ -122,6 +123,7 @@ nlohmann::json Selector::run() {
   NE_CHECK(sc.experts.size() == sc.modalities.size(), ConfigError, "{} experts for {} modalities", sc.experts.size(),
            sc.modalities.size());
   const auto device = parse_device(cfg.device);
+  models::apply_precision(cfg.precision_value(), device);  // the experts score in the run's precision
   data::Dataset ds(cfg.dataset);
   const auto& split = ds.split("train");
   const auto noisy = cfg.labels.empty() ? split.labels() : ds.noisy_labels(cfg.labels, "train");
