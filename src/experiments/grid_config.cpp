@@ -10,6 +10,7 @@
 
 #include "common/error.h"
 #include "common/json_util.h"
+#include "common/vocabulary.h"
 
 namespace ne::experiments {
 namespace {
@@ -53,14 +54,10 @@ struct NoiseEntry {
 }  // namespace
 
 std::string method_group(const std::string& m) {
-  if (m == "ce" || m == "sop" || m == "npc" || m == "noiseerasar") return m;
-  if (m == "coteach" || m == "ensemble") return "noiseerasar";
-  throw ConfigError(fmt::format("unknown grid method '{}' (valid: ce, sop, npc, coteach, ensemble, noiseerasar)", m));
-}
-
-std::string noise_tag(const std::string& type, double ratio) {
-  if (type == "clean" || ratio <= 0) return "clean";
-  return fmt::format("{}{}", type, static_cast<int>(std::lround(100 * ratio)));
+  const bool grid_method = m == "ce" || m == "sop" || m == "npc" || m == "noiseerasar" || m == "coteach" || m == "ensemble";
+  if (!grid_method)
+    throw ConfigError(fmt::format("unknown grid method '{}' (valid: ce, sop, npc, coteach, ensemble, noiseerasar)", m));
+  return vocab::method_group(m);
 }
 
 json GridCell::coords() const {
@@ -179,7 +176,7 @@ GridConfig GridConfig::from_json(const json& j, const std::string& what, const s
             c.ratio = n.ratio;
             c.method = m;
             c.seed = s;
-            c.name = fmt::format("{}-{}-{}-{}-seed{}", d.name, b, noise_tag(n.type, n.ratio), m, s);
+            c.name = fmt::format("{}-{}-{}-{}-seed{}", d.name, b, vocab::noise_tag(n.type, n.ratio), m, s);
             json cfg = base;
             cfg.merge_patch(d.patch);
             cfg["name"] = c.name;

@@ -49,9 +49,8 @@ struct GridConfig {
   static GridConfig from_json(const nlohmann::json& j, const std::string& what, const std::filesystem::path& out);
 };
 
-// The method group a grid method belongs to (coteach, ensemble -> noiseerasar); ConfigError when unknown.
+// The method group a grid method belongs to (common/vocabulary.h: coteach, ensemble ->
+// noiseerasar); ConfigError when it is not a grid method.
 std::string method_group(const std::string& method);
-// "clean", "symmetric20", "asymmetric40", ... (the noise part of a cell name)
-std::string noise_tag(const std::string& type, double ratio);
 
 }  // namespace ne::experiments

@@ -6,6 +6,7 @@
 
 #include "common/error.h"
 #include "common/json_util.h"
+#include "common/vocabulary.h"
 
 namespace ne::experiments {
 namespace {
@@ -44,11 +45,6 @@ void backfill(RunInfo& r) {
 }
 
 }  // namespace
-
-std::string record_group(const std::string& m) {
-  if (m == "ce" || m == "sop" || m == "npc") return m;
-  return "noiseerasar";  // coteach-*, ensemble, ensemble-val, noiseerasar
-}
 
 std::vector<RunInfo> collect_runs(const sfs::path& runs_dir) {
   NE_CHECK(sfs::is_directory(runs_dir), DataError, "report: runs folder {} does not exist", runs_dir.string());
@@ -107,7 +103,7 @@ std::vector<RunInfo> collect_runs(const sfs::path& runs_dir) {
         rec.top1 = row.at("top1").get<double>();
         rec.top5 = row.at("top5").get<double>();
         // a group the run was not asked for ran as a dependency (ce under npc): not a result of this run
-        if (!r.methods.empty() && std::find(r.methods.begin(), r.methods.end(), record_group(rec.method)) == r.methods.end())
+        if (!r.methods.empty() && std::find(r.methods.begin(), r.methods.end(), vocab::method_group(rec.method)) == r.methods.end())
           continue;
         r.records.push_back(rec);
       }

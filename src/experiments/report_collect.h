@@ -35,7 +35,5 @@ struct RunInfo {
 
 // Every run under `runs_dir`, sorted by folder name; DataError naming the file on a malformed summary.
 std::vector<RunInfo> collect_runs(const std::filesystem::path& runs_dir);
-// The method group a record's method belongs to (ce, sop, npc, noiseerasar).
-std::string record_group(const std::string& method);
 
 }  // namespace ne::experiments

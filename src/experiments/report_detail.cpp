@@ -7,6 +7,7 @@
 
 #include <fmt/format.h>
 
+#include "common/vocabulary.h"
 #include "experiments/report_tables.h"
 
 namespace ne::experiments {
@@ -36,7 +37,7 @@ std::string detail_markdown(const std::vector<RunInfo>& runs) {
     for (const auto* r : group)
       for (const auto& row : r->summary["rows"]) {
         const std::string method = row.at("method").get<std::string>();
-        if (!r->methods.empty() && std::find(r->methods.begin(), r->methods.end(), record_group(method)) == r->methods.end())
+        if (!r->methods.empty() && std::find(r->methods.begin(), r->methods.end(), vocab::method_group(method)) == r->methods.end())
           continue;  // a dependency (ce under npc)
         auto k = std::make_tuple(method, row.at("modality").get<std::string>(), row.at("selected").get<std::string>());
         if (!values.count(k)) order.push_back(k);

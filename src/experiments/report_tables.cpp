@@ -144,11 +144,6 @@ std::pair<double, double> mean_sd(const std::vector<double>& xs) {
   return {m, xs.size() > 1 ? std::sqrt(ss / (xs.size() - 1)) : 0.0};
 }
 
-std::string noise_label(const std::string& type, double ratio) {
-  if (type == "clean" || ratio <= 0) return "clean";
-  return fmt::format("{} {}%", type, static_cast<int>(std::lround(100 * ratio)));
-}
-
 std::vector<Table> build_tables(const std::vector<RunInfo>& runs, const std::string& select) {
   const Index ix = index_records(runs, select);
   std::vector<std::string> datasets, backbones;

@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "common/vocabulary.h"
 #include "experiments/report_collect.h"
 
 namespace ne::experiments {
@@ -51,7 +52,6 @@ std::string table_html(const Table& t);
 std::string sources_csv(const std::vector<Table>& tables);
 // Mean and sample standard deviation (0 for fewer than two values).
 std::pair<double, double> mean_sd(const std::vector<double>& xs);
-// "symmetric 20%", "clean"
-std::string noise_label(const std::string& type, double ratio);
+using vocab::noise_label;  // "symmetric 20%", "clean" (common/vocabulary.h)
 
 }  // namespace ne::experiments
