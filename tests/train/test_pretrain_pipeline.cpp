@@ -12,6 +12,8 @@
 #include "common/json_util.h"
 #include "common/npy.h"
 #include "test_util.h"
+#include "train/config.h"
+#include "train/pipeline/pretrain_folder.h"
 
 using namespace ne;
 
@@ -134,4 +136,25 @@ TEST_CASE("run config: pretrain.coteach_knn wires the kNN node into co-teaching,
   const auto bad = list("bad", R"("coteach_knn": -0.5)");
   CHECK(bad.code != 0);
   CHECK_THAT(bad.output, Catch::Contains("pretrain.coteach_knn must be >= 0"));
+}
+
+TEST_CASE("pretrain folder names stay stable across versions: a stored encoder's config hashes to its own name",
+          "[unit][pretrain]") {
+  // the config.json of a pretraining made before TrainConfig gained method.small_loss_knn and
+  // precision (runs/pretrain/nw-ucla-joint-5875938d): today's code must find that folder again,
+  // or every run would pretrain anew; a key added later fails this until pretrain_folder_name
+  // leaves it out at its default
+  const auto file = std::filesystem::path(__FILE__).parent_path() / "data" / "pretrain_joint_config.json";
+  const auto stored = json::read_file(file);
+  train::TrainConfig c;
+  c.merge_json(stored, file.string());
+  CHECK(train::pretrain_folder_name(c) == stored.at("name").get<std::string>());
+  // a change that alters the weights changes the name; where it is written does not
+  auto wider = c;
+  wider.model.base_channels *= 2;
+  CHECK(train::pretrain_folder_name(wider) != train::pretrain_folder_name(c));
+  auto elsewhere = c;
+  elsewhere.out = "/somewhere/else";
+  elsewhere.threads = 7;
+  CHECK(train::pretrain_folder_name(elsewhere) == train::pretrain_folder_name(c));
 }

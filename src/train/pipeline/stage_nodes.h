@@ -33,6 +33,7 @@ std::unique_ptr<StageNode> make_train_node(TrainConfig cfg, std::string method, 
 // The label-free pretraining of one modality's encoder (rows none; node pretrain-<modality>) in
 // the shared folder (PretrainSection); the config: pretrain_stage_config.
 TrainConfig pretrain_stage_config(const RunContext& ctx, data::Modality m);
+
 std::unique_ptr<StageNode> make_pretrain_node(const RunContext& ctx, data::Modality m);
 // Its encoder file.
 std::filesystem::path pretrained_encoder(const RunContext& ctx, data::Modality m);

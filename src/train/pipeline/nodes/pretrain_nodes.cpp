@@ -11,6 +11,7 @@
 #include "common/log.h"
 #include "train/pretrain/encoder_eval.h"
 #include "train/pretrain/recipe.h"
+#include "train/pipeline/pretrain_folder.h"
 #include "train/pipeline/stage_nodes.h"
 #include "train/select/knn_agreement.h"
 
@@ -44,17 +45,25 @@ TrainConfig pretrain_stage_config(const RunContext& ctx, data::Modality m) {
   c.seed = sec.seed;
   c.modality = m;
   c.parallel_nets = ctx.base.parallel_nets;
-  // the folder: dataset, modality and a hash of everything that changes the weights
-  nlohmann::json id = c.to_json();
-  id.erase("name");
-  id.erase("out");
-  id.erase("threads");
-  id.erase("parallel_nets");
-  id.erase("nan_policy");
   c.out = shared_folder(ctx).string();
-  c.name = fmt::format("{}-{}-{:08x}", std::filesystem::path(c.dataset).filename().string(), data::modality_name(m),
-                       fnv1a(id.dump()) & 0xffffffffu);
+  c.name = pretrain_folder_name(c);
   return c;
+}
+
+std::string pretrain_folder_name(const TrainConfig& c) {
+  // dataset, modality and a hash of everything that changes the weights
+  nlohmann::json id = c.to_json();
+  for (const char* k : {"name", "out", "threads", "parallel_nets", "nan_policy"}) id.erase(k);
+  // keys TrainConfig gained after these names were introduced stay out of the hash while they
+  // hold their defaults, so an encoder keeps its folder (and every run that shares it) across
+  // versions; a new key that can change the weights belongs on this list
+  const nlohmann::json defaults = TrainConfig{}.to_json();
+  for (const char* p : {"/method/small_loss_knn", "/method/knn_weight", "/method/knn_k", "/precision"}) {
+    const nlohmann::json::json_pointer ptr(p);
+    if (id.contains(ptr) && defaults.contains(ptr) && id.at(ptr) == defaults.at(ptr)) id.at(ptr.parent_pointer()).erase(ptr.back());
+  }
+  return fmt::format("{}-{}-{:08x}", std::filesystem::path(c.dataset).filename().string(), data::modality_name(c.modality),
+                     fnv1a(id.dump()) & 0xffffffffu);
 }
 
 std::filesystem::path pretrained_encoder(const RunContext& ctx, data::Modality m) {
