@@ -51,11 +51,13 @@ void set_autocast(bool cuda, bool on, c10::ScalarType dtype) {
 }
 }  // namespace
 
+bool autocast_on(const torch::Tensor& x) {
+  return (x.device().is_cpu() || x.device().is_cuda()) && autocast_enabled(x.device().is_cuda());
+}
+
 torch::Tensor to_autocast_dtype(const torch::Tensor& x) {
-  if (x.scalar_type() != torch::kFloat) return x;
-  const bool cuda = x.device().is_cuda();
-  if ((!cuda && !x.device().is_cpu()) || !autocast_enabled(cuda)) return x;
-  return x.to(autocast_dtype(cuda));
+  if (x.scalar_type() != torch::kFloat || !autocast_on(x)) return x;
+  return x.to(autocast_dtype(x.device().is_cuda()));
 }
 
 void set_forward_precision(Precision p) { g_precision.store(p); }

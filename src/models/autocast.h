@@ -47,6 +47,8 @@ class AutocastScope {
 // otherwise x. For the activations an op of ours hands on in fp32 (the topology product), so that
 // the convolutions after it do not each cast the same tensor again.
 torch::Tensor to_autocast_dtype(const torch::Tensor& x);
+// whether autocast is on for tensors of x's device (CPU, CUDA)
+bool autocast_on(const torch::Tensor& x);
 
 // x as fp32 (a no-op when it is already)
 inline torch::Tensor to_fp32(const torch::Tensor& x) { return x.scalar_type() == torch::kFloat ? x : x.to(torch::kFloat); }

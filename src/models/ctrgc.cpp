@@ -91,11 +91,18 @@ torch::Tensor UnitGcnImpl::forward(torch::Tensor x) {
   auto b3i = torch::stack(b3, 1).reshape({c * num_subset});
   auto f = torch::conv2d(x, w3i, b3i).view({n, c, num_subset, t, v});
   std::vector<torch::Tensor> topos;
+  // Under autocast, alpha scales conv4's weights instead of its (N', C, V, V) output: the same
+  // product, without a multiply over the output that autograd would keep (for alpha's gradient)
+  // beside the topologies the product keeps. fp32 keeps the reference order, bit for bit.
+  const bool mixed = autocast_on(alpha);
   for (int64_t k = 0; k < num_subset; ++k) {
     auto* g = convs[k]->as<CtrgcImpl>();
     auto a = ab.narrow(1, 2 * k * r, r), b = ab.narrow(1, (2 * k + 1) * r, r);
-    auto rel = torch::tanh(a.unsqueeze(-1) - b.unsqueeze(-2));                            // (N', R, V, V)
-    topos.push_back(torch::conv2d(rel, g->conv4->weight, g->conv4->bias) * alpha + PA[k]);  // (N', C, V, V)
+    auto rel = torch::tanh(a.unsqueeze(-1) - b.unsqueeze(-2));  // (N', R, V, V)
+    if (mixed)
+      topos.push_back(torch::conv2d(rel, g->conv4->weight * alpha, g->conv4->bias * alpha) + PA[k]);
+    else
+      topos.push_back(torch::conv2d(rel, g->conv4->weight, g->conv4->bias) * alpha + PA[k]);  // (N', C, V, V)
   }
   // y[n, c, t, u] = sum_k sum_v f[n, c, k, t, v] * topo_k[n, c, u, v]
   auto y = topo_product(f.view({n * c, num_subset, t, v}), torch::stack(topos, 2).view({n * c, num_subset, v, v}));
