@@ -144,7 +144,7 @@ TEST_CASE("pretrain folder names stay stable across versions: a stored encoder's
   // precision (runs/pretrain/nw-ucla-joint-5875938d): today's code must find that folder again,
   // or every run would pretrain anew; a key added later fails this until pretrain_folder_name
   // leaves it out at its default
-  const auto file = std::filesystem::path(__FILE__).parent_path() / "data" / "pretrain_joint_config.json";
+  const auto file = std::filesystem::path(NE_TEST_DATA) / "train" / "pretrain_joint_config.json";
   const auto stored = json::read_file(file);
   train::TrainConfig c;
   c.merge_json(stored, file.string());

@@ -1,0 +1,80 @@
+// The global selector: union of per-modality small-loss fractions, per class, reuse.
+#include <catch2/catch.hpp>
+
+#include <torch/torch.h>
+
+#include <chrono>
+#include <cmath>
+#include <set>
+
+#include "test_util.h"
+
+#include "common/error.h"
+#include "train/config.h"
+#include "common/json_util.h"
+#include "common/npy.h"
+#include "data/dataset.h"
+#include "train/pipeline/ensemble.h"
+#include "train/pipeline/stage_runner.h"
+#include "train/engine/evaluator.h"
+#include "train/engine/lr_schedule.h"
+#include "train/methods/coteach.h"
+#include "train/select/selector.h"
+#include "train/engine/val_split.h"
+
+using namespace ne;
+using namespace ne::train;
+
+TEST_CASE("global selection: union of each modality's lowest-loss fraction", "[unit][select]") {
+  std::vector<std::vector<float>> losses = {{0.1f, 0.9f, 0.8f, 0.2f, 0.7f, 0.6f, 0.5f, 0.4f, 0.3f, 1.0f},
+                                            {0.9f, 0.1f, 0.8f, 0.2f, 0.7f, 0.6f, 0.5f, 0.4f, 0.3f, 1.0f},
+                                            {0.9f, 0.8f, 0.1f, 0.2f, 0.7f, 0.6f, 0.5f, 0.4f, 0.3f, 1.0f}};
+  std::vector<std::vector<std::int64_t>> per;
+  auto u = union_of_smallest(losses, 0.2, &per);  // int(0.2 * 10) = 2 per modality
+  REQUIRE(per[0] == std::vector<std::int64_t>{0, 3});
+  REQUIRE(per[1] == std::vector<std::int64_t>{1, 3});
+  REQUIRE(per[2] == std::vector<std::int64_t>{2, 3});
+  REQUIRE(u == std::vector<std::int64_t>{0, 1, 2, 3});
+  REQUIRE(union_of_smallest(losses, 1.0).size() == 10);
+}
+
+TEST_CASE("global selection per class: each noisy label keeps its own lowest-loss fraction", "[unit][select]") {
+  std::vector<std::vector<float>> losses = {{0.1f, 0.2f, 0.3f, 0.4f, 0.8f, 0.9f}};
+  std::vector<std::int64_t> y = {0, 0, 0, 0, 1, 1};
+  std::vector<std::vector<std::int64_t>> per;
+  // int(0.5 * 6) = 3 of all: label 0 only; per class int(0.5 * 4) = 2 and int(0.5 * 2) = 1
+  REQUIRE(union_of_smallest(losses, 0.5) == std::vector<std::int64_t>{0, 1, 2});
+  REQUIRE(union_of_smallest(losses, 0.5, &per, &y) == std::vector<std::int64_t>{0, 1, 4});
+  REQUIRE(per[0] == std::vector<std::int64_t>{0, 1, 4});
+  REQUIRE(union_of_smallest(losses, 1.0, nullptr, &y).size() == 6);
+  std::vector<std::int64_t> short_y = {0, 1};
+  REQUIRE_THROWS(union_of_smallest(losses, 0.5, nullptr, &short_y));
+}
+
+TEST_CASE("a pipeline re-run reuses a selection only with the same experts, keep fraction and rule", "[unit][select]") {
+  test::TempDir d("select-current");
+  SelectConfig sc;
+  sc.out_dir = d.path / "select";
+  sc.experts = {d.path / "j.pt", d.path / "b.pt"};
+  sc.keep = 1.0 - 0.8;
+  REQUIRE_FALSE(selection_is_current(sc));  // nothing there
+  std::filesystem::create_directories(sc.out_dir);
+  for (const auto& e : sc.experts) json::write_file(e, nlohmann::json::object());
+  json::write_file(sc.out_dir / "select_report.json", nlohmann::json{{"keep", sc.keep}});  // written before per_class existed
+  json::write_file(sc.out_dir / "clean_indices.npy", nlohmann::json::object());  // only its time counts here
+  const auto t = std::filesystem::last_write_time(sc.out_dir / "clean_indices.npy");
+  for (const auto& e : sc.experts) std::filesystem::last_write_time(e, t - std::chrono::seconds(10));
+  nlohmann::json report;
+  REQUIRE(selection_is_current(sc, &report));
+  REQUIRE(report["keep"].get<double>() == sc.keep);  // the reused report, read once
+  auto other = sc;
+  other.keep = 0.3;
+  nlohmann::json untouched = {{"x", 1}};
+  REQUIRE_FALSE(selection_is_current(other, &untouched));
+  REQUIRE(untouched == nlohmann::json{{"x", 1}});
+  other = sc;
+  other.per_class = true;
+  REQUIRE_FALSE(selection_is_current(other));
+  std::filesystem::last_write_time(sc.experts[0], t + std::chrono::seconds(10));  // a retrained expert
+  REQUIRE_FALSE(selection_is_current(sc));
+}
