@@ -30,7 +30,8 @@ nlohmann::json pipeline_verdict(const std::vector<std::string>& order, const Sta
   const double se = std::sqrt((p1 * (1 - p1) + p2 * (1 - p2)) / static_cast<double>(val_samples));
   nlohmann::json v = {{"choice", cands[best].method}, {"checkpoint", cands[best].checkpoint},
                       {"val_acc", nlohmann::json::object()}, {"val_samples", val_samples},
-                      {"runner_up", cands[runner].method}, {"resolved", p1 - p2 >= 2 * se}};
+                      {"runner_up", cands[runner].method}, {"lead", p1 - p2}, {"two_se", 2 * se},
+                      {"resolved", p1 - p2 >= 2 * se}};
   for (const auto& c : cands) v["val_acc"][c.method] = c.acc;
   for (const auto& c : cands)
     if (c.method == "noiseerasar") v["noiseerasar_below"] = c.acc < p1;
@@ -47,10 +48,12 @@ std::string format_verdict_md(const nlohmann::json& v) {
                               v["checkpoint"].get<std::string>());
   if (v.value("noiseerasar_below", false))
     s += fmt::format("; NoiseEraSAR scores below it on validation, so its model is not the one to use here");
-  s += v["resolved"].get<bool>() ? ".\n"
-                                 : fmt::format(", but its lead over {} is under two standard errors: this validation "
-                                               "split cannot tell them apart.\n", v["runner_up"].get<std::string>());
-  return s;
+  s += ".";
+  if (!v["resolved"].get<bool>())
+    s += fmt::format(" But {}'s lead over the runner-up {} ({:.3f}) is under two standard errors ({:.3f}): this "
+                     "validation split cannot tell them apart.", v["choice"].get<std::string>(),
+                     v["runner_up"].get<std::string>(), v.value("lead", 0.0), v.value("two_se", 0.0));
+  return s + "\n";
 }
 
 }  // namespace ne::train

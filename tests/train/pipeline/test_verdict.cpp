@@ -35,6 +35,8 @@ TEST_CASE("verdict: the best noisy-validation model, NoiseEraSAR below it said, 
   CHECK(v["resolved"] == false);  // 0.60 vs 0.60
   const auto md = format_verdict_md(v);
   CHECK_THAT(md, Catch::Contains("**ce**") && Catch::Contains("NoiseEraSAR scores below it") &&
+                     Catch::Contains("ce's lead over the runner-up ce+pretrain (0.000) is under two standard errors "
+                                     "(0.139)") &&  // 2 sqrt(2 x 0.6 x 0.4 / 100)
                      Catch::Contains("cannot tell them apart"));
 
   // NoiseEraSAR ahead by 0.20 on 100 samples: 2 SE = 2 sqrt((0.8*0.2 + 0.6*0.4)/100) = 0.1265 < 0.20
