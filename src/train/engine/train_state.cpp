@@ -43,6 +43,19 @@ nlohmann::json resumable_config(const TrainConfig& c) {
   return j;
 }
 
+bool resumes_with(const nlohmann::json& saved, const TrainConfig& cfg) {
+  // the saved configuration completed with today's defaults: a key added since (at its default)
+  // does not make an older state unresumable; an unknown key or another value does
+  nlohmann::json completed = saved;
+  try {
+    TrainConfig s;
+    s.merge_json(saved, "saved config");
+    completed = resumable_config(s);
+  } catch (const Error&) {
+  }
+  return completed == resumable_config(cfg);
+}
+
 void save_state(const std::filesystem::path& dir, Method& m, const LoopState& st, const TrainConfig& cfg) {
   torch::serialize::OutputArchive ar;
   for (int k = 0; k < m.num_nets(); ++k) {
@@ -74,7 +87,7 @@ LoopState load_state(const std::filesystem::path& dir, Method& m, const TrainCon
   NE_CHECK(j.value("format_version", 0) == kStateVersion, CheckpointError,
            "{}: state format_version {} (expected {}); start the run over with --overwrite", path.string(),
            j.value("format_version", 0), kStateVersion);
-  if (j.at("config") != resumable_config(cfg))
+  if (!resumes_with(j.at("config"), cfg))
     throw CheckpointError(fmt::format("{}: the checkpoint was written with another configuration; refusing to resume "
                                       "(saved: {}, now: {})",
                                       path.string(), j.at("config").dump(), resumable_config(cfg).dump()));

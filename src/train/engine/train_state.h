@@ -32,6 +32,10 @@ struct LoopState {
 
 // The configuration without the keys that do not change the numbers (paths, threads, logging).
 nlohmann::json resumable_config(const TrainConfig& c);
+// Whether a state saved with `saved` (its resumable_config) resumes under cfg: equal once `saved` is
+// completed with today's defaults (a key TrainConfig gained since, at its default, does not block
+// the resume of an older run's state; another value or an unknown key does).
+bool resumes_with(const nlohmann::json& saved, const TrainConfig& cfg);
 
 void save_state(const std::filesystem::path& run_dir, Method& m, const LoopState& st, const TrainConfig& cfg);
 LoopState load_state(const std::filesystem::path& run_dir, Method& m, const TrainConfig& cfg);

@@ -20,6 +20,7 @@
 #include "train/engine/lr_schedule.h"
 #include "train/methods/coteach.h"
 #include "train/select/selector.h"
+#include "train/engine/train_state.h"
 #include "train/engine/val_split.h"
 
 using namespace ne;
@@ -114,4 +115,25 @@ TEST_CASE("pair executor: both halves run, the worker keeps the caller's grad mo
     ex.run([&] { after_a = 1; }, [&] { after_b = 10; });  // still usable after an error
     REQUIRE(after_a + after_b == 11);
   }
+}
+
+TEST_CASE("resume: a state saved before a config key existed resumes; another value does not", "[unit][resume]") {
+  TrainConfig cfg;
+  cfg.method.name = MethodKind::coteach;
+  auto saved = resumable_config(cfg);
+  CHECK(resumes_with(saved, cfg));
+  // written by a version without the kNN rank keys (their defaults today)
+  saved["method"].erase("small_loss_knn");
+  saved["method"].erase("knn_k");
+  CHECK(resumes_with(saved, cfg));
+  // a different value, or a key today's code does not know, still refuses
+  auto other = resumable_config(cfg);
+  other["optim"]["lr"] = 0.5;
+  CHECK_FALSE(resumes_with(other, cfg));
+  auto unknown = resumable_config(cfg);
+  unknown["method"]["from_the_future"] = 1;
+  CHECK_FALSE(resumes_with(unknown, cfg));
+  // and a key at a non-default value today is not assumed away
+  cfg.method.knn_k = 5;
+  CHECK_FALSE(resumes_with(saved, cfg));
 }
