@@ -1,7 +1,8 @@
 #!/usr/bin/env python3
 """Fails when a Catch2 TEST_CASE under the given tests folder has no tier tag or more than one
 ([unit], [smoke], [e2e]; hidden benchmarks tagged [.bench] are exempt): such a case would be in
-no ctest entry, or in two."""
+no ctest entry, or in two. Also fails on a ';' in a case's name: catch_discover_tests splits the
+name there into two ctest entries that each match no case (they fail, as --warn NoTests says)."""
 import pathlib
 import re
 import sys
@@ -19,6 +20,11 @@ for f in sorted(root.rglob("*.cpp")):
         if tags.startswith("[."):
             continue
         count += 1
+        name = "".join(re.findall(r'"((?:[^"\\]|\\.)*)"', m.group(1)))
+        if ";" in name:
+            line = text[: m.start()].count("\n") + 1
+            bad.append(f"{f}:{line}: the name {name!r} holds a ';' (ctest would split it into two entries)")
+            continue
         n = sum(tags.count(t) for t in TIERS)
         if n != 1:
             line = text[: m.start()].count("\n") + 1

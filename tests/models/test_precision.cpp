@@ -101,7 +101,7 @@ TEST_CASE("bf16 gate weights agree with fp32 within 0.02 and sum to 1 in fp32", 
   CHECK(torch::allclose(w16.sum(1), torch::ones(6), 0, 1e-6));
 }
 
-TEST_CASE("a bf16 training step moves the weights fp32 moves, by the same step within 50%; they stay fp32",
+TEST_CASE("a bf16 training step moves the weights fp32 moves, by the same step within 50%, and they stay fp32",
           "[unit][precision]") {
   auto x = seeded_input(4, 3, 9);
   auto y = torch::tensor({0, 1, 2, 3}, torch::kLong);
@@ -208,7 +208,7 @@ TEST_CASE("autocast scope: fp32 does nothing, bf16 nests and restores the state 
   CHECK_THROWS_AS(AutocastScope(Precision::fp16, c10::DeviceType::CPU), ConfigError);
 }
 
-TEST_CASE("bf16 falls back to fp32 on a CPU without it (NE_FORCE_NO_BF16=1); fp16 is CUDA only", "[unit][precision]") {
+TEST_CASE("bf16 falls back to fp32 on a CPU without it (NE_FORCE_NO_BF16=1), and fp16 is CUDA only", "[unit][precision]") {
   const bool native = cpu_has_bf16();
   CHECK(resolve_precision(Precision::bf16, torch::kCPU) == (native ? Precision::bf16 : Precision::fp32));
   ::setenv("NE_FORCE_NO_BF16", "1", 1);

@@ -117,7 +117,7 @@ TEST_CASE("pair executor: both halves run, the worker keeps the caller's grad mo
   }
 }
 
-TEST_CASE("resume: a state saved before a config key existed resumes; another value does not", "[unit][resume]") {
+TEST_CASE("resume: a state saved before a config key existed resumes, another value does not", "[unit][resume]") {
   TrainConfig cfg;
   cfg.method.name = MethodKind::coteach;
   auto saved = resumable_config(cfg);
