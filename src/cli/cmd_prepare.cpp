@@ -128,7 +128,6 @@ int run_subset(int argc, char** argv) {
   o.out = req(r, "out");
   if (r.count("per-class")) o.per_class = r["per-class"].as<int>();
   if (r.count("names")) o.names = r["names"].as<std::string>();
-  NE_CHECK(r.count("per-class") != r.count("names"), ConfigError, "prepare subset: give one of --per-class N, --names FILE");
   NE_CHECK(!r.count("per-class") || o.per_class >= 1, ConfigError, "--per-class must be >= 1, got {}", o.per_class);
   o.seed = r["seed"].as<std::uint64_t>();
   o.split = r["split"].as<std::string>();

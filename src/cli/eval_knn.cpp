@@ -36,7 +36,10 @@ int run_knn_eval(const cxxopts::ParseResult& r, train::TrainConfig cfg) {
   models::Classifier net;
   const auto features = train::encoder_features(ckpt, ds, cfg, !r.count("modality"), net);
   const auto given = train::training_labels(ds, cfg.labels);
-  const auto res = train::encoder_knn_readout(features, ds, cfg, {}, given, k);
+  // the training split's embedding once: the readout's bank, the agreement, --embedding-out
+  const auto emb = train::split_embedding(features, ds, "train", cfg);
+  const auto res = train::knn_readout(emb, given, ds.split("train").labels(), train::split_embedding(features, ds, "test", cfg),
+                                      ds.split("test").labels(), k, ds.meta().num_classes, !cfg.labels.empty());
   std::cout << fmt::format("kNN top-1 of {} (modality {}), k = {}, cosine, weighted vote: {} test samples against {} "
                            "training samples\n", ckpt, data::modality_name(cfg.modality), res.k, res.queries, res.bank);
   std::cout << fmt::format("  {:<38} {:6.2f}%\n", cfg.labels.empty() ? "training labels (clean)" :
@@ -48,7 +51,7 @@ int run_knn_eval(const cxxopts::ParseResult& r, train::TrainConfig cfg) {
   j["modality"] = data::modality_name(cfg.modality);
   if (r.count("agreement-out")) {
     const std::filesystem::path out = r["agreement-out"].as<std::string>();
-    const auto a = train::encoder_knn_agreement(features, ds, cfg, given, k);
+    const auto a = train::knn_agreement_of(emb, ds, cfg, given, k);
     train::write_knn_agreement(out, a.agreement);
     std::cout << fmt::format("  kNN label agreement of the {} training samples -> {}\n", a.agreement.size(), out.string());
     std::cout << fmt::format("  noise-rate estimate of the given labels: {:.3f} [{:.3f}, {:.3f}] ({})\n",
@@ -58,9 +61,9 @@ int run_knn_eval(const cxxopts::ParseResult& r, train::TrainConfig cfg) {
   }
   if (r.count("embedding-out")) {
     const std::filesystem::path out = r["embedding-out"].as<std::string>();
-    const auto emb = train::split_embedding(features, ds, "train", cfg).to(torch::kFloat).contiguous();
-    npy::save(out, {emb.size(0), emb.size(1)}, emb.data_ptr<float>());
-    std::cout << fmt::format("  embedding of the {} training samples ({} dims) -> {}\n", emb.size(0), emb.size(1),
+    const auto e = emb.to(torch::kFloat).contiguous();
+    npy::save(out, {e.size(0), e.size(1)}, e.data_ptr<float>());
+    std::cout << fmt::format("  embedding of the {} training samples ({} dims) -> {}\n", e.size(0), e.size(1),
                              out.string());
     j["embedding"] = out.string();
   }

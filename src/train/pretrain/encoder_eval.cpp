@@ -83,7 +83,11 @@ FeatureFn encoder_features(const std::filesystem::path& encoder, const data::Dat
 
 KnnAgreement encoder_knn_agreement(const FeatureFn& features, const data::Dataset& ds, const TrainConfig& cfg,
                                    const std::vector<std::int64_t>& given, int k) {
-  const auto emb = split_embedding(features, ds, "train", cfg);
+  return knn_agreement_of(split_embedding(features, ds, "train", cfg), ds, cfg, given, k);
+}
+
+KnnAgreement knn_agreement_of(const torch::Tensor& emb, const data::Dataset& ds, const TrainConfig& cfg,
+                              const std::vector<std::int64_t>& given, int k) {
   // one kNN search: the agreement, both estimates from the same neighbour-label counts
   const auto counts = knn_label_counts(emb, given, k, ds.meta().num_classes);
   const auto own = torch::tensor(given, torch::kLong);

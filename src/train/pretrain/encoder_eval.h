@@ -58,6 +58,9 @@ struct KnnAgreement {
   NoiseRateEstimate noise_rate;  // Dawid-Skene on the neighbours' labels (select/knn_agreement.h)
   double deconvolution = 0;      // the deconvolution estimate (select/knn_agreement.h), for comparison
 };
+// The same from an embedding of the whole training split already computed (split_embedding).
+KnnAgreement knn_agreement_of(const torch::Tensor& train_embedding, const data::Dataset& ds, const TrainConfig& cfg,
+                              const std::vector<std::int64_t>& given, int k);
 KnnAgreement encoder_knn_agreement(const FeatureFn& features, const data::Dataset& ds, const TrainConfig& cfg,
                                    const std::vector<std::int64_t>& given, int k);
 
