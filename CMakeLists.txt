@@ -22,13 +22,14 @@ if(NE_FUZZ)
 endif()
 include(deps)
 
-# Libraries, one per source folder; layering: common <- {noise, data, models, dist} <- train <- cli
+# Libraries, one per source folder; layering: common <- {noise, data, models, dist} <- train <- stream <- cli
 add_subdirectory(src/common)
 add_subdirectory(src/dist)
 add_subdirectory(src/noise)
 add_subdirectory(src/data)
 add_subdirectory(src/models)
 add_subdirectory(src/train)
+add_subdirectory(src/stream)
 add_subdirectory(src/experiments)
 add_subdirectory(src/cli)
 

@@ -6,6 +6,7 @@
 #include <iostream>
 
 #include "cli/bench_procs.h"
+#include "cli/bench_stream.h"
 #include "cli/command.h"
 #include "cli/model_options.h"
 #include "common/allocator.h"
@@ -41,9 +42,11 @@ int run_bench(int argc, char** argv) {
       "bucket-cap-mb", "with --procs: gradient all-reduce bucket size in MiB (as train's)",
       cxxopts::value<double>()->default_value("25"));
   add_model_options(opts);
+  add_stream_bench_options(opts);
   add_common(opts);
   cxxopts::ParseResult r;
   if (!parse(opts, argc, argv, r)) return 0;
+  if (r.count("stream")) return run_stream_bench_command(r);
   const int procs = r["procs"].as<int>();
   if (procs > 1) {  // the launcher: N copies of this binary, and the 1-process baseline
     ProcsBench pb;
