@@ -18,7 +18,8 @@ add_library(ne_fuzz_support STATIC ${_ne_torch_free}
   ${S}/data/importers/import_common.cpp ${S}/data/importers/ntu_skeleton.cpp ${S}/data/importers/ntu_denoise.cpp
   ${S}/data/importers/npz_reader.cpp ${S}/data/importers/nw_ucla.cpp
   ${S}/data/importers/generic.cpp ${S}/data/importers/generic_skeleton.cpp ${S}/data/kinds.cpp
-  ${S}/models/torch_zip_reader.cpp ${S}/models/kinds.cpp ${S}/train/config.cpp ${S}/train/pretrain/pretrain_config.cpp)
+  ${S}/models/torch_zip_reader.cpp ${S}/models/kinds.cpp ${S}/train/config.cpp ${S}/train/pretrain/pretrain_config.cpp
+  ${S}/stream/frame_parser.cpp ${S}/stream/window_buffer.cpp ${S}/stream/session.cpp)
 target_include_directories(ne_fuzz_support PUBLIC ${S})
 target_compile_options(ne_fuzz_support PUBLIC ${_ne_san} PRIVATE -fsanitize=fuzzer-no-link)
 target_link_options(ne_fuzz_support PUBLIC -fsanitize=address,undefined)
@@ -41,7 +42,8 @@ add_executable(ne_san_tests ${PROJECT_SOURCE_DIR}/tests/catch_main.cpp
   ${PROJECT_SOURCE_DIR}/tests/common/test_npy.cpp
   ${PROJECT_SOURCE_DIR}/tests/import/test_hostile_inputs.cpp
   ${PROJECT_SOURCE_DIR}/tests/noise/test_noise.cpp
-  ${PROJECT_SOURCE_DIR}/tests/experiments/test_grid_config.cpp)
+  ${PROJECT_SOURCE_DIR}/tests/experiments/test_grid_config.cpp
+  ${PROJECT_SOURCE_DIR}/tests/stream/test_frame_parser.cpp ${PROJECT_SOURCE_DIR}/tests/stream/test_window_session.cpp)
 target_include_directories(ne_san_tests PRIVATE ${PROJECT_SOURCE_DIR}/tests)
 target_compile_definitions(ne_san_tests PRIVATE NE_BINARY="/nonexistent/noiseerasar"
   NE_TEST_DATA="${PROJECT_SOURCE_DIR}/tests/import/data" NE_SHARED_DATA="${PROJECT_SOURCE_DIR}/../shared/data")

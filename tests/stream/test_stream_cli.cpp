@@ -1,8 +1,8 @@
 // `noiseerasar stream` against the evaluation path: a test sequence fed as JSON lines gives, per
-// window, the label and probabilities `eval` gives for the same frames as a dataset sample (the
-// its scores.npy row (logits) and their softmax), to 1e-5: a classifier of each feeder and modality kind, and a
-// three-expert CM-MoE. Sliding windows are checked against `eval` on a dataset made of those
-// windows. Tiny data and models (1 epoch, width 8), seconds.
+// window, the label, scores and probabilities `eval` gives for the same frames as a dataset
+// sample (its scores.npy row, and their softmax), to 1e-5: a classifier of each feeder and
+// modality kind, and a three-expert CM-MoE. Sliding windows are checked against `eval` on a
+// dataset made of those windows. Tiny data and models (1 epoch, width 8), seconds.
 #include <catch2/catch.hpp>
 
 #include <fmt/format.h>
