@@ -35,7 +35,7 @@ void print(const std::string& what, const stream::StreamBenchResult& b, const st
     std::cout << j.dump() << std::endl;
     return;
   }
-  std::cout << fmt::format("{:<28} {:>6} {:>9.2f} {:>9.2f} {:>9.2f} {:>9.2f} {:>10.1f}\n", what, b.windows, b.p50_ms,
+  std::cout << fmt::format("{:<34} {:>6} {:>9.2f} {:>9.2f} {:>9.2f} {:>9.2f} {:>10.1f}\n", what, b.windows, b.p50_ms,
                            b.p99_ms, b.mean_ms, b.max_ms, b.windows_per_s);
 }
 
@@ -60,7 +60,7 @@ int run_stream_bench_command(const cxxopts::ParseResult& r) {
   o.plan = {r["window"].as<int>(), r["hop"].as<int>(), 0};
   o.plan.validate();
   o.windows = r["windows"].as<int>();
-  o.warmup = std::max(2, r["warmup"].as<int>());
+  o.warmup = r.count("warmup") ? r["warmup"].as<int>() : 5;
   const bool as_json = r.count("json") > 0;
   std::vector<std::pair<std::string, stream::StreamPredictor>> models;
   if (r.count("ckpt")) models.emplace_back("checkpoint", stream::load_checkpoint_predictor(r["ckpt"].as<std::string>(), {}).predictor);
@@ -71,10 +71,10 @@ int run_stream_bench_command(const cxxopts::ParseResult& r) {
     const int gw = r["gate-width"].as<int>();
     const auto name = fmt::format("{} width {}", models::backbone_name(spec.backbone), spec.base_channels);
     models.emplace_back(name, stream::random_predictor(spec, false, 0, view));
-    models.emplace_back(fmt::format("MoE 3 x {} + gate {}", name, gw), stream::random_predictor(spec, true, gw, view));
+    models.emplace_back(fmt::format("CM-MoE 3 x {} + gate {}", name, gw), stream::random_predictor(spec, true, gw, view));
   }
   if (!as_json)
-    std::cout << fmt::format("stream latency per window | window {} hop {} | {} thread(s) | {}\n{:<28} {:>6} {:>9} {:>9} "
+    std::cout << fmt::format("stream latency per window | window {} hop {} | {} thread(s) | {}\n{:<34} {:>6} {:>9} {:>9} "
                              "{:>9} {:>9} {:>10}\n", o.plan.window, o.plan.hop, torch::get_num_threads(),
                              precision_name(models::forward_precision()), "model", "n", "p50 ms", "p99 ms", "mean ms",
                              "max ms", "windows/s");

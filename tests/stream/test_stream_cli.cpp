@@ -215,3 +215,32 @@ TEST_CASE("stream: bad frames on stderr with their line numbers, the stream goes
   REQUIRE(bad.code == 2);
   REQUIRE_THAT(bad.output, Catch::Contains("exactly one of --checkpoint"));
 }
+
+TEST_CASE("bench --stream: p50, p99, mean and windows/s of a classifier and a CM-MoE, and of a checkpoint",
+          "[smoke][stream]") {
+  const auto r = test::run_cli("bench --stream --json --width 8 --gate-width 8 --window 8 --hop 4 --frames 8 --windows 3 "
+                               "--warmup 1");
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  std::istringstream lines(r.output);
+  std::vector<nlohmann::json> js;
+  for (std::string l; std::getline(lines, l);)
+    if (!l.empty() && l[0] == '{') js.push_back(nlohmann::json::parse(l));
+  REQUIRE(js.size() == 2);
+  for (const auto& j : js) {
+    REQUIRE(j["windows"] == 3);
+    REQUIRE(j["threads"] == 1);
+    REQUIRE(j["feeder"] == "ucla");
+    REQUIRE(j["p50_ms"].get<double>() > 0);
+    REQUIRE(j["p99_ms"].get<double>() >= j["p50_ms"].get<double>());
+    REQUIRE(j["windows_per_s"].get<double>() == Approx(1000.0 / j["mean_ms"].get<double>()));
+  }
+  REQUIRE_THAT(js[1]["model"].get<std::string>(), Catch::StartsWith("CM-MoE 3 x ctrgcn width 8"));
+  const auto ds = test::synth_dataset(kSynth);
+  test::TempDir tmp("ne-stream-bench");
+  const auto ckpt = train(ds, tmp / "runs", "j", "");
+  const auto c = test::run_cli("bench --stream --ckpt " + ckpt + " --window 8 --hop 4 --windows 2 --warmup 0");
+  INFO(c.output);
+  REQUIRE(c.code == 0);
+  REQUIRE_THAT(c.output, Catch::Contains("checkpoint") && Catch::Contains("p99 ms"));
+}
