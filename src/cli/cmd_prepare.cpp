@@ -1,15 +1,19 @@
 // noiseerasar prepare <ntu|ntu-npz|nw-ucla|generic|subset> ...: import a real dataset into the dataset
 // folder format (docs/importers.md).
+#include <cstdio>
 #include <iostream>
 #include <sstream>
+#include <tuple>
 
 #include "cli/command.h"
 #include "common/error.h"
 #include "data/importers/generic.h"
 #include "data/importers/import_common.h"
+#include "data/importers/kinetics_skeleton.h"
 #include "data/importers/ntu_import.h"
 #include "data/importers/ntu_npz.h"
 #include "data/importers/nw_ucla.h"
+#include "data/importers/openpose.h"
 #include "data/importers/subset.h"
 
 namespace ne::cli {
@@ -134,6 +138,73 @@ int run_subset(int argc, char** argv) {
   return finish(imp::make_subset(o));
 }
 
+// --max-frames, --persons, --skip-bad of the pose importers (kinetics-skeleton, openpose)
+void add_pose_options(cxxopts::Options& opts, const std::string& what) {
+  opts.add_options()("max-frames", "frames T (a frame past T is an error)", cxxopts::value<int>()->default_value("300"))(
+      "persons", "persons M kept per frame (top by summed score, 1..5)", cxxopts::value<int>()->default_value("2"))(
+      "skip-bad", "log and skip bad " + what + " instead of stopping; the summary lists them");
+  add_common(opts);
+}
+
+template <class PoseOptions>
+void read_pose_options(const cxxopts::ParseResult& r, PoseOptions& o) {
+  o.root = req(r, "root");
+  o.out = req(r, "out");
+  o.max_frames = r["max-frames"].as<int>();
+  o.persons = r["persons"].as<int>();
+  o.skip_bad = r.count("skip-bad") > 0;
+}
+
+int run_kinetics_skeleton(int argc, char** argv) {
+  cxxopts::Options opts("noiseerasar prepare kinetics-skeleton",
+                        "ST-GCN Kinetics-skeleton JSON (train/ or kinetics_train/ -> train, val/ or kinetics_val/ -> "
+                        "test) -> dataset, as the official feeder_kinetics");
+  opts.add_options()("root", "folder holding the split folders of <id>.json clips", cxxopts::value<std::string>())(
+      "labels", "label index file kinetics_{train,val}_label.json (repeatable)",
+      cxxopts::value<std::vector<std::string>>())("out", "dataset folder to write", cxxopts::value<std::string>())(
+      "num-classes", "classes K", cxxopts::value<int>()->default_value("400"));
+  add_pose_options(opts, "clips");
+  cxxopts::ParseResult r;
+  if (!parse(opts, argc, argv, r)) return 0;
+  imp::KineticsOptions o;
+  read_pose_options(r, o);
+  NE_CHECK(r.count("labels"), ConfigError, "--labels is required");
+  for (const auto& l : r["labels"].as<std::vector<std::string>>()) o.labels.emplace_back(l);
+  o.num_classes = r["num-classes"].as<int>();
+  return finish(imp::import_kinetics_skeleton(o));
+}
+
+// "W,H" -> (W, H), both positive
+std::pair<int, int> image_size(const std::string& s) {
+  int w = 0, h = 0;
+  char tail = 0;
+  NE_CHECK(std::sscanf(s.c_str(), "%d,%d%c", &w, &h, &tail) == 2 && w > 0 && h > 0, ConfigError,
+           "--image-size must be W,H in pixels (e.g. 1920,1080), got '{}'", s);
+  return {w, h};
+}
+
+int run_openpose(int argc, char** argv) {
+  cxxopts::Options opts("noiseerasar prepare openpose",
+                        "OpenPose --write_json folders (one per sample; BODY_25 or COCO-18) + labels CSV -> dataset");
+  opts.add_options()("root", "folder with one folder of *_<12-digit frame>_keypoints.json per sample",
+                     cxxopts::value<std::string>())(
+      "labels", "CSV with header sample,label[,split] (label: class name or index; split train|test, default train)",
+      cxxopts::value<std::string>())("out", "dataset folder to write", cxxopts::value<std::string>())(
+      "classes", "class names, one per line (default: the labels' sorted names, or class_<i>)",
+      cxxopts::value<std::string>())(
+      "image-size", "W,H: store x/W - 0.5, y/H - 0.5 (ST-GCN's normalisation); default raw pixels",
+      cxxopts::value<std::string>());
+  add_pose_options(opts, "samples");
+  cxxopts::ParseResult r;
+  if (!parse(opts, argc, argv, r)) return 0;
+  imp::OpenposeOptions o;
+  read_pose_options(r, o);
+  o.labels = req(r, "labels");
+  if (r.count("classes")) o.classes = r["classes"].as<std::string>();
+  if (r.count("image-size")) std::tie(o.image_w, o.image_h) = image_size(r["image-size"].as<std::string>());
+  return finish(imp::import_openpose(o));
+}
+
 const char* kUsage =
     "usage: noiseerasar prepare <kind> [options]   (noiseerasar prepare <kind> --help)\n"
     "kinds:\n"
@@ -141,7 +212,11 @@ const char* kUsage =
     "  ntu-npz   --npz FILE --out DIR [--benchmark NAME]\n"
     "  nw-ucla   --raw ALL_SQE_DIR --out DIR\n"
     "  generic   --manifest FILE --out DIR [--skip-bad] [--strict] [--dry-run]\n"
-    "  subset    --from DATASET --out DIR (--per-class N [--seed S] | --names FILE) [--split train]\n";
+    "  subset    --from DATASET --out DIR (--per-class N [--seed S] | --names FILE) [--split train]\n"
+    "  kinetics-skeleton --root DIR --labels FILE.json [--labels FILE2.json] --out DIR [--num-classes 400]\n"
+    "            [--max-frames 300] [--persons 2] [--skip-bad]\n"
+    "  openpose  --root DIR --labels FILE.csv --out DIR [--image-size W,H] [--classes FILE] [--max-frames 300]\n"
+    "            [--persons 2] [--skip-bad]\n";
 
 int run_prepare(int argc, char** argv) {
   if (argc < 2 || std::string(argv[1]) == "--help" || std::string(argv[1]) == "-h") {
@@ -157,10 +232,12 @@ int run_prepare(int argc, char** argv) {
   if (kind == "generic") return run_generic(argc - 1, argv + 1);
   if (kind == "nw-ucla") return run_nw_ucla(argc - 1, argv + 1);
   if (kind == "subset") return run_subset(argc - 1, argv + 1);
-  throw ConfigError(fmt::format("unknown kind '{}' (valid: ntu, ntu-npz, nw-ucla, generic, subset)", kind));
+  if (kind == "kinetics-skeleton") return run_kinetics_skeleton(argc - 1, argv + 1);
+  if (kind == "openpose") return run_openpose(argc - 1, argv + 1);
+  throw ConfigError(fmt::format("unknown kind '{}' (valid: ntu, ntu-npz, nw-ucla, generic, subset, kinetics-skeleton, openpose)", kind));
 }
 
-NE_COMMAND("prepare", "import a dataset: ntu (raw .skeleton), ntu-npz, nw-ucla, generic; subset (a per-class subset of one)", run_prepare);
+NE_COMMAND("prepare", "import a dataset: ntu (raw .skeleton), ntu-npz, nw-ucla, generic, kinetics-skeleton, openpose; subset (a per-class subset of one)", run_prepare);
 
 }  // namespace
 }  // namespace ne::cli

@@ -10,7 +10,7 @@ namespace ne::cli {
 inline void add_model_options(cxxopts::Options& o) {
   o.add_options("model")("backbone", "ctrgcn | stgcn | hdgcn", cxxopts::value<std::string>()->default_value("ctrgcn"))(
       "classes", "number of classes K", cxxopts::value<int>()->default_value("60"))(
-      "layout", "skeleton graph: ntu25 | ucla20", cxxopts::value<std::string>()->default_value("ntu25"))(
+      "layout", "skeleton graph: ntu25 | ucla20 | openpose18 | body25", cxxopts::value<std::string>()->default_value("ntu25"))(
       "persons", "persons M", cxxopts::value<int>()->default_value("2"))(
       "in-channels", "input channels C", cxxopts::value<int>()->default_value("3"))(
       "width", "base channel width (64 = the official model)", cxxopts::value<int>()->default_value("64"))(

@@ -129,10 +129,41 @@ SkeletonLayout ucla20_layout() {
   return l;
 }
 
+namespace {
+// A tree layout from its 0-based (child, parent) edges; bones pair each joint with its parent.
+template <std::size_t E>
+SkeletonLayout tree_layout(const char* name, int joints, int center, const int (&edges)[E][2]) {
+  SkeletonLayout l;
+  l.name = name;
+  l.num_joints = joints;
+  l.center = center;
+  for (auto& p : edges) l.inward.emplace_back(p[0], p[1]);
+  l.bone_pairs = SkeletonLayout::bones_from_edges(l.num_joints, l.center, l.inward);
+  return l;
+}
+}  // namespace
+
+SkeletonLayout openpose18_layout() {
+  // ST-GCN's 'openpose' graph (net/utils/graph.py), 0-based (child, parent), centre 1 (neck).
+  const int e[17][2] = {{4, 3}, {3, 2}, {7, 6},  {6, 5},  {13, 12}, {12, 11}, {10, 9}, {9, 8}, {11, 5},
+                        {8, 2}, {5, 1}, {2, 1}, {0, 1}, {15, 0},  {14, 0},  {17, 15}, {16, 14}};
+  return tree_layout("openpose18", 18, 1, e);
+}
+
+SkeletonLayout body25_layout() {
+  // OpenPose's POSE_BODY_25_PAIRS_RENDER_GPU pairs oriented towards the neck, 0-based (child, parent).
+  const int e[24][2] = {{8, 1},   {2, 1},   {5, 1},   {3, 2},   {4, 3},   {6, 5},   {7, 6},   {9, 8},
+                        {10, 9},  {11, 10}, {12, 8},  {13, 12}, {14, 13}, {0, 1},   {15, 0},  {17, 15},
+                        {16, 0},  {18, 16}, {19, 14}, {20, 19}, {21, 14}, {22, 11}, {23, 22}, {24, 11}};
+  return tree_layout("body25", 25, 1, e);
+}
+
 SkeletonLayout layout_by_name(const std::string& name) {
   if (name == "ntu25") return ntu25_layout();
   if (name == "ucla20") return ucla20_layout();
-  throw DataError(fmt::format("unknown skeleton layout '{}' (known: ntu25, ucla20)", name));
+  if (name == "openpose18") return openpose18_layout();
+  if (name == "body25") return body25_layout();
+  throw DataError(fmt::format("unknown skeleton layout '{}' (known: ntu25, ucla20, openpose18, body25)", name));
 }
 
 }  // namespace ne

@@ -10,7 +10,7 @@
 namespace ne {
 
 struct SkeletonLayout {
-  std::string name;                               // "ntu25", "ucla20", or a dataset's own
+  std::string name;                               // "ntu25", "ucla20", "openpose18", "body25", or a dataset's own
   static constexpr int kMaxJoints = 1000;
   int num_joints = 0;
   int center = 0;                                 // centre joint (graph root)
@@ -27,6 +27,8 @@ struct SkeletonLayout {
 
 SkeletonLayout ntu25_layout();   // Kinect v2, 25 joints, centre joint 21 (1-based)
 SkeletonLayout ucla20_layout();  // Kinect v1 (NW-UCLA), 20 joints, centre joint 3 (1-based)
-SkeletonLayout layout_by_name(const std::string& name);  // "ntu25", "ucla20"
+SkeletonLayout openpose18_layout();  // OpenPose COCO-18 (ST-GCN's Kinetics 'openpose' graph), centre 1 (neck, 0-based)
+SkeletonLayout body25_layout();      // OpenPose BODY_25, centre 1 (neck, 0-based)
+SkeletonLayout layout_by_name(const std::string& name);  // "ntu25", "ucla20", "openpose18", "body25"
 
 }  // namespace ne
