@@ -14,6 +14,7 @@
 #include "data/importers/ntu_npz.h"
 #include "data/importers/nw_ucla.h"
 #include "data/importers/openpose.h"
+#include "data/importers/pyskl.h"
 #include "data/importers/subset.h"
 
 namespace ne::cli {
@@ -44,6 +45,39 @@ int run_nw_ucla(int argc, char** argv) {
   o.out = req(r, "out");
   o.skip_bad = r.count("skip-bad") > 0;
   return finish(imp::import_nw_ucla(o));
+}
+
+int run_pyskl(int argc, char** argv) {
+  cxxopts::Options opts("noiseerasar prepare pyskl",
+                        "pyskl / mmaction2 skeleton annotation pickle -> dataset (first split train, second test)");
+  opts.add_options()("ann", "the annotation .pkl (protocol 2-5)", cxxopts::value<std::string>())(
+      "out", "dataset folder to write", cxxopts::value<std::string>())(
+      "split", "pyskl split names, train first then test (e.g. xsub_train,xsub_val); default: all in train",
+      cxxopts::value<std::vector<std::string>>())(
+      "persons", "persons M kept (top M by mean keypoint_score)", cxxopts::value<int>()->default_value("2"))(
+      "max-frames", "frames T stored (0: the longest sample)", cxxopts::value<int>()->default_value("0"))(
+      "layout", "JSON with a 'skeleton' (joints/edges, as the generic manifest) for other joint counts",
+      cxxopts::value<std::string>())("classes", "class names, one per line", cxxopts::value<std::string>())(
+      "num-classes", "number of classes (default: the --classes count or the largest label + 1)",
+      cxxopts::value<int>()->default_value("0"))("no-score", "drop keypoint_score (2D keeps it as a channel)")(
+      "no-normalize-2d", "keep 2D pixels (default: pyskl's PreNormalize2D by img_shape)")(
+      "skip-bad", "log and skip bad annotations instead of stopping");
+  add_common(opts);
+  cxxopts::ParseResult r;
+  if (!parse(opts, argc, argv, r)) return 0;
+  imp::PysklOptions o;
+  o.ann = req(r, "ann");
+  o.out = req(r, "out");
+  if (r.count("split")) o.splits = r["split"].as<std::vector<std::string>>();
+  o.persons = r["persons"].as<int>();
+  o.max_frames = r["max-frames"].as<int>();
+  if (r.count("layout")) o.layout = r["layout"].as<std::string>();
+  if (r.count("classes")) o.classes = r["classes"].as<std::string>();
+  o.num_classes = r["num-classes"].as<int>();
+  o.score = r.count("no-score") == 0;
+  o.normalize_2d = r.count("no-normalize-2d") == 0;
+  o.skip_bad = r.count("skip-bad") > 0;
+  return finish(imp::import_pyskl(o));
 }
 
 int run_ntu(int argc, char** argv) {
@@ -211,6 +245,7 @@ const char* kUsage =
     "  ntu       --raw SKELETON_DIR --stats STATISTICS_DIR --out DIR [--benchmarks xsub,xview] [--skip-bad]\n"
     "  ntu-npz   --npz FILE --out DIR [--benchmark NAME]\n"
     "  nw-ucla   --raw ALL_SQE_DIR --out DIR\n"
+    "  pyskl     --ann FILE.pkl --out DIR [--split xsub_train,xsub_val] [--persons 2] [--layout FILE.json]\n"
     "  generic   --manifest FILE --out DIR [--skip-bad] [--strict] [--dry-run]\n"
     "  subset    --from DATASET --out DIR (--per-class N [--seed S] | --names FILE) [--split train]\n"
     "  kinetics-skeleton --root DIR --labels FILE.json [--labels FILE2.json] --out DIR [--num-classes 400]\n"
@@ -231,13 +266,14 @@ int run_prepare(int argc, char** argv) {
   if (kind == "ntu-npz") return run_ntu_npz(argc - 1, argv + 1);
   if (kind == "generic") return run_generic(argc - 1, argv + 1);
   if (kind == "nw-ucla") return run_nw_ucla(argc - 1, argv + 1);
+  if (kind == "pyskl") return run_pyskl(argc - 1, argv + 1);
   if (kind == "subset") return run_subset(argc - 1, argv + 1);
   if (kind == "kinetics-skeleton") return run_kinetics_skeleton(argc - 1, argv + 1);
   if (kind == "openpose") return run_openpose(argc - 1, argv + 1);
-  throw ConfigError(fmt::format("unknown kind '{}' (valid: ntu, ntu-npz, nw-ucla, generic, subset, kinetics-skeleton, openpose)", kind));
+  throw ConfigError(fmt::format("unknown kind '{}' (valid: ntu, ntu-npz, nw-ucla, generic, subset, kinetics-skeleton, openpose, pyskl)", kind));
 }
 
-NE_COMMAND("prepare", "import a dataset: ntu (raw .skeleton), ntu-npz, nw-ucla, generic, kinetics-skeleton, openpose; subset (a per-class subset of one)", run_prepare);
+NE_COMMAND("prepare", "import a dataset: ntu (raw .skeleton), ntu-npz, nw-ucla, generic, kinetics-skeleton, openpose, pyskl; subset (a per-class subset of one)", run_prepare);
 
 }  // namespace
 }  // namespace ne::cli

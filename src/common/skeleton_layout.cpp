@@ -158,12 +158,29 @@ SkeletonLayout body25_layout() {
   return tree_layout("body25", 25, 1, e);
 }
 
+SkeletonLayout coco17_layout() {
+  SkeletonLayout l;
+  l.name = "coco17";
+  l.num_joints = 17;
+  l.center = 0;
+  // pyskl's 'coco' graph (pyskl/utils/graph.py), 0-based (child, parent), centre 0 (nose). Its bone
+  // modality (JointToBone 'coco') pairs the hips with the nose, not with the shoulders as the graph does.
+  const int e[16][2] = {{15, 13}, {13, 11}, {16, 14}, {14, 12}, {11, 5}, {12, 6}, {9, 7}, {7, 5},
+                        {10, 8},  {8, 6},   {5, 0},   {6, 0},   {1, 0},  {3, 1},  {2, 0}, {4, 2}};
+  for (auto& p : e) l.inward.emplace_back(p[0], p[1]);
+  const int b[17][2] = {{0, 0}, {1, 0}, {2, 0}, {3, 1},  {4, 2},  {5, 0},   {6, 0},   {7, 5},  {8, 6},
+                        {9, 7}, {10, 8}, {11, 0}, {12, 0}, {13, 11}, {14, 12}, {15, 13}, {16, 14}};
+  for (auto& p : b) l.bone_pairs.emplace_back(p[0], p[1]);
+  return l;
+}
+
 SkeletonLayout layout_by_name(const std::string& name) {
   if (name == "ntu25") return ntu25_layout();
   if (name == "ucla20") return ucla20_layout();
+  if (name == "coco17") return coco17_layout();
   if (name == "openpose18") return openpose18_layout();
   if (name == "body25") return body25_layout();
-  throw DataError(fmt::format("unknown skeleton layout '{}' (known: ntu25, ucla20, openpose18, body25)", name));
+  throw DataError(fmt::format("unknown skeleton layout '{}' (known: ntu25, ucla20, coco17, openpose18, body25)", name));
 }
 
 }  // namespace ne

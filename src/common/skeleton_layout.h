@@ -29,6 +29,7 @@ SkeletonLayout ntu25_layout();   // Kinect v2, 25 joints, centre joint 21 (1-bas
 SkeletonLayout ucla20_layout();  // Kinect v1 (NW-UCLA), 20 joints, centre joint 3 (1-based)
 SkeletonLayout openpose18_layout();  // OpenPose COCO-18 (ST-GCN's Kinetics 'openpose' graph), centre 1 (neck, 0-based)
 SkeletonLayout body25_layout();      // OpenPose BODY_25, centre 1 (neck, 0-based)
+SkeletonLayout coco17_layout();      // COCO-17 (pyskl's 2D keypoints), centre 0 (nose)
 SkeletonLayout layout_by_name(const std::string& name);  // "ntu25", "ucla20", "openpose18", "body25"
 
 }  // namespace ne

@@ -38,7 +38,11 @@ EpochSums EpochSums::from_json(const nlohmann::json& j) {
 
 nlohmann::json resumable_config(const TrainConfig& c) {
   auto j = c.to_json();
-  for (const char* k : {"out", "threads", "device", "log_every_steps", "checkpoint_every_steps", "description", "nan_policy"}) j.erase(k);
+  // speed, logging and failure policy: the numbers are the same either way (parallel_nets: the two
+  // networks of a pair on two threads or one after the other; `run --jobs` switches it)
+  for (const char* k : {"out", "threads", "device", "log_every_steps", "checkpoint_every_steps", "description",
+                        "nan_policy", "parallel_nets"})
+    j.erase(k);
   j["data"].erase("prefetch");
   return j;
 }

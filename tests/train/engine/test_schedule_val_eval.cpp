@@ -133,6 +133,10 @@ TEST_CASE("resume: a state saved before a config key existed resumes, another va
   auto unknown = resumable_config(cfg);
   unknown["method"]["from_the_future"] = 1;
   CHECK_FALSE(resumes_with(unknown, cfg));
+  // the pair's threading (run --jobs 2 turns it off, --jobs 1 leaves it at auto) is not the config
+  auto serial = cfg;
+  serial.parallel_nets = ParallelNets::off;
+  CHECK(resumes_with(resumable_config(serial), cfg));
   // and a key at a non-default value today is not assumed away
   cfg.method.knn_k = 5;
   CHECK_FALSE(resumes_with(saved, cfg));
