@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "cli/model_options.h"
+#include "common/allocator.h"
 #include "common/error.h"
 #include "common/precision.h"
 #include "models/autocast.h"
@@ -55,6 +56,9 @@ void add_stream_bench_options(cxxopts::Options& opts) {
 
 int run_stream_bench_command(const cxxopts::ParseResult& r) {
   if (!r.count("threads")) torch::set_num_threads(1);  // as `stream`: one core unless told
+  const std::string malloc_mode = r["malloc"].as<std::string>();
+  NE_CHECK(malloc_mode == "default" || malloc_mode == "tuned", ConfigError, "--malloc must be default or tuned");
+  if (malloc_mode == "tuned") apply_tuned_malloc();  // what `stream` runs with (main's tune_allocator)
   models::apply_precision(parse_precision(r["precision"].as<std::string>()), torch::kCPU);
   stream::StreamBenchOptions o;
   o.plan = {r["window"].as<int>(), r["hop"].as<int>(), 0};
