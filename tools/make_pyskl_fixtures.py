@@ -62,6 +62,27 @@ def expected(data, splits, persons=2, normalize=True, score=True):
     return out
 
 
+def synthetic2d(n_per_class=16, classes=4, frames=16):
+    """A learnable 2D COCO-17 set for the end-to-end test: class c moves the wrists in a class-own
+    rhythm and shifts the whole body by c; float16 keypoints + scores, as the HRNet files."""
+    rng = np.random.default_rng(3)
+    base = rng.uniform(0.3, 0.7, (17, 2))
+    anns, train, val = [], [], []
+    for c in range(classes):
+        for k in range(n_per_class):
+            t = np.arange(frames)[:, None]
+            kp = np.repeat(base[None], frames, 0) + 0.02 * rng.standard_normal((frames, 17, 2))
+            kp[:, :, 0] += 0.08 * c
+            kp[:, 9:11, 1] += 0.1 * np.sin(2 * np.pi * (c + 1) * t / frames)
+            kp = (kp * np.array([1920, 1080]))[None].astype(np.float16)
+            score = rng.uniform(0.5, 1.0, (1, frames, 17)).astype(np.float16)
+            name = f"c{c}_{k:02d}"
+            anns.append(dict(frame_dir=name, label=c, total_frames=frames, img_shape=(1080, 1920),
+                             keypoint=kp, keypoint_score=score))
+            (val if k % 4 == 0 else train).append(name)
+    return dict(split=dict(train=train, val=val), annotations=anns)
+
+
 class BadArray:
     """Pickles as a numpy array whose declared shape needs more bytes than it holds."""
 
@@ -83,6 +104,8 @@ def main(out):
             pickle.dump(c2, f, protocol=proto)
     for name, arr in zip(["train", "test"], expected(c2, ["train", "val"])):
         np.save(f"{out}/coco2d_expected_{name}.npy", arr)
+    with open(f"{out}/synthetic2d.pkl", "wb") as f:
+        pickle.dump(synthetic2d(), f, protocol=4)
     # hostile files
     raw = open(f"{out}/coco2d_p4.pkl", "rb").read()
     open(f"{out}/truncated.pkl", "wb").write(raw[: len(raw) // 2])

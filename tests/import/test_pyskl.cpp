@@ -4,8 +4,11 @@
 #include <catch2/catch.hpp>
 
 #include <filesystem>
+#include <fstream>
+#include <map>
 
 #include "common/error.h"
+#include "common/json_util.h"
 #include "common/npy.h"
 #include "data/dataset.h"
 #include "data/importers/pyskl.h"
@@ -129,4 +132,44 @@ TEST_CASE("prepare pyskl on the command line", "[smoke][pyskl]") {
   r = test::run_cli("prepare pyskl --ann " + (kDir / "missing.pkl").string() + " --out " + (d / "y").string());
   REQUIRE(r.code == 1);
   REQUIRE(r.output.find("missing.pkl: cannot open") != std::string::npos);
+}
+
+TEST_CASE("a 2D pyskl dataset (COCO-17, x, y, score) runs through the whole pipeline", "[e2e][pyskl]") {
+  // tools/make_pyskl_fixtures.py's synthetic2d.pkl: 4 classes told apart by body position and a
+  // wrist rhythm, float16 keypoints + scores at protocol 4 (as pyskl's HRNet files)
+  test::TempDir d("pyskl-run");
+  auto r = test::run_cli("prepare pyskl --ann " + (kDir / "synthetic2d.pkl").string() + " --out " +
+                         (d / "ds").string() + " --split train,val --persons 1");
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  data::Dataset ds(d / "ds");
+  REQUIRE(ds.meta().layout.name == "coco17");
+  REQUIRE(ds.meta().channels == 3);
+  {
+    std::ofstream f(d / "tiny2d.json");
+    f << R"({"name": "tiny2d", "dataset": ")" << (d / "ds").string() << R"(",
+      "noise": {"type": "symmetric", "ratio": 0.2, "seed": 3},
+      "train": {"epochs": 12, "batch_size": 8, "model": {"base_channels": 8}, "threads": 1,
+                "data": {"window": 16, "min_crop": 16, "random_rot": false},
+                "schedule": {"kind": "step", "warmup_epochs": 1, "steps": [10]}},
+      "coteach": {"method": {"num_gradual": 3}},
+      "moe": {"train": {"epochs": 3, "batch_size": 8}, "cache_experts": true, "gate_base_channels": 8}})";
+  }
+  r = test::run_cli("run --config " + (d / "tiny2d.json").string() + " --out " + (d / "runs").string());
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  const auto s = json::read_file(d / "runs/tiny2d/summary.json");
+  std::map<std::string, double> last;
+  for (const auto& row : s["rows"])
+    if (row.value("selection", "") == "last" || !last.count(row["method"].get<std::string>()))
+      last[row["method"].get<std::string>()] = row["top1"].get<double>();
+  REQUIRE(last.count("noiseerasar") == 1);
+  CHECK(last.at("ce") >= 0.6);  // the 2-D data is learned (chance: 0.25; 0.875 when written)
+  // the CM-MoE gate weighed the three experts of the 3-channel data per sample (weights sum to 1)
+  double gate = 0;
+  for (const auto& [k, w] : s["gate_weights_test"].items()) gate += w.get<double>();
+  CHECK(gate == Approx(1.0).margin(1e-4));
+  std::vector<std::int64_t> shape;
+  npy::load<float>(d / "runs/tiny2d/moe/test_scores.npy", &shape);
+  CHECK(shape == std::vector<std::int64_t>{16, 4});
 }
