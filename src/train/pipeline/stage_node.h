@@ -49,6 +49,9 @@ struct StageResult {
   // checkpoint's accuracy on the noisy validation split, for the summary's verdict
   std::string candidate;
   std::optional<double> val_acc;
+  // the same at the last epoch (its checkpoint net<k>_last.pt): the verdict's on a small split
+  std::optional<double> val_acc_last;
+  std::filesystem::path expert_last;
 };
 using StageResults = std::map<std::string, StageResult>;
 

@@ -57,6 +57,8 @@ std::unique_ptr<StageNode> make_moe_node(const RunContext& ctx, std::vector<std:
 // The noisy-validation accuracy of the checkpoint a training stage's result.json reports as its
 // model (nets[expert_net]: best_val, or final_val when it selected the last epoch).
 std::optional<double> chosen_val_acc(const nlohmann::json& result);
+// A candidate's validation accuracy at the last epoch and its last-epoch checkpoint in `dir`.
+void set_last_epoch(StageResult& r, const nlohmann::json& result, const std::filesystem::path& dir);
 
 // The graph of a run config: ce-joint, the baselines, co-teaching per modality, ensemble, select,
 // moe (the groups the config runs), in the order of summary.md's rows.

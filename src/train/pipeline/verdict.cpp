@@ -12,11 +12,14 @@ nlohmann::json pipeline_verdict(const std::vector<std::string>& order, const Sta
     std::string method, checkpoint;
     double acc;
   };
+  const bool last = val_samples < kVerdictMinValForEpochs;  // verdict.h: too few to pick epochs
   std::vector<C> cands;
   for (const auto& name : order) {
     const auto it = results.find(name);
-    if (it == results.end() || it->second.candidate.empty() || !it->second.val_acc) continue;
-    cands.push_back({it->second.candidate, it->second.expert.string(), *it->second.val_acc});
+    if (it == results.end() || it->second.candidate.empty()) continue;
+    const StageResult& r = it->second;
+    if (last && r.val_acc_last) cands.push_back({r.candidate, r.expert_last.string(), *r.val_acc_last});
+    else if (!last && r.val_acc) cands.push_back({r.candidate, r.expert.string(), *r.val_acc});
   }
   if (cands.size() < 2 || val_samples <= 0) return nullptr;
   std::size_t best = 0;
@@ -29,6 +32,7 @@ nlohmann::json pipeline_verdict(const std::vector<std::string>& order, const Sta
   const double p1 = cands[best].acc, p2 = cands[runner].acc;
   const double se = std::sqrt((p1 * (1 - p1) + p2 * (1 - p2)) / static_cast<double>(val_samples));
   nlohmann::json v = {{"choice", cands[best].method}, {"checkpoint", cands[best].checkpoint},
+                      {"epoch", last ? "last" : "selected"},
                       {"val_acc", nlohmann::json::object()}, {"val_samples", val_samples},
                       {"runner_up", cands[runner].method}, {"lead", p1 - p2}, {"two_se", 2 * se},
                       {"resolved", p1 - p2 >= 2 * se}};
@@ -43,9 +47,13 @@ std::string format_verdict_md(const nlohmann::json& v) {
   std::string accs;
   for (auto it = v["val_acc"].begin(); it != v["val_acc"].end(); ++it)
     accs += fmt::format("{}{} {:.3f}", accs.empty() ? "" : ", ", it.key(), it.value().get<double>());
-  std::string s = fmt::format("\nVerdict on the noisy validation split ({} samples): {}. The pipeline's answer is **{}** "
-                              "(`{}`)", v["val_samples"].get<std::int64_t>(), accs, v["choice"].get<std::string>(),
-                              v["checkpoint"].get<std::string>());
+  const bool last = v.value("epoch", std::string()) == "last";
+  std::string s = fmt::format("\nVerdict on the noisy validation split ({} samples{}): {}. The pipeline's answer is **{}** "
+                              "(`{}`)", v["val_samples"].get<std::int64_t>(),
+                              last ? fmt::format("; under {}, too few to pick epochs, so every method's last epoch",
+                                                 kVerdictMinValForEpochs)
+                                   : std::string(),
+                              accs, v["choice"].get<std::string>(), v["checkpoint"].get<std::string>());
   if (v.value("noiseerasar_below", false))
     s += fmt::format("; NoiseEraSAR scores below it on validation, so its model is not the one to use here");
   s += ".";

@@ -5,6 +5,12 @@
 // grows with the true accuracy a for r < (C - 1) / C, so the highest is the best in expectation;
 // with few validation samples two models may not be told apart (the verdict says so: a difference
 // under two standard errors). Ties keep the earlier (simpler) method.
+// Which checkpoint: each method's own choice (best-val by default) on a validation split of at least
+// kVerdictMinValForEpochs samples; on a smaller one the last epoch's. There 2 SE of an accuracy
+// exceed 0.1, so epochs within 10 points cannot be told apart, and the best-val epoch is the
+// maximum of about 30 such noisy estimates, biased up by about SE x sqrt(2 ln 30) ~ 2.6 SE: it
+// picks noise, and the comparison favours the noisiest curve. The last epoch is one unbiased
+// estimate per method, of the model its recipe's schedule was fixed for.
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -15,7 +21,10 @@
 
 namespace ne::train {
 
-// {"choice", "checkpoint", "val_acc": {method: acc}, "val_samples", "resolved", "noiseerasar_below"}; null when
+inline constexpr std::int64_t kVerdictMinValForEpochs = 100;
+
+// {"choice", "checkpoint", "epoch": "selected" | "last", "val_acc": {method: acc}, "val_samples",
+// "resolved", "noiseerasar_below"}; null when
 // fewer than two candidates report a validation accuracy.
 nlohmann::json pipeline_verdict(const std::vector<std::string>& order, const StageResults& results,
                                 std::int64_t val_samples);

@@ -55,3 +55,27 @@ TEST_CASE("verdict: the best noisy-validation model, NoiseEraSAR below it said, 
   one["ce-joint"] = cand("ce", 0.5, "x");
   CHECK(pipeline_verdict({"ce-joint"}, one, 100).is_null());
 }
+
+TEST_CASE("verdict on a validation split under 100 samples compares and hands back every method's last epoch",
+          "[unit][verdict]") {
+  StageResults res;
+  res["ce-joint"] = cand("ce", 0.50, "r/ce-joint/expert.pt");
+  res["ce-joint"].val_acc_last = 0.40;
+  res["ce-joint"].expert_last = "r/ce-joint/net0_last.pt";
+  res["moe"] = cand("noiseerasar", 0.45, "r/moe/expert.pt");  // its best-val epoch: below ce's
+  res["moe"].val_acc_last = 0.48;                             // its last epoch: above
+  res["moe"].expert_last = "r/moe/net0_last.pt";
+  const std::vector<std::string> order = {"ce-joint", "moe"};
+  auto v = pipeline_verdict(order, res, 28);
+  CHECK(v["epoch"] == "last");
+  CHECK(v["choice"] == "noiseerasar");
+  CHECK(v["checkpoint"] == "r/moe/net0_last.pt");
+  CHECK(v["val_acc"]["ce"] == Approx(0.40));
+  CHECK_THAT(format_verdict_md(v), Catch::Contains("(28 samples; under 100, too few to pick epochs, so every method's "
+                                                   "last epoch)"));
+  // from 100 samples on, each method's own (best-val) checkpoint
+  v = pipeline_verdict(order, res, 100);
+  CHECK(v["epoch"] == "selected");
+  CHECK(v["choice"] == "ce");
+  CHECK(v["checkpoint"] == "r/ce-joint/expert.pt");
+}

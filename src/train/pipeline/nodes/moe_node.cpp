@@ -42,6 +42,7 @@ class MoeNode : public StageNode {
     r.candidate = "noiseerasar";
     r.expert = stage_.dir / "expert.pt";
     r.val_acc = chosen_val_acc(r.result);
+    set_last_epoch(r, r.result, stage_.dir);
     const auto& g = r.result["gate_weights_test"];
     r.summary["gate_weights_test"] = {{"joint", g["joint"]}, {"bone", g["bone"]}, {"motion", g["motion"]}};
     return r;

@@ -26,6 +26,16 @@ std::optional<double> chosen_val_acc(const nlohmann::json& result) {
   return n[key].get<double>();
 }
 
+void set_last_epoch(StageResult& r, const nlohmann::json& result, const std::filesystem::path& dir) {
+  if (!result.contains("nets") || !result["nets"].is_array()) return;
+  const auto k = result.value("expert_net", 0);
+  if (k < 0 || k >= static_cast<int>(result["nets"].size())) return;
+  const auto& n = result["nets"][k];
+  if (!n.contains("final_val") || !n["final_val"].is_number()) return;
+  r.val_acc_last = n["final_val"].get<double>();
+  r.expert_last = dir / fmt::format("net{}_last.pt", k);
+}
+
 namespace {
 
 class TrainNode : public StageNode {
@@ -58,6 +68,7 @@ class TrainNode : public StageNode {
       r.rows.push_back(summary_row(spec_.method, modality, r.result["last"], "last"));
       r.candidate = spec_.method;
       r.val_acc = chosen_val_acc(r.result);
+      set_last_epoch(r, r.result, dir);
     }
     return r;
   }
