@@ -19,13 +19,15 @@ Loader::Loader(const Split& split, const SkeletonLayout& layout, LoaderOptions o
            "loader shard {} of {}", opts_.shard_rank, opts_.shard_count);
   const auto C = split.array().shape()[1];
   // The NW-UCLA feeder rotates about x and y in 3-D and normalises x, y, z: no 2-D version.
-  NE_CHECK(opts_.feeder != Feeder::ucla || C == 3, ConfigError,
+  const auto R = opts_.coords > 0 ? std::min<std::int64_t>(opts_.coords, C) : C;  // channels the rotation turns
+  NE_CHECK(opts_.feeder != Feeder::ucla || (C == 3 && R == 3), ConfigError,
            "data.feeder \"ucla\" (the CTR-GCN NW-UCLA feeder: 3-D view rotation, x/y/z normalisation) needs 3 "
-           "channels; split {} has {}: use data.feeder \"ntu\"{}",
-           split.name(), C, C == 2 ? " (its data.random_rot rotates 2-D skeletons in the x-y plane)" : "");
-  if (opts_.augment && opts_.random_rot && opts_.feeder == Feeder::ntu && C != 2 && C != 3)
-    NE_LOG_WARN("data.random_rot is skipped: split {} has {} channels (it rotates 2 or 3 coordinate channels)",
-                split.name(), C);
+           "coordinate channels; split {} has {} channels, {} of them coordinates: use data.feeder \"ntu\"{}",
+           split.name(), C, R, R == 2 ? " (its data.random_rot rotates 2-D skeletons in the x-y plane)" : "");
+  if (opts_.augment && opts_.random_rot && opts_.feeder == Feeder::ntu && R != 2 && R != 3)
+    NE_LOG_WARN("data.random_rot is skipped: split {} has {} coordinate channels (it rotates 2 or 3)",
+                split.name(), R);
+  rot_channels_ = (R == 2 || R == 3) ? R : 0;
   if (labels_.empty()) labels_ = split_.labels();
   NE_CHECK(static_cast<std::int64_t>(labels_.size()) == split_.size(), DataError, "{} labels for {} samples in split {}",
            labels_.size(), split_.size(), split_.name());
@@ -103,9 +105,15 @@ Batch Loader::make_batch(const std::vector<std::int64_t>& idx, const std::vector
         plan.length.push_back(one.length[0]);
       }
       joints = crop_resize(x, plan, opts_.window);
-      if (train && opts_.random_rot && (joints.size(1) == 3 || joints.size(1) == 2)) {
+      if (train && opts_.random_rot && rot_channels_ > 0) {
         const double theta = (strong ? 2.0 : 1.0) * opts_.rot_theta;
-        joints = per_sample(joints, [&](const torch::Tensor& j, Rng& r) { return random_rotate(j, theta, r); });
+        const auto rotate = [&](const torch::Tensor& j, Rng& r) { return random_rotate(j, theta, r); };
+        if (rot_channels_ == joints.size(1)) {
+          joints = per_sample(joints, rotate);
+        } else {  // x, y turned; the score (or other per-joint extras) kept
+          auto head = per_sample(joints.slice(1, 0, rot_channels_).contiguous(), rotate);
+          joints = torch::cat({head, joints.slice(1, rot_channels_)}, 1);
+        }
       }
     }
     if (strong && opts_.strong_joint_drop > 0)

@@ -30,6 +30,7 @@ struct LoaderOptions {
   double test_p = 0.95;
   int min_crop = 64;             // the reference's hard-coded minimum crop length
   bool random_rot = true;
+  int coords = 0;                // coordinate channels the rotation turns (DatasetMeta::coord_channels); 0: all of C = 2 or 3
   double rot_theta = 0.3;
   std::vector<Modality> modalities = {Modality::joint};  // one tensor per modality, same draws
   std::uint64_t seed = 1;
@@ -89,6 +90,7 @@ class Loader {
   const Split& split_;
   SkeletonLayout layout_;
   LoaderOptions opts_;
+  std::int64_t rot_channels_ = 0;  // leading channels the rotation augmentation turns (0: none)
   std::vector<std::int64_t> labels_;
   std::vector<std::int64_t> order_base_;
   int batch_offset_ = 0, batch_stride_ = 1;

@@ -25,6 +25,8 @@ void DatasetMeta::validate(const std::string& what) const {
   NE_CHECK(class_names.empty() || static_cast<int>(class_names.size()) == num_classes, DataError,
            "{}: {} class names for {} classes", what, class_names.size(), num_classes);
   NE_CHECK(channels >= 1 && channels <= 16, DataError, "{}: channels must be 1..16, got {}", what, channels);
+  NE_CHECK(coords >= 0 && coords <= channels && coords <= 3, DataError,
+           "{}: coords (coordinate channels) must be 0..min(3, channels = {}), got {}", what, channels, coords);
   NE_CHECK(num_classes <= kMaxClasses, DataError, "{}: num_classes {} is absurd (limit {})", what, num_classes,
            kMaxClasses);
   NE_CHECK(max_frames >= 1 && max_frames <= kMaxFrames, DataError, "{}: max_frames must be 1..{}, got {}", what,
@@ -51,6 +53,7 @@ nlohmann::json DatasetMeta::to_json() const {
   j["joints"] = layout.num_joints;
   j["persons"] = persons;
   j["units"] = units;
+  if (coords > 0) j["coords"] = coords;  // absent: min(channels, 3), as folders written before the key
   j["benchmark"] = benchmark;
   j["layout"] = {{"note", "tensor layout of {split}_data.npy"}, {"dims", "N, C, T, V, M"}};
   j["graph"] = layout.to_json();
@@ -73,6 +76,7 @@ DatasetMeta DatasetMeta::from_json(const nlohmann::json& j, const std::string& w
   m.max_frames = json::get<int>(j, "max_frames", what);
   m.persons = json::get<int>(j, "persons", what);
   m.units = json::get_or<std::string>(j, "units", "m", what);
+  m.coords = json::get_or<int>(j, "coords", 0, what);
   m.benchmark = json::get_or<std::string>(j, "benchmark", "", what);
   NE_CHECK(j.contains("graph"), DataError, "{}: missing key 'graph'", what);
   m.layout = SkeletonLayout::from_json(j.at("graph"), what);

@@ -29,6 +29,9 @@ struct DatasetMeta {
   int num_classes = 0;
   std::vector<std::string> class_names;
   int channels = 3;
+  // Coordinate channels (x, y[, z]); the channels after them are per-joint extras such as a pose
+  // detector's score, which the rotation augmentation leaves alone. 0 (older folders): min(channels, 3).
+  int coords = 0;
   int max_frames = 0;            // T of the stored arrays
   int persons = 1;               // M
   std::string units = "m";
@@ -38,6 +41,7 @@ struct DatasetMeta {
   nlohmann::json provenance = nlohmann::json::object();
 
   int joints() const { return layout.num_joints; }
+  int coord_channels() const { return coords > 0 ? coords : (channels < 3 ? channels : 3); }
   bool has_split(const std::string& s) const;
   const SplitMeta& split(const std::string& s) const;  // throws DataError listing the splits
   void validate(const std::string& what) const;        // throws DataError

@@ -16,12 +16,12 @@ using namespace ne;
 using namespace ne::data;
 
 namespace {
-// A 2-channel dataset: 3 joints (a star around joint 0), T frames, 1 person, 4 samples.
-std::filesystem::path flat_dataset(const test::TempDir& d, int T) {
+// A star of 3 joints around joint 0, one person.
+DatasetMeta star3_meta(const std::string& name, int channels, int T) {
   DatasetMeta m;
-  m.name = "flat";
+  m.name = name;
   m.num_classes = 2;
-  m.channels = 2;
+  m.channels = channels;
   m.max_frames = T;
   m.persons = 1;
   m.layout.name = "star3";
@@ -29,6 +29,11 @@ std::filesystem::path flat_dataset(const test::TempDir& d, int T) {
   m.layout.center = 0;
   m.layout.inward = {{1, 0}, {2, 0}};
   m.layout.bone_pairs = SkeletonLayout::bones_from_edges(3, 0, m.layout.inward);
+  return m;
+}
+// A 2-channel dataset: 3 joints (a star around joint 0), T frames, 1 person, 4 samples.
+std::filesystem::path flat_dataset(const test::TempDir& d, int T) {
+  const DatasetMeta m = star3_meta("flat", 2, T);
   const auto dir = d.path / "flat";
   DatasetWriter w(dir, m);
   w.begin_split("train");
@@ -90,6 +95,57 @@ TEST_CASE("loader on 2-D skeletons: data.random_rot rotates in the plane, the uc
   o.feeder = Feeder::ucla;
   REQUIRE_THROWS_AS(Loader(tr, ds.meta().layout, o), ConfigError);
   REQUIRE_THROWS_WITH(Loader(tr, ds.meta().layout, o),
-                      Catch::Contains("data.feeder \"ucla\"") && Catch::Contains("needs 3 channels; split train has 2") &&
+                      Catch::Contains("data.feeder \"ucla\"") && Catch::Contains("needs 3 coordinate channels; split train has 2 channels") &&
                           Catch::Contains("use data.feeder \"ntu\""));
+}
+
+TEST_CASE("2-D poses with a score channel (meta coords 2): the rotation turns x, y and leaves the score",
+          "[unit][augment]") {
+  test::TempDir d("coords");
+  DatasetMeta m = star3_meta("pose2d", 3, 8);
+  m.coords = 2;
+  {
+    DatasetWriter w(d.path / "p", m);
+    w.begin_split("train");
+    std::vector<float> x(3 * 8 * 3);
+    for (int n = 0; n < 8; ++n) {
+      for (int t = 0; t < 8; ++t)
+        for (int v = 0; v < 3; ++v) {
+          x[(0 * 8 + t) * 3 + v] = 0.1f * (v + 1) + 0.01f * t;
+          x[(1 * 8 + t) * 3 + v] = -0.2f * v + 0.02f * n;
+          x[(2 * 8 + t) * 3 + v] = 0.5f + 0.05f * v;  // the score
+        }
+      w.add(x.data(), n % 2, "s" + std::to_string(n));
+    }
+    w.end_split();
+    w.finish();
+  }
+  Dataset ds(d.path / "p");
+  REQUIRE(ds.meta().coord_channels() == 2);
+  REQUIRE(DatasetMeta::load(d.path / "p").coords == 2);  // kept in meta.json
+  LoaderOptions o;
+  o.batch_size = 8;
+  o.window = 8;
+  o.min_crop = 8;
+  o.p_min = o.p_max = 1.0;
+  o.rot_theta = 0.5;
+  o.shuffle = false;
+  o.coords = ds.meta().coord_channels();
+  o.modalities = {Modality::joint};
+  o.seed = 5;
+  Loader aug(ds.split("train"), ds.meta().layout, o);
+  o.random_rot = false;
+  Loader plain(ds.split("train"), ds.meta().layout, o);
+  aug.start_epoch(0);
+  plain.start_epoch(0);
+  auto a = aug.next();
+  auto p = plain.next();
+  REQUIRE((a && p));
+  const auto ra = a->x.at(0), rp = p->x.at(0);  // (N, 3, T, V, M)
+  REQUIRE(torch::equal(ra.select(1, 2), rp.select(1, 2)));  // the score is untouched
+  REQUIRE_FALSE(torch::allclose(ra.slice(1, 0, 2), rp.slice(1, 0, 2)));  // x, y turned
+  REQUIRE(torch::allclose(ra.slice(1, 0, 2).norm(2, 1), rp.slice(1, 0, 2).norm(2, 1), 1e-4, 1e-5));  // a rotation
+  // the NW-UCLA feeder (3-D view rotation) refuses 2 coordinate channels, naming them
+  o.feeder = Feeder::ucla;
+  REQUIRE_THROWS_WITH(Loader(ds.split("train"), ds.meta().layout, o), Catch::Contains("3 channels, 2 of them coordinates"));
 }

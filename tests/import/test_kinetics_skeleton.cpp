@@ -103,7 +103,8 @@ TEST_CASE("kinetics-skeleton: frame_index rows, the first 5 persons, centring, s
   CHECK(at(b, 6, 2, 0, 0, 0, 0) == px(0.5, 0));
   CHECK(at(b, 6, 2, 0, 0, 0, 1) == 0.f);
   REQUIRE_THAT(rep.summary(), Catch::Contains("train 1 test 1") && Catch::Contains("1 clips in no label file") &&
-                                  Catch::Contains("clipA") && Catch::Contains("data.random_rot=false"));
+                                  Catch::Contains("clipA"));
+  CHECK(ds.meta().coords == 2);  // (x, y, score): the rotation augmentation turns x, y only
 }
 
 TEST_CASE("kinetics-skeleton: has_skeleton false is left out and counted, split folder names, a repeated frame_index overwrites", "[unit][kinetics]") {
@@ -292,7 +293,7 @@ TEST_CASE("prepare kinetics-skeleton through the binary, then train 1 epoch on t
   REQUIRE(bad.code == 1);
   REQUIRE_THAT(bad.output, Catch::Contains("c0.json: data[7] (frame_index 8): frame_index outside 0..7 (--max-frames 8)"));
   auto t = test::run_cli("train --dataset " + out + " --base-channels 8 --window 8 --batch-size 4 --epochs 1 " +
-                         "--set data.random_rot=false --out " + (d / "runs").string() + " --name k");
+                         "--out " + (d / "runs").string() + " --name k");
   INFO(t.output);
   REQUIRE(t.code == 0);
   REQUIRE(sfs::exists(d / "runs/k/result.json"));

@@ -75,6 +75,7 @@ TEST_CASE("pyskl 2D COCO pickles (protocols 4 and 5, float16) import bit-exact: 
     REQUIRE(ds.meta().layout.name == "coco17");
     REQUIRE(ds.meta().channels == 3);  // x, y, keypoint_score
     REQUIRE(ds.meta().units == "image-normalised");
+    REQUIRE(ds.meta().coords == 2);  // the rotation augmentation leaves the score channel
     require_same(out / "train_data.npy", kDir / "coco2d_expected_train.npy");
     require_same(out / "test_data.npy", kDir / "coco2d_expected_test.npy");
   }

@@ -136,6 +136,7 @@ DatasetMeta kinetics_meta(const KineticsOptions& opt) {
   meta.max_frames = opt.max_frames;
   meta.persons = opt.persons;
   meta.units = "x, y: image width/height fractions - 0.5; channel 3: OpenPose score";
+  meta.coords = 2;  // the rotation augmentation turns x, y and leaves the score
   meta.benchmark = "train/val";
   meta.layout = openpose18_layout();
   std::vector<std::string> labels;
@@ -189,9 +190,6 @@ void KineticsRun::notes() {
   if (named < opt.num_classes)
     rep.warnings.push_back(fmt::format("{} of {} classes have no name in the label files or clips: named class_<i>",
                                        opt.num_classes - named, opt.num_classes));
-  rep.warnings.push_back(
-      "channels are (x, y, score), not (x, y, z): train with --set data.random_rot=false (a rotation would mix the "
-      "score into the coordinates)");
 }
 
 }  // namespace

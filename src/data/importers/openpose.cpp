@@ -241,6 +241,7 @@ DatasetMeta openpose_meta(const OpenposeOptions& opt, const OpenposeLabels& labe
   meta.max_frames = opt.max_frames;
   meta.persons = opt.persons;
   meta.units = opt.image_w > 0 ? "x/W - 0.5, y/H - 0.5; channel 3: OpenPose score" : "pixels; channel 3: OpenPose score";
+  meta.coords = 2;  // the rotation augmentation turns x, y and leaves the score
   meta.benchmark = "csv";
   meta.layout = numbers == kBody25 ? body25_layout() : openpose18_layout();
   meta.provenance = {{"importer", "prepare openpose"},
@@ -287,9 +288,6 @@ void OpenposeRun::notes() {
                                        opt.labels.string(), first_names(extra)));
   if (opt.image_w == 0)
     rep.warnings.push_back("no --image-size: x, y are raw pixels, not normalised or centred");
-  rep.warnings.push_back(
-      "channels are (x, y, score), not (x, y, z): train with --set data.random_rot=false (a rotation would mix the "
-      "score into the coordinates)");
 }
 
 }  // namespace

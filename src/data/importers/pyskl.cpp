@@ -298,6 +298,7 @@ Report import_pyskl(const PysklOptions& opt) {
   meta.max_frames = shape.T;
   meta.persons = shape.M;
   meta.units = coords == 2 ? (opt.normalize_2d ? "image-normalised" : "pixels") : "m";
+  meta.coords = coords;  // a 2-D score channel is not rotated by the augmentation
   meta.benchmark = opt.splits.empty() ? "all" : opt.splits[0];
   meta.layout = layout_for(joints, coords, opt);
   meta.provenance = {{"importer", "prepare pyskl"},

@@ -176,6 +176,7 @@ void Trainer::prepare(Run& r) {
   topt.subset = repeated(r.train_idx, cfg.data.repeat);
   topt.shard_rank = dist::rank();  // this process's share of every epoch (one shard without a job)
   topt.shard_count = dist::world_size();
+  topt.coords = meta.coord_channels();  // a 2-D pose's score channel is not rotated
   r.method->adjust_train_loader(topt);
   r.train_loader = std::make_unique<data::Loader>(train_split, meta.layout, topt, r.labels);
   if (!r.vs.val.empty()) {
