@@ -5,7 +5,7 @@
 #   tools/fuzz.sh all SECONDS                           every target in turn, SECONDS each
 #   tools/fuzz.sh build                                 only install, configure and build
 # TARGET is npy, ntu_skeleton, npz, nw_ucla, meta, labels, grid_config, generic_manifest, generic_csv,
-# torch_zip, train_config, stream_frame, kinetics_clip or openpose_frame. Seeds come from
+# torch_zip, train_config, stream_frame, kinetics_clip, openpose_frame or pyskl. Seeds come from
 # tests/fuzz/corpus/TARGET (never written to); new inputs go to a temporary working corpus.
 # A crash, leak, UB report, timeout (FUZZ_TIMEOUT s per input, default 10) or an RSS above
 # 2048 MB stops the run: the input is saved under build-fuzz/artifacts/ and the exit status is
@@ -14,7 +14,7 @@
 # FUZZ_NO_BUILD=1 (run the binaries as built).
 set -euo pipefail
 cd "$(dirname "$0")/.."
-TARGETS=(npy ntu_skeleton npz nw_ucla meta labels grid_config generic_manifest generic_csv torch_zip train_config stream_frame kinetics_clip openpose_frame)
+TARGETS=(npy ntu_skeleton npz nw_ucla meta labels grid_config generic_manifest generic_csv torch_zip train_config stream_frame kinetics_clip openpose_frame pyskl)
 BUILD_DIR=${FUZZ_BUILD_DIR:-build-fuzz}
 JOBS=${JOBS:-$(nproc)}
 

@@ -12,7 +12,7 @@ export UBSAN_OPTIONS=${UBSAN_OPTIONS:-print_stacktrace=1:halt_on_error=1}
 failed=()
 echo "sanitize: ne_san_tests"
 "$BUILD_DIR/ne_san_tests" --warn NoTests || failed+=(ne_san_tests)
-for t in npy ntu_skeleton npz nw_ucla meta labels grid_config generic_manifest generic_csv torch_zip train_config stream_frame kinetics_clip openpose_frame; do
+for t in npy ntu_skeleton npz nw_ucla meta labels grid_config generic_manifest generic_csv torch_zip train_config stream_frame kinetics_clip openpose_frame pyskl; do
   files=(tests/fuzz/corpus/$t/*)
   # plus a few real samples from ../shared/data when it is there (read in place, never committed)
   case $t in

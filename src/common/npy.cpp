@@ -168,6 +168,12 @@ Header parse_header(const std::uint8_t* bytes, std::size_t available, const std:
     NE_CHECK(!__builtin_mul_overflow(data_bytes, static_cast<std::uint64_t>(std::max<std::int64_t>(d, 1)), &data_bytes) &&
                  data_bytes <= kMaxDataBytes,
              DataError, "{}: shape {} is absurdly large (more than 2^50 bytes)", what, h.shape_str());
+  // an array with no elements but 2^24+ rows or columns holds nothing yet costs a reader a loop of
+  // that length (found by fuzz_npy: shape (65555555555, 0))
+  if (std::find(h.shape.begin(), h.shape.end(), 0) != h.shape.end())
+    for (auto d : h.shape)
+      NE_CHECK(d <= (std::int64_t{1} << 24), DataError, "{}: shape {} is empty but has a dimension of {} (> 2^24)",
+               what, h.shape_str(), d);
   h.data_offset = pre + hlen;
   return h;
 }

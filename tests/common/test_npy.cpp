@@ -131,6 +131,15 @@ TEST_CASE("npy hostile: a dimension beyond int64 is a DataError, not std::out_of
                   DataError);
 }
 
+TEST_CASE("npy hostile: an empty array with 2^24+ rows is refused (a reader would loop over them)", "[unit][npy][hostile]") {
+  test::TempDir d("ne-npy-hostile");
+  write_raw(d / "rows.npy", npy_with_shape("(65555555555, 0)"));  // fuzz_npy's timeout input
+  require_data_error(d / "rows.npy", "is empty but has a dimension of 65555555555");
+  write_raw(d / "ok.npy", npy_with_shape("(1000, 0)"));  // an ordinary empty array still reads
+  npy::MappedArray m(d / "ok.npy");
+  CHECK(m.rows() == 1000);
+}
+
 TEST_CASE("npy hostile: a shape whose byte count wraps around is rejected, not mapped", "[unit][npy][hostile]") {
   // 2^50 x 2^50 x 2^14 elements = 2^114, 0 modulo 2^64: the old numel() overflowed (undefined) to
   // 0, the size check accepted the empty body, and rows() = 2^50 rows were handed out.
