@@ -12,6 +12,7 @@
 #include "common/npy.h"
 #include "data/dataset.h"
 #include "data/importers/pyskl.h"
+#include "import/pose_test_util.h"
 #include "test_util.h"
 
 using namespace ne;
@@ -39,12 +40,7 @@ void require_same(const stdfs::path& got, const stdfs::path& want) {
 }
 
 std::string error_of(const imp::PysklOptions& o) {
-  try {
-    imp::import_pyskl(o);
-  } catch (const Error& e) {
-    return e.what();
-  }
-  return "(no error)";
+  return test::data_error([&] { imp::import_pyskl(o); });
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "data/importers/import_common.h"
 
 #include <algorithm>
+#include <set>
 #include <charconv>
 #include <cmath>
 #include <cstring>
@@ -10,6 +11,7 @@
 #include <fmt/format.h>
 
 #include "common/error.h"
+#include "common/fs.h"
 
 namespace ne::data::import {
 
@@ -143,6 +145,38 @@ std::string join(const std::vector<std::string>& v, const std::string& sep) {
   std::string r;
   for (std::size_t i = 0; i < v.size(); ++i) r += (i ? sep : "") + v[i];
   return r;
+}
+
+std::string trim(std::string_view s) {
+  std::size_t a = 0, b = s.size();
+  while (a < b && (s[a] == ' ' || s[a] == '\t')) ++a;
+  while (b > a && (s[b - 1] == ' ' || s[b - 1] == '\t' || s[b - 1] == '\r')) --b;
+  return std::string(s.substr(a, b - a));
+}
+
+std::vector<std::pair<int, std::string>> text_lines(const std::filesystem::path& file) {
+  const std::string text = fs::read_text(file);
+  std::vector<std::pair<int, std::string>> out;
+  std::size_t start = 0;
+  for (int n = 1; start <= text.size(); ++n) {
+    std::size_t end = text.find('\n', start);
+    if (end == std::string::npos) end = text.size();
+    std::string line = trim(std::string_view(text).substr(start, end - start));
+    if (!line.empty()) out.emplace_back(n, std::move(line));
+    start = end + 1;
+  }
+  return out;
+}
+
+std::vector<std::string> read_class_file(const std::filesystem::path& file) {
+  std::vector<std::string> names;
+  std::set<std::string> seen;
+  for (const auto& [n, line] : text_lines(file)) {
+    NE_CHECK(seen.insert(line).second, DataError, "{}:{}: class '{}' listed twice", file.string(), n, line);
+    names.push_back(line);
+  }
+  NE_CHECK(!names.empty(), DataError, "{}: no class names", file.string());
+  return names;
 }
 
 }  // namespace ne::data::import

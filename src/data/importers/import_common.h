@@ -63,6 +63,13 @@ bool is_number(std::string_view tok);
 // Splits a line into whitespace-separated tokens (spaces, tabs; a trailing '\r' is ignored).
 void split_ws(std::string_view line, std::vector<std::string_view>& out);
 
+// s without leading blanks and trailing blanks / '\r'.
+std::string trim(std::string_view s);
+// (line number, text) of a text file's non-blank lines, trimmed; DataError naming the file if unreadable.
+std::vector<std::pair<int, std::string>> text_lines(const std::filesystem::path& file);
+// A class list, one name per non-blank line (`--classes`): a name twice or none is a DataError.
+std::vector<std::string> read_class_file(const std::filesystem::path& file);
+
 // "1, 2, 3" for log lines.
 std::string join(const std::vector<std::string>& v, const std::string& sep = ", ");
 

@@ -25,13 +25,6 @@ const std::string kSuffix = "_keypoints.json";
 
 std::string body_model(int numbers) { return numbers == kBody25 ? "BODY_25" : "COCO-18"; }
 
-std::string trim(std::string_view s) {
-  std::size_t a = 0, b = s.size();
-  while (a < b && (s[a] == ' ' || s[a] == '\t')) ++a;
-  while (b > a && (s[b - 1] == ' ' || s[b - 1] == '\t' || s[b - 1] == '\r')) --b;
-  return std::string(s.substr(a, b - a));
-}
-
 std::vector<std::string> split_csv(const std::string& line) {
   std::vector<std::string> cells;
   std::size_t start = 0;
@@ -41,32 +34,6 @@ std::vector<std::string> split_csv(const std::string& line) {
       start = i + 1;
     }
   return cells;
-}
-
-// (line number, text) of the non-blank lines of a file, '\r' and surrounding blanks removed
-std::vector<std::pair<int, std::string>> text_lines(const sfs::path& file) {
-  const std::string text = fs::read_text(file);
-  std::vector<std::pair<int, std::string>> out;
-  std::size_t start = 0;
-  for (int n = 1; start <= text.size(); ++n) {
-    std::size_t end = text.find('\n', start);
-    if (end == std::string::npos) end = text.size();
-    std::string line = trim(std::string_view(text).substr(start, end - start));
-    if (!line.empty()) out.emplace_back(n, std::move(line));
-    start = end + 1;
-  }
-  return out;
-}
-
-std::vector<std::string> read_class_file(const sfs::path& file) {
-  std::vector<std::string> names;
-  std::set<std::string> seen;
-  for (const auto& [n, line] : text_lines(file)) {
-    NE_CHECK(seen.insert(line).second, DataError, "{}:{}: class '{}' listed twice", file.string(), n, line);
-    names.push_back(line);
-  }
-  NE_CHECK(!names.empty(), DataError, "{}: no class names", file.string());
-  return names;
 }
 
 // The CSV's rows with their raw label tokens (resolved by resolve_labels).

@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <map>
 #include <numeric>
 
@@ -81,9 +80,9 @@ Annotation parse_annotation(const Value& a, const std::string& file, std::size_t
   }
   if (const Value* sc = a.get("keypoint_score")) {
     s.score = pickle::as_ndarray(*sc, what + ": 'keypoint_score'", kFail);
-    NE_CHECK(s.score.shape == std::vector<std::int64_t>(s.kp.shape.begin(), s.kp.shape.end() - 1), DataError,
-             "{}: 'keypoint_score' has shape {}, expected (M, T, V) = {} as 'keypoint'", what, s.score.shape_str(),
-             NdArray{'f', 4, false, {s.kp.shape.begin(), s.kp.shape.end() - 1}, {}}.shape_str());
+    const std::vector<std::int64_t> mtv(s.kp.shape.begin(), s.kp.shape.end() - 1);
+    NE_CHECK(s.score.shape == mtv, DataError, "{}: 'keypoint_score' has shape {}, expected (M, T, V) = ({}) as 'keypoint'",
+             what, s.score.shape_str(), fmt::join(mtv, ", "));
     s.has_score = true;
   }
   read_img_shape(a, s, what);
@@ -175,15 +174,7 @@ SkeletonLayout layout_for(int joints, int coords, const PysklOptions& opt) {
 
 std::vector<std::string> class_names(const PysklOptions& opt, std::int64_t max_label) {
   std::vector<std::string> names;
-  if (!opt.classes.empty()) {
-    std::ifstream in(opt.classes);
-    NE_CHECK(in, DataError, "{}: cannot open", opt.classes.string());
-    for (std::string line; std::getline(in, line);) {
-      if (!line.empty() && line.back() == '\r') line.pop_back();
-      if (!line.empty()) names.push_back(line);
-    }
-    NE_CHECK(!names.empty(), DataError, "{}: no class names", opt.classes.string());
-  }
+  if (!opt.classes.empty()) names = read_class_file(opt.classes);
   const std::int64_t k = opt.num_classes > 0 ? opt.num_classes : names.empty() ? max_label + 1 : names.size();
   NE_CHECK(names.empty() || static_cast<std::int64_t>(names.size()) == k, ConfigError,
            "--num-classes {} but {} holds {} names", k, opt.classes.string(), names.size());

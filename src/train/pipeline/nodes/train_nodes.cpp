@@ -15,25 +15,26 @@
 
 namespace ne::train {
 
-std::optional<double> chosen_val_acc(const nlohmann::json& result) {
+namespace {
+// result.json's validation accuracy `key` of the expert's network (nets[expert_net]), if recorded.
+std::optional<double> expert_net_val(const nlohmann::json& result, const char* key) {
   if (!result.contains("nets") || !result["nets"].is_array()) return std::nullopt;
   const auto k = result.value("expert_net", 0);
   if (k < 0 || k >= static_cast<int>(result["nets"].size())) return std::nullopt;
   const auto& n = result["nets"][k];
-  const bool last = result.value("selected", std::string()) == "last";
-  const char* key = last ? "final_val" : "best_val";
   if (!n.contains(key) || !n[key].is_number()) return std::nullopt;
   return n[key].get<double>();
 }
+}  // namespace
+
+std::optional<double> chosen_val_acc(const nlohmann::json& result) {
+  const bool last = result.value("selected", std::string()) == "last";
+  return expert_net_val(result, last ? "final_val" : "best_val");
+}
 
 void set_last_epoch(StageResult& r, const nlohmann::json& result, const std::filesystem::path& dir) {
-  if (!result.contains("nets") || !result["nets"].is_array()) return;
-  const auto k = result.value("expert_net", 0);
-  if (k < 0 || k >= static_cast<int>(result["nets"].size())) return;
-  const auto& n = result["nets"][k];
-  if (!n.contains("final_val") || !n["final_val"].is_number()) return;
-  r.val_acc_last = n["final_val"].get<double>();
-  r.expert_last = dir / fmt::format("net{}_last.pt", k);
+  r.val_acc_last = expert_net_val(result, "final_val");
+  if (r.val_acc_last) r.expert_last = dir / fmt::format("net{}_last.pt", result.value("expert_net", 0));
 }
 
 namespace {
