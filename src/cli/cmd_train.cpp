@@ -9,10 +9,12 @@
 #include "cli/train_flags.h"
 #include "common/error.h"
 #include "data/dataset.h"
+#include "train/engine/fault_injection.h"
 #include "train/engine/trainer.h"
 #include "train/engine/loaders.h"
 #include "train/engine/device.h"
 #include "train/pipeline/noise_labels.h"
+#include "train/pretrain/knn_forget_rate.h"
 
 namespace ne::cli {
 namespace {
@@ -48,10 +50,14 @@ int run_train(int argc, char** argv) {
   if (dump_config_if_asked(r, cfg.to_json())) return 0;
   train::RunOptions ro;
   ro.resume = r.count("resume") > 0;
+  // forget rate "knn" (or "auto" with --init-from): the label-free estimate, before the first step
+  train::resolve_knn_forget_rate(cfg, ro.resume, dist::is_writer());
   ro.overwrite = r.count("overwrite") > 0;
-  if (r.count("abort-after-steps")) ro.abort_after_steps = r["abort-after-steps"].as<std::int64_t>();
-  if (r.count("test-nan-at-step")) ro.nan_at_step = r["test-nan-at-step"].as<std::int64_t>();
-  if (r.count("test-rank-weights")) ro.rank_weights_dir = r["test-rank-weights"].as<std::string>();
+  train::FaultPlan faults;  // the testing options: one observer, installed only when asked
+  if (r.count("abort-after-steps")) faults.abort_after_steps = r["abort-after-steps"].as<std::int64_t>();
+  if (r.count("test-nan-at-step")) faults.nan_at_step = r["test-nan-at-step"].as<std::int64_t>();
+  if (r.count("test-rank-weights")) faults.rank_weights_dir = r["test-rank-weights"].as<std::string>();
+  if (auto f = train::fault_injection(faults)) ro.observers.push_back(f);
   auto out = train::run_training(cfg, ro);
   if (out.interrupted) return 130;
   if (dist::is_writer() && out.result.contains("encoder"))  // method moco: label-free, no classifier

@@ -26,8 +26,10 @@ void add_train_flags(cxxopts::Options& opts) {
       "lr", "base learning rate", cxxopts::value<double>())(
       "optimizer", "sgd | adam", cxxopts::value<std::string>())(
       "window", "frames per sample after crop + resize", cxxopts::value<int>())(
-      "forget-rate", "co-teaching tau: a number in [0, 1), true (the label file's noise ratio, the default) or auto "
-      "(estimated from the training losses after --warmup-epochs)", cxxopts::value<std::string>())(
+      "forget-rate", "co-teaching tau: a number in [0, 1), true (the label file's noise ratio, the default), knn (the "
+      "kNN noise-rate estimate in the --init-from encoder's label-free embedding, before training), confident "
+      "(confident learning on the networks after --warmup-epochs) or auto (knn with --init-from, else confident)",
+      cxxopts::value<std::string>())(
       "warmup-epochs", "co-teaching: epochs on every sample before the forget-rate ramp; SOP: epochs before u and v learn", cxxopts::value<int>())(
       "small-loss-debias", "co-teaching: rank by CE + log of the batch's mean predicted probability of the label "
       "(a net that favours a class keeps no more of its samples; default: plain CE, the reference)")(

@@ -81,6 +81,8 @@ void from_json(const nlohmann::json& j, ParallelNets& k) { k = config::enum_pars
 
 ForgetRate ForgetRate::parse(const std::string& s) {
   if (s == "auto") return {Kind::estimate, -1};
+  if (s == "confident") return {Kind::confident, -1};
+  if (s == "knn") return {Kind::knn, -1};
   if (s == "true") return {Kind::true_ratio, -1};
   std::size_t used = 0;
   double v = 0;
@@ -89,13 +91,17 @@ ForgetRate ForgetRate::parse(const std::string& s) {
   } catch (const std::exception&) {
     used = 0;
   }
-  NE_CHECK(used == s.size() && !s.empty(), ConfigError, "forget rate must be a number in [0, 1), \"true\" or \"auto\", got '{}'", s);
+  NE_CHECK(used == s.size() && !s.empty(), ConfigError, "forget rate must be a number in [0, 1), \"true\", \"auto\", \"confident\" or \"knn\", got '{}'", s);
   return v < 0 ? ForgetRate{} : ForgetRate{Kind::given, v};
 }
 
 void to_json(nlohmann::json& j, const ForgetRate& f) {
   if (f.kind == ForgetRate::Kind::estimate)
     j = "auto";
+  else if (f.kind == ForgetRate::Kind::confident)
+    j = "confident";
+  else if (f.kind == ForgetRate::Kind::knn)
+    j = "knn";
   else
     j = f.kind == ForgetRate::Kind::given ? f.value : -1.0;
 }
@@ -118,6 +124,9 @@ void TrainConfig::validate() const {
   NE_CHECK(data.window >= 2 && data.repeat >= 1, ConfigError, "data.window must be >= 2 and data.repeat >= 1");
   NE_CHECK(!method.forget_rate.is_given() || method.forget_rate.value < 1.0, ConfigError,
            "method.forget_rate must be in [0, 1), got {}", method.forget_rate.value);
+  NE_CHECK(method.forget_rate.kind != ForgetRate::Kind::knn, ConfigError,
+           "method.forget_rate \"knn\" is resolved before training (noiseerasar train with train.init_from, or run "
+           "with a \"pretrain\" section); it reached the trainer unresolved");
   NE_CHECK(!(method.forget_rate.is_auto() && method.name == MethodKind::coteach && method.warmup_epochs < 1), ConfigError,
            "method.forget_rate \"auto\" estimates the noise rate after the warm-up: set method.warmup_epochs >= 1 "
            "(--warmup-epochs)");

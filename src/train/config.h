@@ -120,16 +120,20 @@ struct DataConfig {
 
 // Co-teaching's forget rate tau (and the selector's keep = 1 - tau). JSON: a number in [0, 1);
 // -1 or "true" = the label file's recorded noise ratio (as the official code, which is told the
-// truth); "auto" = estimated from the training losses after the warm-up epochs, never from the
-// true labels (train/select/noise_rate.h).
+// truth); estimated, never from the true labels: "confident" = confident learning on the
+// networks' predictions after the warm-up epochs (train/select/noise_rate.h); "knn" = the kNN
+// estimate in the label-free embedding of train.init_from's encoder, before the first step
+// (train/pretrain/knn_forget_rate.h); "auto" = "knn" when train.init_from is set, else "confident".
 struct ForgetRate {
-  enum class Kind { true_ratio, given, estimate };
+  enum class Kind { true_ratio, given, estimate, confident, knn };  // estimate = "auto"
   Kind kind = Kind::true_ratio;
   double value = -1;  // kind == given
-  bool is_auto() const { return kind == Kind::estimate; }
+  // estimated from the networks after the warm-up (an "auto" still unresolved counts)
+  bool is_auto() const { return kind == Kind::estimate || kind == Kind::confident; }
   bool is_given() const { return kind == Kind::given; }
   bool operator==(const ForgetRate& o) const { return kind == o.kind && (kind != Kind::given || value == o.value); }
-  static ForgetRate parse(const std::string& s);  // a number, "true" or "auto"; ConfigError otherwise
+  // a number, "true", "auto", "confident" or "knn"; ConfigError otherwise
+  static ForgetRate parse(const std::string& s);
 };
 void to_json(nlohmann::json& j, const ForgetRate& f);
 void from_json(const nlohmann::json& j, ForgetRate& f);

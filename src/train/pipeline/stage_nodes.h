@@ -44,6 +44,10 @@ std::filesystem::path knn_agreement_file(const RunContext& ctx, data::Modality m
 // The forget rate from the kNN noise-rate estimate knn/report.json holds, clamped to [0, 0.95]
 // (nullopt: not there yet).
 std::optional<double> knn_forget_rate(const RunContext& ctx);
+// Whether co-teaching's tau and the selector's keep come from that estimate: pretrain.forget_rate_from_knn,
+// or coteach's method.forget_rate "knn", or "auto" with pretrain.coteach (as `train --forget-rate auto
+// --init-from`). "knn" without a pretrain section: ConfigError.
+bool forget_rate_from_knn(const RunContext& ctx, const ForgetRate& coteach_rate);
 // NPC's post-hoc calibration of the ce-joint expert.
 std::unique_ptr<StageNode> make_npc_node(const NpcSection& sec, const TrainConfig& base);
 // The fixed-weight (and, with ensemble.choose "val", validation-chosen) score ensemble of the

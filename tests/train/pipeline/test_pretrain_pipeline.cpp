@@ -138,6 +138,33 @@ TEST_CASE("run config: pretrain.coteach_knn wires the kNN node into co-teaching,
   CHECK_THAT(bad.output, Catch::Contains("pretrain.coteach_knn must be >= 0"));
 }
 
+TEST_CASE("run config: coteach's forget rate knn, or auto with pretrain.coteach, takes tau from the kNN node",
+          "[smoke][pretrain][config]") {
+  test::TempDir d("ne-pt-knnrate");
+  const auto ds = test::synth_dataset("--classes 4");
+  auto list = [&](const std::string& name, const std::string& rate, bool pretrain) {
+    const auto cfg = d / (name + ".json");
+    std::ofstream(cfg) << R"({"name": ")" << name << R"(", "dataset": ")" << ds << R"(", "out": ")" << d.path.string()
+                       << R"(", "noise": {"type": "symmetric", "ratio": 0.5}, "coteach": {"method": {"forget_rate": ")"
+                       << rate << R"(", "warmup_epochs": 1}})" << (pretrain ? R"(, "pretrain": {})" : "") << "}";
+    return test::run_cli("run --list-stages --config " + cfg.string());
+  };
+  for (const char* rate : {"knn", "auto"}) {
+    const auto r = list(std::string("k") + rate, rate, true);
+    INFO(rate << "\n" << r.output);
+    REQUIRE(r.code == 0);
+    CHECK_THAT(test::stage_line(r.output, "coteach-motion"), Catch::Contains("pretrain-motion, knn"));
+    CHECK_THAT(test::stage_line(r.output, "select"), Catch::Contains("knn"));
+  }
+  const auto conf = list("conf", "confident", true);  // today's estimator after the warm-up: no kNN input
+  INFO(conf.output);
+  REQUIRE(conf.code == 0);
+  CHECK_THAT(test::stage_line(conf.output, "coteach-motion"), !Catch::Contains("knn"));
+  const auto bad = list("bad", "knn", false);
+  CHECK(bad.code != 0);
+  CHECK_THAT(bad.output, Catch::Contains("forget_rate \"knn\"") && Catch::Contains("\"pretrain\" section"));
+}
+
 TEST_CASE("pretrain folder names stay stable across versions: a stored encoder's config hashes to its own name",
           "[unit][pretrain]") {
   // the config.json of a pretraining made before TrainConfig gained method.small_loss_knn and

@@ -61,6 +61,15 @@ void require_same_entries(const std::filesystem::path& a, const std::filesystem:
     REQUIRE(torch::equal(fa.entries[i].second, fb.entries[i].second));
   }
 }
+// eval --knn of `enc` with k 5 against the n50 labels into `out` (knn.json, knn_agreement.npy)
+test::RunResult eval_knn(const std::filesystem::path& enc, const std::filesystem::path& out) {
+  auto r = test::run_cli("eval --ckpt " + enc.string() + " --knn --knn-k 5 --dataset " + tiny_dataset() +
+                         " --labels n50 --window 16 --eval-out " + out.string() + " --agreement-out " +
+                         (out / "knn_agreement.npy").string());
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  return r;
+}
 train::TrainConfig init_config(const std::string& enc) {
   train::TrainConfig c;
   c.dataset = tiny_dataset();
@@ -166,11 +175,7 @@ TEST_CASE("eval --knn: kNN top-1 against given and true labels, agreement file a
           "[smoke][pretrain][knn]") {
   const auto enc = encoder("clean");
   const auto out = workdir() / "knn";
-  auto r = test::run_cli("eval --ckpt " + enc.string() + " --knn --knn-k 5 --dataset " + tiny_dataset() +
-                         " --labels n50 --window 16 --eval-out " + out.string() + " --agreement-out " +
-                         (out / "knn_agreement.npy").string());
-  INFO(r.output);
-  REQUIRE(r.code == 0);
+  const auto r = eval_knn(enc, out);
   CHECK(r.output.find("true training labels") != std::string::npos);
   CHECK(r.output.find("noise-rate estimate") != std::string::npos);
   const auto j = json::read_file(out / "knn.json");
@@ -188,6 +193,42 @@ TEST_CASE("eval --knn: kNN top-1 against given and true labels, agreement file a
   INFO(t.output);
   CHECK(t.code == 0);
   CHECK(t.output.find("init_from") != std::string::npos);
+}
+
+TEST_CASE("train --forget-rate knn / auto with --init-from: tau is the encoder's kNN estimate, kept on --resume",
+          "[smoke][pretrain][knn]") {
+  const auto enc = encoder("clean");
+  // the estimate eval --knn reports for the same encoder, labels and k
+  const auto kdir = workdir() / "knn-rate";
+  eval_knn(enc, kdir);
+  const double want = json::read_file(kdir / "knn.json")["agreement"]["noise_rate"]["value"];
+  const std::string base = "train --method coteach --dataset " + tiny_dataset() + " --labels n50 --init-from " +
+                           enc.string() + " --base-channels 8 --window 16 --batch-size 16 --epochs 2 --out " +
+                           (workdir() / "runs").string();
+  for (const char* rate : {"knn", "auto"}) {
+    const std::string name = std::string("rate-") + rate;
+    auto killed = test::run_cli(base + " --forget-rate " + rate + " --set method.knn_k=5 --name " + name +
+                                " --abort-after-steps 3");
+    INFO(killed.output);
+    REQUIRE(killed.code != 0);
+    const auto dir = run_dir(name);
+    const auto rep = json::read_file(dir / "noise_rate_knn.json");
+    CHECK(rep["value"].get<double>() == Approx(want).margin(1e-9));
+    CHECK(rep["k"] == 5);
+    CHECK(rep["labels"] == "n50");
+    CHECK(json::read_file(dir / "config.json")["method"]["forget_rate"].get<double>() ==
+          Approx(std::min(want, 0.95)).margin(1e-12));
+    auto resumed = test::run_cli(base + " --forget-rate " + rate + " --set method.knn_k=5 --name " + name + " --resume");
+    INFO(resumed.output);
+    REQUIRE(resumed.code == 0);
+    CHECK_THAT(resumed.output, Catch::Contains("resumed: the kNN estimate"));
+  }
+  // without an encoder "knn" is refused naming what it needs; "auto" falls back to confident learning
+  auto bad = test::run_cli("train --method coteach --dataset " + tiny_dataset() + " --labels n50 --forget-rate knn "
+                           "--base-channels 8 --window 16 --epochs 1 --out " + (workdir() / "runs").string() +
+                           " --name rate-bad");
+  CHECK(bad.code != 0);
+  CHECK_THAT(bad.output, Catch::Contains("train.init_from") && Catch::Contains("forget_rate \"knn\""));
 }
 
 TEST_CASE("pretrain and init_from through the same code for ST-GCN: its head fcn.* is left out and stays fresh",

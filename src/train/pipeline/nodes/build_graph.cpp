@@ -58,7 +58,8 @@ StageGraph build_stage_graph(const RunContext& ctx) {
   if (!pc.runs(RunMethod::noiseerasar)) return g;
 
   std::vector<std::string> coteach;
-  const bool warm = pc.pretrain && pc.pretrain->coteach, knn_rate = pc.pretrain && pc.pretrain->forget_rate_from_knn;
+  const bool warm = pc.pretrain && pc.pretrain->coteach;
+  bool knn_rate = false;
   for (const auto m : pc.modalities) {
     const std::string name = data::modality_name(m);
     TrainConfig ct = ctx.base;
@@ -66,6 +67,7 @@ StageGraph build_stage_graph(const RunContext& ctx) {
     ct.method.name = MethodKind::coteach;
     ct.modality = m;
     ct.merge_json(pc.coteach, ctx.what + ": coteach");
+    knn_rate = forget_rate_from_knn(ctx, ct.method.forget_rate);
     TrainNodeSpec spec;
     spec.rows = TrainNodeSpec::Rows::expert;
     spec.method = "coteach";

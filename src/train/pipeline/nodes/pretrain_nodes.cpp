@@ -90,6 +90,16 @@ std::optional<double> knn_forget_rate(const RunContext& ctx) {
   return std::clamp(json::read_file(p).at("estimate").at("value").get<double>(), 0.0, 0.95);
 }
 
+bool forget_rate_from_knn(const RunContext& ctx, const ForgetRate& coteach_rate) {
+  const auto k = coteach_rate.kind;
+  NE_CHECK(k != ForgetRate::Kind::knn || ctx.pc.pretrain, ConfigError,
+           "{}: coteach's method.forget_rate \"knn\" estimates the noise rate in the pretrained encoders' embeddings: "
+           "add a \"pretrain\" section, or use \"confident\"", ctx.what);
+  if (!ctx.pc.pretrain) return false;
+  return ctx.pc.pretrain->forget_rate_from_knn || k == ForgetRate::Kind::knn ||
+         (k == ForgetRate::Kind::estimate && ctx.pc.pretrain->coteach);
+}
+
 namespace {
 
 class KnnNode : public StageNode {

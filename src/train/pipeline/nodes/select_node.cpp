@@ -73,7 +73,7 @@ class SelectNode : public StageNode {
     double mean = 0;
     for (double e : estimates) mean += e / estimates.size();
     nlohmann::json f;
-    const bool from_knn = ctx.pc.pretrain && ctx.pc.pretrain->forget_rate_from_knn;
+    const bool from_knn = forget_rate_from_knn(ctx, fr);
     if (from_knn)
       f = {{"value", knn_forget_rate(ctx).value_or(0.0)},
            {"source", "the kNN noise-rate estimate in the pretrained embeddings (pretrain.forget_rate_from_knn)"}};

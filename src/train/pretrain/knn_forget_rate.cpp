@@ -1,0 +1,77 @@
+#include <torch/torch.h>
+
+#include "train/pretrain/knn_forget_rate.h"
+
+#include <algorithm>
+
+#include "common/error.h"
+#include "common/fs.h"
+#include "common/json_util.h"
+#include "common/log.h"
+#include "data/dataset.h"
+#include "train/pretrain/encoder_eval.h"
+
+namespace ne::train {
+
+bool wants_knn_forget_rate(const TrainConfig& cfg) {
+  const auto kind = cfg.method.forget_rate.kind;
+  if (kind == ForgetRate::Kind::knn) {
+    NE_CHECK(!cfg.init_from.empty(), ConfigError,
+             "method.forget_rate \"knn\" estimates the noise rate in a pretrained encoder's embedding: set "
+             "train.init_from (--init-from) to the encoder (noiseerasar pretrain), or use \"confident\"");
+    NE_CHECK(cfg.method.name == MethodKind::coteach, ConfigError,
+             "method.forget_rate \"knn\": method {} has no forget rate (co-teaching has)", to_string(cfg.method.name));
+    return true;
+  }
+  return kind == ForgetRate::Kind::estimate && !cfg.init_from.empty() && cfg.method.name == MethodKind::coteach;
+}
+
+namespace {
+
+// A report of an earlier sitting of the same run that still fits cfg (same encoder, labels, k).
+bool reusable(const nlohmann::json& old, const TrainConfig& cfg) {
+  return old.is_object() && old.value("encoder", "") == cfg.init_from && old.value("labels", "") == cfg.labels &&
+         old.value("k", -1) == cfg.method.knn_k && old.contains("value");
+}
+
+}  // namespace
+
+nlohmann::json resolve_knn_forget_rate(TrainConfig& cfg, bool resume, bool writer) {
+  if (!wants_knn_forget_rate(cfg)) return nullptr;
+  NE_CHECK(cfg.method.knn_k >= 1, ConfigError, "method.knn_k must be >= 1, got {}", cfg.method.knn_k);
+  const auto file = std::filesystem::path(cfg.out) / cfg.name / "noise_rate_knn.json";
+  nlohmann::json report;
+  if (resume && std::filesystem::exists(file) && reusable(json::read_file(file), cfg)) {
+    report = json::read_file(file);
+    NE_LOG_INFO("[noise-rate] resumed: the kNN estimate {:.3f} of the first sitting ({})", report["value"].get<double>(),
+                file.string());
+  } else {
+    const data::Dataset ds(cfg.dataset);
+    const auto given = cfg.labels.empty() ? ds.split("train").labels() : ds.noisy_labels(cfg.labels, "train");
+    TrainConfig ecfg = cfg;  // the encoder's view of the data (its modality must be the run's)
+    models::Classifier net{nullptr};
+    const auto features = encoder_features(cfg.init_from, ds, ecfg, false, net);
+    NE_LOG_INFO("[noise-rate] embedding {} training samples with {} for the kNN estimate (labels never trained on)",
+                given.size(), cfg.init_from);
+    const auto a = encoder_knn_agreement(features, ds, ecfg, given, cfg.method.knn_k);
+    report = a.noise_rate.to_json();
+    report["k"] = cfg.method.knn_k;
+    report["deconvolution"] = a.deconvolution;
+    report["encoder"] = cfg.init_from;
+    report["labels"] = cfg.labels;
+    if (writer) {
+      fs::ensure_dir(file.parent_path());
+      json::write_file(file, report);
+    }
+  }
+  // the pipeline's clamp (pipeline/nodes/pretrain_nodes.cpp): co-teaching keeps at least 5% of a batch
+  const double tau = std::clamp(report.at("value").get<double>(), 0.0, 0.95);
+  cfg.method.forget_rate = ForgetRate{ForgetRate::Kind::given, tau};
+  NE_LOG_INFO("[noise-rate] kNN estimate {:.3f} (95% interval {:.3f}-{:.3f}; deconvolution {:.3f}, reported only): "
+              "tau = {:.3f}",
+              report.at("value").get<double>(), report.at("low").get<double>(), report.at("high").get<double>(),
+              report.at("deconvolution").get<double>(), tau);
+  return report;
+}
+
+}  // namespace ne::train
