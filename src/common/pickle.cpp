@@ -173,15 +173,26 @@ struct Machine::Impl {
     if (obj->kind == Value::object) obj->state = st;  // a dict's BUILD state (e.g. _metadata) is ignored
   }
   bool step();
+  // The opcodes by kind, each true when it knew op: framing, stack and scalars; memo and
+  // containers; globals, calls and persistent ids.
+  bool scalar_op(std::uint8_t op);
+  bool container_op(std::uint8_t op);
+  bool object_op(std::uint8_t op);
 };
 
 // One opcode; false at STOP.
 bool Machine::Impl::step() {
   const std::uint8_t op = u8();
+  if (op == '.') return false;  // STOP
+  if (!scalar_op(op) && !container_op(op) && !object_op(op))
+    m.error(fmt::format("unsupported pickle opcode 0x{:02x} at byte {} (protocols 2-5 are read)", op, pos - 1));
+  return true;
+}
+
+bool Machine::Impl::scalar_op(std::uint8_t op) {
   switch (op) {
     case 0x80: u8(); break;                                   // PROTO
     case 0x95: uint_le(8); break;                             // FRAME (a length hint)
-    case '.': return false;                                   // STOP
     case '(': push(m.make(Value::mark)); break;               // MARK
     case '0': pop(); break;                                   // POP
     case '1': pop_mark(); break;                              // POP_MARK
@@ -206,18 +217,13 @@ bool Machine::Impl::step() {
     case 'C': push_bytes(take(u8())); break;                   // SHORT_BINBYTES
     case 0x8e: case 0x96: push_bytes(take(uint_le(8))); break;  // BINBYTES8, BYTEARRAY8
     case 0x97: case 0x98: m.error("out-of-band pickle buffers (protocol 5 buffer_callback) are not supported");
-    case 'c': {                                                // GLOBAL
-      std::string mod(line());
-      push_global(std::move(mod), line());
-      break;
-    }
-    case 0x93: {                                               // STACK_GLOBAL
-      auto* name = pop();
-      auto* mod = pop();
-      m.check(mod->kind == Value::str && name->kind == Value::str, "STACK_GLOBAL of non-strings");
-      push_global(mod->s, name->s);
-      break;
-    }
+    default: return false;
+  }
+  return true;
+}
+
+bool Machine::Impl::container_op(std::uint8_t op) {
+  switch (op) {
     case 'q': memo_put(u8()); break;                           // BINPUT
     case 'r': memo_put(uint_le(4)); break;                     // LONG_BINPUT
     case 0x94: memo_put(memo.size()); break;                   // MEMOIZE
@@ -242,6 +248,25 @@ bool Machine::Impl::step() {
     }
     case 's': { auto* v = pop(); auto* k = pop(); set_items({k, v}); break; }  // SETITEM
     case 'u': set_items(pop_mark()); break;                    // SETITEMS
+    default: return false;
+  }
+  return true;
+}
+
+bool Machine::Impl::object_op(std::uint8_t op) {
+  switch (op) {
+    case 'c': {                                                // GLOBAL
+      std::string mod(line());
+      push_global(std::move(mod), line());
+      break;
+    }
+    case 0x93: {                                               // STACK_GLOBAL
+      auto* name = pop();
+      auto* mod = pop();
+      m.check(mod->kind == Value::str && name->kind == Value::str, "STACK_GLOBAL of non-strings");
+      push_global(mod->s, name->s);
+      break;
+    }
     case 'R': case 0x81: {                                     // REDUCE, NEWOBJ
       auto* args = pop();
       auto* fn = pop();
@@ -262,8 +287,7 @@ bool Machine::Impl::step() {
       push(hooks.persistent(m, *pid));
       break;
     }
-    default:
-      m.error(fmt::format("unsupported pickle opcode 0x{:02x} at byte {} (protocols 2-5 are read)", op, pos - 1));
+    default: return false;
   }
   return true;
 }

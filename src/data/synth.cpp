@@ -53,6 +53,37 @@ struct Fidget {
   }
 };
 
+// The camera of one sequence: yaw per view plus a small random offset, slight tilt, distance and
+// lateral offset (drawn in that order).
+struct Camera {
+  double cy, sy, ct, st, dist, lateral;
+  static Camera draw(Rng& rng, const SynthOptions& o, int view) {
+    double yaw = o.views == 1 ? 0.0 : (-45.0 + 90.0 * view / (o.views - 1)) * M_PI / 180.0;
+    yaw += rng.uniform(-8, 8) * M_PI / 180.0;
+    const double tilt = rng.uniform(-0.08, 0.08), dist = rng.uniform(2.6, 3.4), lateral = rng.uniform(-0.4, 0.4);
+    return {std::cos(yaw), std::sin(yaw), std::cos(tilt), std::sin(tilt), dist, lateral};
+  }
+  // A point of the scene (x right, y up, z forward) in camera coordinates: yaw about the vertical
+  // axis, then tilt about x, then distance.
+  Vec3 see(double x, double y, double z) const {
+    double xc = cy * x + sy * z, zc = -sy * x + cy * z;
+    double yc = ct * y - st * zc, zz = st * y + ct * zc;
+    return {xc + lateral, yc - 0.9, dist - zz};
+  }
+};
+
+// With probability distractor_prob, a one-person class other than cls whose motion is mixed into
+// actor 1's at a weight (set) in [0.2, 0.4); -1 otherwise.
+int draw_distractor(Rng& rng, const SynthOptions& o, int cls, double& weight) {
+  int distractor = -1;
+  if (rng.uniform() < o.distractor_prob) {
+    do distractor = static_cast<int>(rng.randint(o.classes));
+    while (distractor == cls || kClasses[distractor].two_person);
+    weight = rng.uniform(0.2, 0.4);
+  }
+  return distractor;
+}
+
 }  // namespace
 
 void SynthOptions::validate() const {
@@ -103,18 +134,9 @@ std::vector<float> synth_sequence(const SynthOptions& o, int cls, int subject, i
   Fidget fid[2];
   fid[0].draw(rng, o.fidget);
   fid[1].draw(rng, o.fidget);
-  int distractor = -1;
   double dweight = 0;
-  if (rng.uniform() < o.distractor_prob) {
-    do distractor = static_cast<int>(rng.randint(o.classes));
-    while (distractor == cls || kClasses[distractor].two_person);
-    dweight = rng.uniform(0.2, 0.4);
-  }
-  // Camera: yaw per view plus a small random offset, slight tilt, distance and lateral offset.
-  double yaw = o.views == 1 ? 0.0 : (-45.0 + 90.0 * view / (o.views - 1)) * M_PI / 180.0;
-  yaw += rng.uniform(-8, 8) * M_PI / 180.0;
-  const double tilt = rng.uniform(-0.08, 0.08), dist = rng.uniform(2.6, 3.4), lateral = rng.uniform(-0.4, 0.4);
-  const double cy = std::cos(yaw), sy = std::sin(yaw), ct = std::cos(tilt), st = std::sin(tilt);
+  const int distractor = draw_distractor(rng, o, cls, dweight);
+  const Camera cam_of = Camera::draw(rng, o, view);
 
   // Frames the sensor delivered (dropped frames are skipped, so the motion jumps ahead).
   std::vector<int> kept;
@@ -141,11 +163,7 @@ std::vector<float> synth_sequence(const SynthOptions& o, int cls, int subject, i
       const double cf = std::cos(face), sf = std::sin(face);
       for (int v = 0; v < V; ++v) {
         Vec3 q = joints[v];
-        double x = cf * q[0] + sf * q[2] + off, y = q[1], z = -sf * q[0] + cf * q[2];
-        // camera yaw about the vertical axis, then tilt about x, then distance
-        double xc = cy * x + sy * z, zc = -sy * x + cy * z;
-        double yc = ct * y - st * zc, zz = st * y + ct * zc;
-        Vec3 cam = {xc + lateral, yc - 0.9, dist - zz};
+        const Vec3 cam = cam_of.see(cf * q[0] + sf * q[2] + off, q[1], -sf * q[0] + cf * q[2]);
         if (t == 0 && p == 0 && v == 1) origin = cam;  // joint 2 (middle of the spine) of actor 1
         for (int c = 0; c < 3; ++c) at(c, static_cast<int>(t), v, p) = static_cast<float>(cam[c] + o.jitter * rng.normal());
       }

@@ -51,6 +51,123 @@ struct NoiseEntry {
   json patch;  // further noise keys (variant, partner_prob, ...)
 };
 
+// The base run config (or {}) with the grid's "run" patch applied.
+json read_base(const json& j, const std::string& what) {
+  json base = json::object();
+  if (j.contains("base")) {
+    const auto path = ne::json::get<std::string>(j, "base", what);
+    std::error_code ec;  // (the throwing exists() raises filesystem_error on e.g. a name too long)
+    NE_CHECK(std::filesystem::exists(path, ec) && !ec, ConfigError, "{}: base run config {} does not exist{}", what,
+             path, ec ? " (" + ec.message() + ")" : "");
+    base = ne::json::read_file(path);
+    NE_CHECK(base.is_object(), ConfigError, "{}: base run config {} is not a JSON object", what, path);
+  }
+  if (j.contains("run")) {
+    NE_CHECK(j["run"].is_object(), ConfigError, "{}: \"run\" must be an object (a patch of the base run config)", what);
+    base.merge_patch(j["run"]);
+  }
+  return base;
+}
+
+// "datasets": each a name and a run-config patch; absent: the base's dataset, named by its folder.
+std::vector<DatasetEntry> read_datasets(const json& j, const json& base, const std::string& what) {
+  std::vector<DatasetEntry> datasets;
+  if (j.contains("datasets")) {
+    NE_CHECK(j["datasets"].is_array() && !j["datasets"].empty(), ConfigError, "{}: \"datasets\" must be a non-empty list",
+             what);
+    for (const auto& d : j["datasets"]) {
+      NE_CHECK(d.is_object() && d.contains("name") && d["name"].is_string(), ConfigError,
+               "{}: each dataset needs a \"name\" (and run-config keys such as \"dataset\"): {}", what, d.dump());
+      DatasetEntry e{d["name"].get<std::string>(), d};
+      e.patch.erase("name");
+      datasets.push_back(e);
+    }
+  } else {
+    const std::string dir = base.value("dataset", std::string("data/synth"));
+    datasets.push_back({std::filesystem::path(dir).filename().string(), json::object()});
+  }
+  std::set<std::string> seen;
+  for (const auto& d : datasets) {
+    NE_CHECK(safe_name(d.name), ConfigError, "{}: dataset name '{}' must use only letters, digits, '-', '_', '.'", what,
+             d.name);
+    NE_CHECK(seen.insert(d.name).second, ConfigError, "{}: dataset name '{}' appears twice", what, d.name);
+  }
+  return datasets;
+}
+
+// "backbones"; absent: the base's train.model.backbone (default ctrgcn).
+std::vector<std::string> read_backbones(const json& j, const json& base, const std::string& what) {
+  std::string base_backbone = "ctrgcn";
+  if (base.contains("train") && base["train"].contains("model") && base["train"]["model"].contains("backbone"))
+    base_backbone = base["train"]["model"]["backbone"].get<std::string>();
+  const auto backbones = list_of<std::string>(j, "backbones", what, {base_backbone});
+  for (const auto& b : backbones)
+    NE_CHECK(safe_name(b), ConfigError, "{}: backbone '{}' is not a valid name", what, b);
+  return backbones;
+}
+
+// The method groups the grid's methods belong to, each once, in the canonical order.
+std::vector<std::string> method_groups(const std::vector<std::string>& methods, const std::string& what) {
+  std::vector<std::string> groups;
+  for (const auto& m : methods) {
+    std::string grp;
+    try {
+      grp = method_group(m);
+    } catch (const ConfigError& e) {
+      throw ConfigError(what + ": " + e.what());
+    }
+    if (std::find(groups.begin(), groups.end(), grp) == groups.end()) groups.push_back(grp);
+  }
+  const std::vector<std::string> order = {"ce", "sop", "npc", "noiseerasar"};
+  std::sort(groups.begin(), groups.end(), [&](auto& a, auto& b) {
+    return std::find(order.begin(), order.end(), a) < std::find(order.begin(), order.end(), b);
+  });
+  return groups;
+}
+
+// "noise": {"type", "ratio", further noise keys}; ratio 0 is the clean setting.
+std::vector<NoiseEntry> read_noises(const json& j, const std::string& what) {
+  std::vector<NoiseEntry> noises;
+  NE_CHECK(j.contains("noise") && j["noise"].is_array() && !j["noise"].empty(), ConfigError,
+           "{}: \"noise\" must be a non-empty list of {{\"type\", \"ratio\"}} settings", what);
+  for (const auto& n : j["noise"]) {
+    NE_CHECK(n.is_object() && n.contains("type") && n["type"].is_string(), ConfigError,
+             "{}: each noise setting needs a \"type\" (symmetric, asymmetric, instance or clean): {}", what, n.dump());
+    NoiseEntry e{n["type"].get<std::string>(), 0.0, n};
+    if (e.type != "clean") {
+      NE_CHECK(n.contains("ratio") && n["ratio"].is_number(), ConfigError, "{}: noise setting {} needs a numeric \"ratio\"",
+               what, n.dump());
+      e.ratio = n["ratio"].get<double>();
+      NE_CHECK(e.ratio >= 0 && e.ratio < 1, ConfigError, "{}: noise ratio {} must be in [0, 1)", what, e.ratio);
+    }
+    if (e.ratio == 0) e.type = "clean";
+    noises.push_back(e);
+  }
+  return noises;
+}
+
+// One cell's complete run config: the base, its dataset's patch, then its coordinates.
+json cell_config(const json& base, const DatasetEntry& d, const NoiseEntry& n, const GridCell& c,
+                 const std::string& grid_name, const std::filesystem::path& out) {
+  json cfg = base;
+  cfg.merge_patch(d.patch);
+  cfg["name"] = c.name;
+  cfg["out"] = out.string();
+  cfg["description"] = fmt::format("grid {} cell {}: {}", grid_name, c.index, c.name);
+  cfg["train"]["seed"] = c.seed;
+  cfg["train"]["model"]["backbone"] = c.backbone;
+  if (n.type == "clean") {
+    cfg.erase("noise");
+  } else {
+    json noise = cfg.contains("noise") && cfg["noise"].is_object() ? cfg["noise"] : json::object();
+    noise.merge_patch(n.patch);
+    noise["seed"] = c.seed;
+    cfg["noise"] = noise;
+  }
+  cfg["methods"] = json::array({c.method});
+  return cfg;
+}
+
 }  // namespace
 
 std::string method_group(const std::string& m) {
@@ -78,82 +195,12 @@ GridConfig GridConfig::from_json(const json& j, const std::string& what, const s
   GridConfig g;
   g.name = ne::json::get_or<std::string>(j, "name", g.name, what);
   g.description = ne::json::get_or<std::string>(j, "description", "", what);
-
-  json base = json::object();
-  if (j.contains("base")) {
-    const auto path = ne::json::get<std::string>(j, "base", what);
-    std::error_code ec;  // (the throwing exists() raises filesystem_error on e.g. a name too long)
-    NE_CHECK(std::filesystem::exists(path, ec) && !ec, ConfigError, "{}: base run config {} does not exist{}", what,
-             path, ec ? " (" + ec.message() + ")" : "");
-    base = ne::json::read_file(path);
-    NE_CHECK(base.is_object(), ConfigError, "{}: base run config {} is not a JSON object", what, path);
-  }
-  if (j.contains("run")) {
-    NE_CHECK(j["run"].is_object(), ConfigError, "{}: \"run\" must be an object (a patch of the base run config)", what);
-    base.merge_patch(j["run"]);
-  }
-
-  std::vector<DatasetEntry> datasets;
-  if (j.contains("datasets")) {
-    NE_CHECK(j["datasets"].is_array() && !j["datasets"].empty(), ConfigError, "{}: \"datasets\" must be a non-empty list",
-             what);
-    for (const auto& d : j["datasets"]) {
-      NE_CHECK(d.is_object() && d.contains("name") && d["name"].is_string(), ConfigError,
-               "{}: each dataset needs a \"name\" (and run-config keys such as \"dataset\"): {}", what, d.dump());
-      DatasetEntry e{d["name"].get<std::string>(), d};
-      e.patch.erase("name");
-      datasets.push_back(e);
-    }
-  } else {
-    const std::string dir = base.value("dataset", std::string("data/synth"));
-    datasets.push_back({std::filesystem::path(dir).filename().string(), json::object()});
-  }
-  std::set<std::string> seen;
-  for (const auto& d : datasets) {
-    NE_CHECK(safe_name(d.name), ConfigError, "{}: dataset name '{}' must use only letters, digits, '-', '_', '.'", what,
-             d.name);
-    NE_CHECK(seen.insert(d.name).second, ConfigError, "{}: dataset name '{}' appears twice", what, d.name);
-  }
-
-  std::string base_backbone = "ctrgcn";
-  if (base.contains("train") && base["train"].contains("model") && base["train"]["model"].contains("backbone"))
-    base_backbone = base["train"]["model"]["backbone"].get<std::string>();
-  const auto backbones = list_of<std::string>(j, "backbones", what, {base_backbone});
-  for (const auto& b : backbones)
-    NE_CHECK(safe_name(b), ConfigError, "{}: backbone '{}' is not a valid name", what, b);
-
+  const json base = read_base(j, what);
+  const auto datasets = read_datasets(j, base, what);
+  const auto backbones = read_backbones(j, base, what);
   g.methods = list_of<std::string>(j, "methods", what, {"ce", "noiseerasar"});
-  std::vector<std::string> groups;  // in the canonical order
-  for (const auto& m : g.methods) {
-    std::string grp;
-    try {
-      grp = method_group(m);
-    } catch (const ConfigError& e) {
-      throw ConfigError(what + ": " + e.what());
-    }
-    if (std::find(groups.begin(), groups.end(), grp) == groups.end()) groups.push_back(grp);
-  }
-  const std::vector<std::string> order = {"ce", "sop", "npc", "noiseerasar"};
-  std::sort(groups.begin(), groups.end(), [&](auto& a, auto& b) {
-    return std::find(order.begin(), order.end(), a) < std::find(order.begin(), order.end(), b);
-  });
-
-  std::vector<NoiseEntry> noises;
-  NE_CHECK(j.contains("noise") && j["noise"].is_array() && !j["noise"].empty(), ConfigError,
-           "{}: \"noise\" must be a non-empty list of {{\"type\", \"ratio\"}} settings", what);
-  for (const auto& n : j["noise"]) {
-    NE_CHECK(n.is_object() && n.contains("type") && n["type"].is_string(), ConfigError,
-             "{}: each noise setting needs a \"type\" (symmetric, asymmetric, instance or clean): {}", what, n.dump());
-    NoiseEntry e{n["type"].get<std::string>(), 0.0, n};
-    if (e.type != "clean") {
-      NE_CHECK(n.contains("ratio") && n["ratio"].is_number(), ConfigError, "{}: noise setting {} needs a numeric \"ratio\"",
-               what, n.dump());
-      e.ratio = n["ratio"].get<double>();
-      NE_CHECK(e.ratio >= 0 && e.ratio < 1, ConfigError, "{}: noise ratio {} must be in [0, 1)", what, e.ratio);
-    }
-    if (e.ratio == 0) e.type = "clean";
-    noises.push_back(e);
-  }
+  const auto groups = method_groups(g.methods, what);
+  const auto noises = read_noises(j, what);
   const auto seeds = list_of<std::uint64_t>(j, "seeds", what, {1});
   for (auto s : seeds) NE_CHECK(s >= 1, ConfigError, "{}: seeds must be >= 1", what);
 
@@ -177,23 +224,7 @@ GridConfig GridConfig::from_json(const json& j, const std::string& what, const s
             c.method = m;
             c.seed = s;
             c.name = fmt::format("{}-{}-{}-{}-seed{}", d.name, b, vocab::noise_tag(n.type, n.ratio), m, s);
-            json cfg = base;
-            cfg.merge_patch(d.patch);
-            cfg["name"] = c.name;
-            cfg["out"] = out.string();
-            cfg["description"] = fmt::format("grid {} cell {}: {}", g.name, c.index, c.name);
-            cfg["train"]["seed"] = s;
-            cfg["train"]["model"]["backbone"] = b;
-            if (n.type == "clean") {
-              cfg.erase("noise");
-            } else {
-              json noise = cfg.contains("noise") && cfg["noise"].is_object() ? cfg["noise"] : json::object();
-              noise.merge_patch(n.patch);
-              noise["seed"] = s;
-              cfg["noise"] = noise;
-            }
-            cfg["methods"] = json::array({m});
-            c.config = cfg;
+            c.config = cell_config(base, d, n, c, g.name, out);
             NE_CHECK(names.insert(c.name).second, ConfigError, "{}: two cells are both named {}", what, c.name);
             g.cells.push_back(std::move(c));
           }

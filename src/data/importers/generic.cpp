@@ -76,14 +76,8 @@ struct Plan {
   Report rep;  // unmatched, skipped, warnings
 };
 
-Plan make_plan(const GenericOptions& opt) {
-  const std::string what = opt.manifest.string();
-  auto j = json::read_file(opt.manifest);
-  NE_CHECK(j.is_object(), DataError, "{}: the manifest must be a JSON object", what);
-  json::check_keys(j, {"name", "class_names", "num_classes", "channels", "persons", "max_frames", "units", "skeleton",
-                       "split_by", "samples", "description", "benchmark"},
-                   what);
-  Plan p;
+// The manifest's header keys into p.meta / p.graph; returns max_frames as given (0: the longest).
+int read_header(const Json& j, const std::string& what, Plan& p) {
   DatasetMeta& meta = p.meta;
   meta.name = json::get<std::string>(j, "name", what);
   meta.class_names = json::get_or<std::vector<std::string>>(j, "class_names", {}, what);
@@ -102,27 +96,74 @@ Plan make_plan(const GenericOptions& opt) {
            meta.channels);
   NE_CHECK(meta.persons >= 1 && meta.persons <= 8, DataError, "{}: persons must be 1..8, got {}", what, meta.persons);
   p.per_frame = static_cast<std::size_t>(meta.persons) * meta.joints() * meta.channels;
+  return max_frames;
+}
 
-  // split_by: {"key": "subject" | "view", "<split>": [ids], ...}
+// split_by: {"key": "subject" | "view", "<split>": [ids], ...} -> id -> split (empty without it).
+std::map<int, std::string> read_split_by(const Json& j, const std::string& what, Plan& p) {
   std::map<int, std::string> split_of_id;
-  if (j.contains("split_by")) {
-    const auto& sb = j["split_by"];
-    const std::string w = what + ": split_by";
-    p.split_key = json::get<std::string>(sb, "key", w);
-    NE_CHECK(p.split_key == "subject" || p.split_key == "view", DataError, "{}: key must be subject or view, got '{}'",
-             w, p.split_key);
-    for (auto it = sb.begin(); it != sb.end(); ++it) {
-      if (it.key() == "key") continue;
-      NE_CHECK(!it.key().empty(), DataError, "{}: empty split name", w);
-      const auto ids = json::get<std::vector<int>>(sb, it.key().c_str(), w);
-      for (int id : ids) {
-        auto [at, fresh] = split_of_id.emplace(id, it.key());
-        NE_CHECK(fresh || at->second == it.key(), DataError, "{}: {} {} is listed in two splits, '{}' and '{}'", w,
-                 p.split_key, id, at->second, it.key());
-      }
+  if (!j.contains("split_by")) return split_of_id;
+  const auto& sb = j["split_by"];
+  const std::string w = what + ": split_by";
+  p.split_key = json::get<std::string>(sb, "key", w);
+  NE_CHECK(p.split_key == "subject" || p.split_key == "view", DataError, "{}: key must be subject or view, got '{}'",
+           w, p.split_key);
+  for (auto it = sb.begin(); it != sb.end(); ++it) {
+    if (it.key() == "key") continue;
+    NE_CHECK(!it.key().empty(), DataError, "{}: empty split name", w);
+    const auto ids = json::get<std::vector<int>>(sb, it.key().c_str(), w);
+    for (int id : ids) {
+      auto [at, fresh] = split_of_id.emplace(id, it.key());
+      NE_CHECK(fresh || at->second == it.key(), DataError, "{}: {} {} is listed in two splits, '{}' and '{}'", w,
+               p.split_key, id, at->second, it.key());
     }
-    p.rep.split_rule = true;
   }
+  p.rep.split_rule = true;
+  return split_of_id;
+}
+
+// samples[i] as an Entry (its split still empty when split_by decides it).
+Entry read_sample(const Json& s, std::size_t i, const sfs::path& base, const std::string& w, const Plan& p,
+                  std::map<std::string, std::size_t>& index_of_name) {
+  NE_CHECK(s.is_object(), DataError, "{}: must be an object", w);
+  json::check_keys(s, {"name", "file", "label", "subject", "view", "split"}, w);
+  Entry e;
+  e.index = i;
+  e.file = base / json::get<std::string>(s, "file", w);
+  e.name = json::get_or<std::string>(s, "name", e.file.stem().string(), w);
+  NE_CHECK(!e.name.empty() && e.name.find_first_of("\n\r\t") == std::string::npos, DataError,
+           "{}: the sample name must be non-empty, without tabs or line breaks", w);
+  auto [prev, fresh] = index_of_name.emplace(e.name, i);
+  NE_CHECK(fresh, DataError, "{}: sample name '{}' is already used by samples[{}] (names must be unique)", w, e.name,
+           prev->second);
+  e.label = json::get<int>(s, "label", w);
+  NE_CHECK(e.label >= 0 && e.label < p.meta.num_classes, DataError, "{}: label {} not in 0..{}", w, e.label,
+           p.meta.num_classes - 1);
+  e.subject = json::get_or<int>(s, "subject", 0, w);
+  e.view = json::get_or<int>(s, "view", 0, w);
+  e.split = json::get_or<std::string>(s, "split", "", w);
+  return e;
+}
+
+// With --strict, samples that match no split of split_by are an error naming the rule and them.
+void refuse_unmatched(const GenericOptions& opt, const std::string& what, const Plan& p,
+                      const std::map<int, std::string>& split_of_id) {
+  if (!opt.strict || p.rep.unmatched.empty()) return;
+  std::vector<std::string> ids;
+  for (const auto& [id, split] : split_of_id) ids.push_back(fmt::format("{}: {}", id, split));
+  const std::size_t shown = std::min<std::size_t>(p.rep.unmatched.size(), 10);
+  throw DataError(fmt::format(
+      "{}: {} sample(s) match no split of split_by (key {}; {}): {}{} (--strict; without it they are left out and "
+      "reported)",
+      what, p.rep.unmatched.size(), p.split_key, join(ids),
+      join({p.rep.unmatched.begin(), p.rep.unmatched.begin() + static_cast<std::ptrdiff_t>(shown)}),
+      shown < p.rep.unmatched.size() ? ", ..." : ""));
+}
+
+// The samples in some split into p.entries, sorted by name, and p.splits in their fixed order (the
+// output does not depend on the manifest's order); the others into p.rep.unmatched.
+void read_samples(const Json& j, const GenericOptions& opt, const std::string& what, Plan& p) {
+  const auto split_of_id = read_split_by(j, what, p);
   NE_CHECK(j.contains("samples") && j["samples"].is_array() && !j["samples"].empty(), DataError,
            "{}: 'samples' must be a non-empty array", what);
   const sfs::path base = opt.manifest.parent_path();
@@ -130,25 +171,8 @@ Plan make_plan(const GenericOptions& opt) {
   std::vector<std::pair<std::string, std::string>> unmatched;  // (name, "name (subject 7)")
   std::set<std::string> split_names;
   for (std::size_t i = 0; i < j["samples"].size(); ++i) {
-    const auto& s = j["samples"][i];
     const std::string w = fmt::format("{}: samples[{}]", what, i);
-    NE_CHECK(s.is_object(), DataError, "{}: must be an object", w);
-    json::check_keys(s, {"name", "file", "label", "subject", "view", "split"}, w);
-    Entry e;
-    e.index = i;
-    e.file = base / json::get<std::string>(s, "file", w);
-    e.name = json::get_or<std::string>(s, "name", e.file.stem().string(), w);
-    NE_CHECK(!e.name.empty() && e.name.find_first_of("\n\r\t") == std::string::npos, DataError,
-             "{}: the sample name must be non-empty, without tabs or line breaks", w);
-    auto [prev, fresh] = index_of_name.emplace(e.name, i);
-    NE_CHECK(fresh, DataError, "{}: sample name '{}' is already used by samples[{}] (names must be unique)", w, e.name,
-             prev->second);
-    e.label = json::get<int>(s, "label", w);
-    NE_CHECK(e.label >= 0 && e.label < meta.num_classes, DataError, "{}: label {} not in 0..{}", w, e.label,
-             meta.num_classes - 1);
-    e.subject = json::get_or<int>(s, "subject", 0, w);
-    e.view = json::get_or<int>(s, "view", 0, w);
-    e.split = json::get_or<std::string>(s, "split", "", w);
+    Entry e = read_sample(j["samples"][i], i, base, w, p, index_of_name);
     if (e.split.empty() && !p.split_key.empty()) {
       const int id = p.split_key == "subject" ? e.subject : e.view;
       auto it = split_of_id.find(id);
@@ -164,28 +188,20 @@ Plan make_plan(const GenericOptions& opt) {
   }
   std::sort(unmatched.begin(), unmatched.end());
   for (auto& u : unmatched) p.rep.unmatched.push_back(u.second);
-  if (opt.strict && !unmatched.empty()) {
-    std::vector<std::string> ids;
-    for (const auto& [id, split] : split_of_id) ids.push_back(fmt::format("{}: {}", id, split));
-    const std::size_t shown = std::min<std::size_t>(p.rep.unmatched.size(), 10);
-    throw DataError(fmt::format(
-        "{}: {} sample(s) match no split of split_by (key {}; {}): {}{} (--strict; without it they are left out and "
-        "reported)",
-        what, unmatched.size(), p.split_key, join(ids),
-        join({p.rep.unmatched.begin(), p.rep.unmatched.begin() + static_cast<std::ptrdiff_t>(shown)}),
-        shown < unmatched.size() ? ", ..." : ""));
-  }
+  refuse_unmatched(opt, what, p, split_of_id);
   NE_CHECK(!p.entries.empty(), DataError, "{}: no sample is in a split ({} match no split of split_by)", what,
            unmatched.size());
-  // The output does not depend on the manifest order: samples sorted by name, splits in a fixed order.
   std::sort(p.entries.begin(), p.entries.end(), [](const Entry& a, const Entry& b) { return a.name < b.name; });
   p.splits.assign(split_names.begin(), split_names.end());
   std::stable_sort(p.splits.begin(), p.splits.end(),
                    [](const std::string& a, const std::string& b) { return split_rank(a) < split_rank(b); });
+}
 
-  // Pass 1: frame counts (and validation); sequences are read again when written.
+// Pass 1: each file's frame count, all-zero frames and persons present (and validation; sequences
+// are read again when written). A bad file is skipped with --skip-bad. Returns the longest.
+int count_frames(const GenericOptions& opt, Plan& p) {
   int longest = 0;
-  const int V = meta.joints(), M = meta.persons, Cc = meta.channels;
+  const int V = p.meta.joints(), M = p.meta.persons, Cc = p.meta.channels;
   for (auto& e : p.entries) {
     try {
       const auto x = read_csv(e.file, p.per_frame);
@@ -207,18 +223,12 @@ Plan make_plan(const GenericOptions& opt) {
       e.ok = false;
     }
   }
-  NE_CHECK(longest > 0, DataError, "{}: every sequence file was skipped", what);
-  if (max_frames == 0) max_frames = longest;
-  for (const auto& e : p.entries)
-    NE_CHECK(!e.ok || e.frames <= max_frames, DataError, "{}: {} frames, more than max_frames {}", e.file.string(),
-             e.frames, max_frames);
-  meta.max_frames = max_frames;
-  {
-    DatasetMeta check = meta;  // what meta.json will be checked against, before any allocation
-    check.splits = {{p.splits.front(), 0}};
-    check.validate(what);
-  }
+  return longest;
+}
 
+// What training will make of an unusual skeleton: 2-D or other channel counts, joints without a bone.
+void add_warnings(Plan& p) {
+  const DatasetMeta& meta = p.meta;
   if (meta.channels == 2)
     p.rep.warnings.push_back(
         "2-D skeleton (channels 2): training must use data.feeder \"ntu\" (the \"ucla\" feeder needs x, y, z and is "
@@ -233,6 +243,31 @@ Plan make_plan(const GenericOptions& opt) {
     for (int v : p.graph.isolated) s.push_back(std::to_string(v + p.graph.base));
     p.rep.warnings.push_back(fmt::format("joints {} have no edge: their bone is zero", join(s)));
   }
+}
+
+Plan make_plan(const GenericOptions& opt) {
+  const std::string what = opt.manifest.string();
+  auto j = json::read_file(opt.manifest);
+  NE_CHECK(j.is_object(), DataError, "{}: the manifest must be a JSON object", what);
+  json::check_keys(j, {"name", "class_names", "num_classes", "channels", "persons", "max_frames", "units", "skeleton",
+                       "split_by", "samples", "description", "benchmark"},
+                   what);
+  Plan p;
+  int max_frames = read_header(j, what, p);
+  read_samples(j, opt, what, p);
+  const int longest = count_frames(opt, p);
+  NE_CHECK(longest > 0, DataError, "{}: every sequence file was skipped", what);
+  if (max_frames == 0) max_frames = longest;
+  for (const auto& e : p.entries)
+    NE_CHECK(!e.ok || e.frames <= max_frames, DataError, "{}: {} frames, more than max_frames {}", e.file.string(),
+             e.frames, max_frames);
+  p.meta.max_frames = max_frames;
+  {
+    DatasetMeta check = p.meta;  // what meta.json will be checked against, before any allocation
+    check.splits = {{p.splits.front(), 0}};
+    check.validate(what);
+  }
+  add_warnings(p);
   return p;
 }
 

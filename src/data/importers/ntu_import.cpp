@@ -25,6 +25,67 @@ NtuPad pad_mode(const std::string& s, bool ntu120) {
   return ntu120 ? NtuPad::copy : NtuPad::zeros;
 }
 
+DatasetMeta ntu_meta(const NtuOptions& opt, const NtuStats& st, const std::string& benchmark, NtuPad pad) {
+  DatasetMeta meta;
+  meta.name = st.ntu120 ? "ntu120" : "ntu60";
+  meta.num_classes = st.num_classes();
+  meta.channels = 3;
+  meta.max_frames = opt.max_frames;
+  meta.persons = 2;
+  meta.units = "m";
+  meta.benchmark = benchmark;
+  meta.layout = ntu25_layout();
+  meta.provenance = {{"importer", "prepare ntu"},
+                     {"raw", fs::absolute(opt.raw).string()},
+                     {"stats", fs::absolute(opt.stats).string()},
+                     {"pipeline", "CTR-GCN data/ntu(120) get_raw_skes_data + get_raw_denoised_data + seq_transformation"},
+                     {"second_actor_padding", pad == NtuPad::zeros ? "zeros" : "copy of actor 1"},
+                     {"order", "official: grouped by training subject / camera / setup ID, file order within"}};
+  return meta;
+}
+
+// What writing every benchmark's splits shares: the sequences found, the padding, one sample
+// buffer, and the files found bad (so that later benchmarks skip them without reading them again).
+struct NtuWriter {
+  const NtuOptions& opt;
+  const std::vector<NtuEntry>& present;
+  NtuPad pad;
+  std::vector<float> sample;
+  std::map<std::string, std::string> bad;  // name -> reason
+  Report& rep;
+
+  // The split's sequences (indices into present) into w; returns how many were written.
+  std::int64_t write_split(DatasetWriter& w, const std::string& benchmark, const std::string& split,
+                           const std::vector<int>& idx) {
+    w.begin_split(split);
+    std::int64_t n = 0, done = 0;
+    for (int i : idx) {
+      const auto& e = present[i];
+      ++done;
+      if (bad.count(e.name)) continue;
+      fs::path file = opt.raw / (e.name + ".skeleton");
+      try {
+        auto seq = read_ntu_skeleton(file);
+        auto actors = ntu_denoise(seq, file.string());
+        ntu_center(actors, file.string());
+        ntu_to_sample(actors, opt.max_frames, pad, sample.data(), file.string());
+      } catch (const DataError& err) {
+        if (!opt.skip_bad) throw;
+        NE_LOG_WARN("[prepare ntu] skipping {}", err.what());
+        bad[e.name] = err.what();
+        rep.skipped.push_back(err.what());
+        continue;
+      }
+      w.add(sample.data(), e.label, e.name);
+      ++n;
+      if (done % 1000 == 0) NE_LOG_INFO("[prepare ntu] {} {}: {}/{} sequences", benchmark, split, done, idx.size());
+    }
+    w.end_split();
+    NE_LOG_INFO("[prepare ntu] {} {}: {} sequences written", benchmark, split, n);
+    return n;
+  }
+};
+
 }  // namespace
 
 Report import_ntu(const NtuOptions& opt) {
@@ -49,63 +110,21 @@ Report import_ntu(const NtuOptions& opt) {
   Report rep;
   rep.excluded = st.excluded;
   std::vector<std::unique_ptr<StagedDir>> staged;  // renamed into place once every benchmark is written
-  std::map<std::string, std::string> bad;  // name -> reason, so later benchmarks skip without re-reading
-  const int T = opt.max_frames;
-  std::vector<float> sample(static_cast<std::size_t>(3) * T * kNtuJoints * 2);
+  NtuWriter nw{opt, present, pad, std::vector<float>(static_cast<std::size_t>(3) * opt.max_frames * kNtuJoints * 2), {},
+               rep};
   for (std::size_t bi = 0; bi < benchmarks.size(); ++bi) {
-    DatasetMeta meta;
-    meta.name = ds_name;
-    meta.num_classes = st.num_classes();
-    meta.channels = 3;
-    meta.max_frames = T;
-    meta.persons = 2;
-    meta.units = "m";
-    meta.benchmark = benchmarks[bi];
-    meta.layout = ntu25_layout();
-    meta.provenance = {{"importer", "prepare ntu"},
-                       {"raw", fs::absolute(opt.raw).string()},
-                       {"stats", fs::absolute(opt.stats).string()},
-                       {"pipeline", "CTR-GCN data/ntu(120) get_raw_skes_data + get_raw_denoised_data + seq_transformation"},
-                       {"second_actor_padding", pad == NtuPad::zeros ? "zeros" : "copy of actor 1"},
-                       {"order", "official: grouped by training subject / camera / setup ID, file order within"}};
+    const DatasetMeta meta = ntu_meta(opt, st, benchmarks[bi], pad);
     fs::path dir = opt.out / benchmarks[bi];
     staged.push_back(std::make_unique<StagedDir>(dir));
     const fs::path tmp = staged.back()->temp_path();
     DatasetWriter w(tmp, meta);
     Report::Written written{dir, {}};
-    for (const auto& [split, idx] : {std::pair{std::string("train"), &splits[bi].train}, {"test", &splits[bi].test}}) {
-      w.begin_split(split);
-      std::int64_t n = 0, done = 0;
-      for (int i : *idx) {
-        const auto& e = present[i];
-        ++done;
-        if (bad.count(e.name)) continue;
-        fs::path file = opt.raw / (e.name + ".skeleton");
-        try {
-          auto seq = read_ntu_skeleton(file);
-          auto actors = ntu_denoise(seq, file.string());
-          ntu_center(actors, file.string());
-          ntu_to_sample(actors, T, pad, sample.data(), file.string());
-        } catch (const DataError& err) {
-          if (!opt.skip_bad) throw;
-          NE_LOG_WARN("[prepare ntu] skipping {}", err.what());
-          bad[e.name] = err.what();
-          rep.skipped.push_back(err.what());
-          continue;
-        }
-        w.add(sample.data(), e.label, e.name);
-        ++n;
-        if (done % 1000 == 0)
-          NE_LOG_INFO("[prepare ntu] {} {}: {}/{} sequences", benchmarks[bi], split, done, idx->size());
-      }
-      w.end_split();
-      written.splits.emplace_back(split, n);
-      NE_LOG_INFO("[prepare ntu] {} {}: {} sequences written", benchmarks[bi], split, n);
-    }
+    for (const auto& [split, idx] : {std::pair{std::string("train"), &splits[bi].train}, {"test", &splits[bi].test}})
+      written.splits.emplace_back(split, nw.write_split(w, benchmarks[bi], split, *idx));
     w.finish();
-    if (!bad.empty()) {
+    if (!nw.bad.empty()) {
       std::string text;
-      for (const auto& [name, why] : bad) text += why + "\n";
+      for (const auto& [name, why] : nw.bad) text += why + "\n";
       ne::fs::write_text_atomic(tmp / "skipped.txt", text);
     }
     rep.datasets.push_back(written);

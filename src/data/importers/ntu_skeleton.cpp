@@ -86,6 +86,59 @@ double motion_of(const float* p, std::size_t points, const std::vector<int>* fra
   return total;
 }
 
+// One body info line of frame f (bodyID and 9 numbers); the bodyID must not repeat within the
+// frame (in_frame: the frame's bodyIDs so far, with their line). Returns the bodyID.
+std::string read_body_info(Lines& in, std::vector<std::string_view>& tok, int f, int frame_line,
+                           std::vector<std::pair<std::string_view, int>>& in_frame) {
+  auto info = in.next("a body info line");
+  split_ws(info, tok);
+  if (tok.size() != 10)
+    in.fail(fmt::format("body info line has {} tokens, expected 10 (bodyID clippedEdges ... trackingState)", tok.size()));
+  bool id_ok = true;
+  for (char ch : tok[0]) id_ok = id_ok && ch >= '0' && ch <= '9';
+  if (!id_ok) in.fail(fmt::format("bad bodyID '{}'", std::string(tok[0])));
+  for (std::size_t k = 1; k < tok.size(); ++k) {
+    if (!is_number(tok[k])) in.fail(fmt::format("bad token '{}' (body info field {})", std::string(tok[k]), k + 1));
+  }
+  for (const auto& [seen, ln] : in_frame)
+    if (seen == tok[0])
+      in.fail(fmt::format("bodyID {} appears twice in frame {} (frame from line {}, first seen on line {})",
+                          std::string(seen), f + 1, frame_line, ln));
+  in_frame.emplace_back(tok[0], in.line());
+  return std::string(tok[0]);
+}
+
+// The body with this bodyID, added (first seen at valid frame `valid`) when new.
+NtuBody& body_of(NtuSequence& s, const std::string& id, int valid, std::int64_t F, int f, const Lines& in) {
+  for (auto& x : s.bodies)
+    if (x.id == id) return x;
+  s.bodies.push_back({id, {}, valid, 0});
+  NtuBody& body = s.bodies.back();
+  // Room for the frames this body can still have: the rest of the frame count, and no more
+  // than the bytes left can hold (a body frame is >= 25 joint lines of >= 24 bytes), so a
+  // file of many short-lived bodyIDs and a large frame count does not reserve F frames each.
+  const auto room = std::min<std::uint64_t>(static_cast<std::uint64_t>(F - f),
+                                            in.bytes_left() / (kNtuJoints * kMinJointLineBytes) + 1);
+  body.joints.reserve(static_cast<std::size_t>(room) * kNtuJoints * 3);
+  return body;
+}
+
+// A body's 25 joint lines of 12 numbers: x, y, z appended to its joints, the rest only checked.
+void read_joints(Lines& in, std::vector<std::string_view>& tok, NtuBody& body) {
+  for (int j = 0; j < kNtuJoints; ++j) {
+    auto l = in.next("a joint line");
+    split_ws(l, tok);
+    if (tok.size() != 12) in.fail(fmt::format("joint line has {} tokens, expected 12", tok.size()));
+    for (int k = 0; k < 12; ++k) {
+      double v = 0;
+      // x, y, z are converted; the other 9 fields are only checked to be numbers
+      if (k < 3 ? !parse_double(tok[k], v) : !is_number(tok[k]))
+        in.fail(fmt::format("bad token '{}' (joint {}, field {})", std::string(tok[k]), j + 1, k + 1));
+      if (k < 3) body.joints.push_back(static_cast<float>(v));
+    }
+  }
+}
+
 }  // namespace
 
 double ntu_motion(const NtuBody& b, const std::vector<int>* frames) {
@@ -118,50 +171,10 @@ NtuSequence parse_ntu_skeleton(std::string_view text, const std::string& name, c
     const int frame_line = in.line();
     std::vector<std::pair<std::string_view, int>> in_frame;  // bodyIDs of this frame, with their line
     for (int b = 0; b < B; ++b) {
-      auto info = in.next("a body info line");
-      split_ws(info, tok);
-      if (tok.size() != 10)
-        in.fail(fmt::format("body info line has {} tokens, expected 10 (bodyID clippedEdges ... trackingState)",
-                            tok.size()));
-      bool id_ok = true;
-      for (char ch : tok[0]) id_ok = id_ok && ch >= '0' && ch <= '9';
-      if (!id_ok) in.fail(fmt::format("bad bodyID '{}'", std::string(tok[0])));
-      for (std::size_t k = 1; k < tok.size(); ++k) {
-        if (!is_number(tok[k])) in.fail(fmt::format("bad token '{}' (body info field {})", std::string(tok[k]), k + 1));
-      }
-      for (const auto& [seen, ln] : in_frame)
-        if (seen == tok[0])
-          in.fail(fmt::format("bodyID {} appears twice in frame {} (frame from line {}, first seen on line {})",
-                              std::string(seen), f + 1, frame_line, ln));
-      in_frame.emplace_back(tok[0], in.line());
-      std::string id(tok[0]);
+      const std::string id = read_body_info(in, tok, f, frame_line, in_frame);
       std::int64_t J = read_count(in, tok, "the joint count");
       if (J != kNtuJoints) in.fail(fmt::format("joint count {} (expected {})", J, kNtuJoints));
-      NtuBody* body = nullptr;
-      for (auto& x : s.bodies)
-        if (x.id == id) body = &x;
-      if (!body) {
-        s.bodies.push_back({id, {}, valid, 0});
-        body = &s.bodies.back();
-        // Room for the frames this body can still have: the rest of the frame count, and no more
-        // than the bytes left can hold (a body frame is >= 25 joint lines of >= 24 bytes), so a
-        // file of many short-lived bodyIDs and a large frame count does not reserve F frames each.
-        const auto room = std::min<std::uint64_t>(static_cast<std::uint64_t>(F - f),
-                                                  in.bytes_left() / (kNtuJoints * kMinJointLineBytes) + 1);
-        body->joints.reserve(static_cast<std::size_t>(room) * kNtuJoints * 3);
-      }
-      for (int j = 0; j < kNtuJoints; ++j) {
-        auto l = in.next("a joint line");
-        split_ws(l, tok);
-        if (tok.size() != 12) in.fail(fmt::format("joint line has {} tokens, expected 12", tok.size()));
-        for (int k = 0; k < 12; ++k) {
-          double v = 0;
-          // x, y, z are converted; the other 9 fields are only checked to be numbers
-          if (k < 3 ? !parse_double(tok[k], v) : !is_number(tok[k]))
-            in.fail(fmt::format("bad token '{}' (joint {}, field {})", std::string(tok[k]), j + 1, k + 1));
-          if (k < 3) body->joints.push_back(static_cast<float>(v));
-        }
-      }
+      read_joints(in, tok, body_of(s, id, valid, F, f, in));
     }
   }
   if (!in.only_blank_left()) {

@@ -233,6 +233,67 @@ void fill(const Annotation& s, const Shape& out, const PysklOptions& opt, const 
     NE_CHECK(std::isfinite(dst[k]), DataError, "{}: a keypoint or score is NaN or infinite", what);
 }
 
+// The selected annotations per split, and what they share (checked equal in every sample).
+struct Picked {
+  std::vector<std::pair<std::string, std::vector<Annotation>>> splits;
+  std::int64_t max_label = 0;
+  int max_frames = 0, joints = -1, coords = -1;
+  bool score = false;
+};
+
+// First pass over the selected annotations: fields, shapes and labels checked, nothing copied; a
+// bad one is skipped (into rep) with --skip-bad.
+Picked read_annotations(const Root& root, const std::vector<std::pair<std::string, std::vector<std::size_t>>>& splits,
+                        const PysklOptions& opt, const std::string& file, Report& rep) {
+  Picked p;
+  for (const auto& [split, idx] : splits) {
+    std::vector<Annotation> anns;
+    for (auto i : idx) {
+      try {
+        Annotation a = parse_annotation(*root.annotations->items[i], file, i);
+        NE_CHECK(a.label >= 0, DataError, "{}: sample '{}': negative label {}", file, a.name, a.label);
+        if (p.joints < 0) std::tie(p.joints, p.coords, p.score) = std::tuple(a.joints, a.coords, a.has_score);
+        NE_CHECK(a.joints == p.joints && a.coords == p.coords && a.has_score == p.score, DataError,
+                 "{}: sample '{}' has {} joints x {} coordinates{}, the first sample {} x {}{}", file, a.name,
+                 a.joints, a.coords, a.has_score ? " with scores" : "", p.joints, p.coords,
+                 p.score ? " with scores" : "");
+        p.max_label = std::max(p.max_label, a.label);
+        p.max_frames = std::max(p.max_frames, a.frames);
+        anns.push_back(std::move(a));
+      } catch (const DataError& e) {
+        if (!opt.skip_bad) throw;
+        NE_LOG_WARN("[prepare pyskl] skipping {}", e.what());
+        rep.skipped.push_back(e.what());
+      }
+    }
+    p.splits.emplace_back(split, std::move(anns));
+  }
+  return p;
+}
+
+DatasetMeta make_meta(const PysklOptions& opt, const Picked& p, const Shape& shape, const std::vector<std::string>& names,
+                      const Report& rep) {
+  DatasetMeta meta;
+  meta.name = opt.ann.stem().string();
+  meta.num_classes = static_cast<int>(names.size());
+  meta.class_names = names;
+  meta.channels = shape.C;
+  meta.max_frames = shape.T;
+  meta.persons = shape.M;
+  meta.units = p.coords == 2 ? (opt.normalize_2d ? "image-normalised" : "pixels") : "m";
+  meta.coords = p.coords;  // a 2-D score channel is not rotated by the augmentation
+  meta.benchmark = opt.splits.empty() ? "all" : opt.splits[0];
+  meta.layout = layout_for(p.joints, p.coords, opt);
+  meta.provenance = {{"importer", "prepare pyskl"},
+                     {"source", fs::absolute(opt.ann).string()},
+                     {"splits", opt.splits},
+                     {"channels", p.coords == 2 ? (shape.C == 3 ? "x, y, keypoint_score" : "x, y") : "x, y, z"},
+                     {"persons", "top M by mean keypoint_score (file order without scores)"},
+                     {"normalize_2d", p.coords == 2 && opt.normalize_2d},
+                     {"skipped", rep.skipped}};
+  return meta;
+}
+
 }  // namespace
 
 Report import_pyskl(const PysklOptions& opt) {
@@ -243,68 +304,24 @@ Report import_pyskl(const PysklOptions& opt) {
   NE_LOG_INFO("[prepare pyskl] reading {} ({:.1f} MB)", file, map.view().size() / 1e6);
   pickle::Machine machine(map.view(), file, kFail);
   const Root root = parse_root(machine.run(), file);
-  const auto splits = pick_splits(root, opt, file);
-
-  // First pass over the selected annotations: fields, shapes and labels checked, nothing copied.
   Report rep;
-  std::vector<std::pair<std::string, std::vector<Annotation>>> picked;
-  std::int64_t max_label = 0;
-  int max_frames = 0, joints = -1, coords = -1, cut = 0;
-  bool score = false;
-  for (const auto& [split, idx] : splits) {
-    std::vector<Annotation> anns;
-    for (auto i : idx) {
-      try {
-        Annotation a = parse_annotation(*root.annotations->items[i], file, i);
-        NE_CHECK(a.label >= 0, DataError, "{}: sample '{}': negative label {}", file, a.name, a.label);
-        if (joints < 0) std::tie(joints, coords, score) = std::tuple(a.joints, a.coords, a.has_score);
-        NE_CHECK(a.joints == joints && a.coords == coords && a.has_score == score, DataError,
-                 "{}: sample '{}' has {} joints x {} coordinates{}, the first sample {} x {}{}", file, a.name,
-                 a.joints, a.coords, a.has_score ? " with scores" : "", joints, coords, score ? " with scores" : "");
-        max_label = std::max(max_label, a.label);
-        max_frames = std::max(max_frames, a.frames);
-        anns.push_back(std::move(a));
-      } catch (const DataError& e) {
-        if (!opt.skip_bad) throw;
-        NE_LOG_WARN("[prepare pyskl] skipping {}", e.what());
-        rep.skipped.push_back(e.what());
-      }
-    }
-    picked.emplace_back(split, std::move(anns));
-  }
-  NE_CHECK(joints > 0, DataError, "{}: no annotation selected", file);
-  const auto names = class_names(opt, max_label);
-  for (const auto& [split, anns] : picked)
+  const Picked p = read_annotations(root, pick_splits(root, opt, file), opt, file, rep);
+  NE_CHECK(p.joints > 0, DataError, "{}: no annotation selected", file);
+  const auto names = class_names(opt, p.max_label);
+  for (const auto& [split, anns] : p.splits)
     for (const auto& a : anns)
       NE_CHECK(a.label < static_cast<std::int64_t>(names.size()), DataError,
                "{}: sample '{}': label {} is outside the class list (0..{})", file, a.name, a.label, names.size() - 1);
 
-  const Shape shape{opt.max_frames > 0 ? opt.max_frames : max_frames, joints, coords + (score && opt.score ? 1 : 0),
-                    opt.persons};
-  DatasetMeta meta;
-  meta.name = opt.ann.stem().string();
-  meta.num_classes = static_cast<int>(names.size());
-  meta.class_names = names;
-  meta.channels = shape.C;
-  meta.max_frames = shape.T;
-  meta.persons = shape.M;
-  meta.units = coords == 2 ? (opt.normalize_2d ? "image-normalised" : "pixels") : "m";
-  meta.coords = coords;  // a 2-D score channel is not rotated by the augmentation
-  meta.benchmark = opt.splits.empty() ? "all" : opt.splits[0];
-  meta.layout = layout_for(joints, coords, opt);
-  meta.provenance = {{"importer", "prepare pyskl"},
-                     {"source", fs::absolute(opt.ann).string()},
-                     {"splits", opt.splits},
-                     {"channels", coords == 2 ? (shape.C == 3 ? "x, y, keypoint_score" : "x, y") : "x, y, z"},
-                     {"persons", "top M by mean keypoint_score (file order without scores)"},
-                     {"normalize_2d", coords == 2 && opt.normalize_2d},
-                     {"skipped", rep.skipped}};
-
+  const Shape shape{opt.max_frames > 0 ? opt.max_frames : p.max_frames, p.joints,
+                    p.coords + (p.score && opt.score ? 1 : 0), opt.persons};
+  DatasetMeta meta = make_meta(opt, p, shape, names, rep);
   StagedDir staged(opt.out);
-  DatasetWriter w(staged.temp_path(), meta);
+  DatasetWriter w(staged.temp_path(), std::move(meta));
   std::vector<float> sample(static_cast<std::size_t>(shape.C) * shape.T * shape.V * shape.M);
   Report::Written written{opt.out, {}};
-  for (const auto& [split, anns] : picked) {
+  int cut = 0;
+  for (const auto& [split, anns] : p.splits) {
     w.begin_split(split, static_cast<std::int64_t>(anns.size()));
     for (const auto& a : anns) {
       std::fill(sample.begin(), sample.end(), 0.f);
@@ -317,7 +334,7 @@ Report import_pyskl(const PysklOptions& opt) {
     NE_LOG_INFO("[prepare pyskl] {}: {} samples", split, anns.size());
   }
   if (cut > 0) rep.warnings.push_back(fmt::format("{} samples longer than --max-frames {} were cut", cut, shape.T));
-  if (coords == 3 && joints == 25)
+  if (p.coords == 3 && p.joints == 25)
     rep.warnings.push_back("3D NTU keypoints are stored as the file holds them (pyskl's PreNormalize3D is not applied)");
   w.finish();
   staged.commit();

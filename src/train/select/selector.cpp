@@ -117,31 +117,15 @@ bool selection_is_current(const SelectConfig& sc, nlohmann::json* report_out) {
   return same;
 }
 
-nlohmann::json Selector::run() {
-  const auto& cfg = cfg_;
-  const auto& sc = sc_;
-  NE_CHECK(sc.experts.size() == sc.modalities.size(), ConfigError, "{} experts for {} modalities", sc.experts.size(),
-           sc.modalities.size());
-  const auto device = parse_device(cfg.device);
-  models::apply_precision(cfg.precision_value(), device);  // the experts score in the run's precision
-  data::Dataset ds(cfg.dataset);
-  const auto& split = ds.split("train");
-  const auto noisy = cfg.labels.empty() ? split.labels() : ds.noisy_labels(cfg.labels, "train");
-  const double keep = sc.keep >= 0 ? sc.keep : 1.0 - label_noise_ratio(ds, cfg.labels);
-  NE_CHECK(keep > 0 && keep <= 1, ConfigError, "keep fraction must be in (0, 1], got {}", keep);
-  const std::vector<data::Modality>& mods = sc.modalities;
-  std::vector<models::Classifier> nets;
-  for (auto& p : sc.experts) {
-    auto net = models::load_classifier(p, device).second;
-    net->train(false);
-    nets.push_back(net);
-  }
-  auto lo = loader_options(cfg, false, mods);  // eval: no augmentation, centre crop, every sample
-  data::Loader loader(split, ds.meta().layout, lo, noisy);
-  const auto N = split.size();
-  std::vector<std::vector<float>> losses(mods.size(), std::vector<float>(N, 0.f));
-  // a multi-process job scores disjoint batches per process and gathers the rows (score_all), so
-  // every process selects from every sample's loss, as one process does
+namespace {
+
+// Each expert's per-sample cross-entropy on every training sample, losses[m][split position]. A
+// multi-process job scores disjoint batches per process and gathers the rows (score_all), so every
+// process selects from every sample's loss, as one process does.
+std::vector<std::vector<float>> score_experts(std::vector<models::Classifier>& nets, data::Loader& loader,
+                                              std::int64_t N, const torch::Device& device) {
+  const std::size_t M = nets.size();
+  std::vector<std::vector<float>> losses(M, std::vector<float>(N, 0.f));
   const int W = dist::world_size();
   Progress prog("[select] scoring", (loader.batches_per_epoch() + W - 1 - dist::rank()) / W);
   std::int64_t done = 0, seen = 0;
@@ -149,31 +133,42 @@ nlohmann::json Selector::run() {
   const auto all = score_all(loader, [&](const data::Batch& b) {
     auto y = b.y.to(device);
     std::vector<torch::Tensor> cols{b.index.to(torch::kDouble).unsqueeze(1)};
-    for (std::size_t m = 0; m < mods.size(); ++m)
+    for (std::size_t m = 0; m < M; ++m)
       cols.push_back(per_sample_ce(nets[m]->forward(b.x[m].to(device)), y).to(torch::kCPU).to(torch::kDouble).unsqueeze(1));
     seen += b.index.size(0);
     prog.update(++done, seen, "");
     return torch::cat(cols, 1);
-  }, static_cast<std::int64_t>(1 + mods.size()));
+  }, static_cast<std::int64_t>(1 + M));
   auto a = all.accessor<double, 2>();
   for (std::int64_t r = 0; r < all.size(0); ++r)
-    for (std::size_t m = 0; m < mods.size(); ++m)
+    for (std::size_t m = 0; m < M; ++m)
       losses[m][static_cast<std::int64_t>(a[r][0])] = static_cast<float>(a[r][1 + m]);
-  prog.finish(fmt::format("{} samples x {} experts{}", all.size(0), mods.size(),
+  prog.finish(fmt::format("{} samples x {} experts{}", all.size(0), M,
                           W > 1 ? fmt::format(" ({} scored here)", seen) : std::string()));
-  if (sc.criterion != SelectCriterion::loss) {
-    NE_CHECK(sc.knn_agreement.size() == mods.size(), ConfigError, "select criterion {} needs one kNN agreement file per "
-             "modality, got {}", to_string(sc.criterion), sc.knn_agreement.size());
-    for (std::size_t m = 0; m < mods.size(); ++m) {
-      const auto agreement = npy::load<float>(sc.knn_agreement[m]);
-      NE_CHECK(static_cast<std::int64_t>(agreement.size()) == N, DataError, "{}: {} rows for a training split of {}",
-               sc.knn_agreement[m].string(), agreement.size(), N);
-      losses[m] = selection_scores(losses[m], &agreement, sc.criterion);
-    }
+  return losses;
+}
+
+// Criterion knn / loss+knn: each modality's losses become the scores that rank it (selection_scores).
+void rank_with_knn(const SelectConfig& sc, std::vector<std::vector<float>>& losses, std::int64_t N) {
+  if (sc.criterion == SelectCriterion::loss) return;
+  NE_CHECK(sc.knn_agreement.size() == losses.size(), ConfigError, "select criterion {} needs one kNN agreement file per "
+           "modality, got {}", to_string(sc.criterion), sc.knn_agreement.size());
+  for (std::size_t m = 0; m < losses.size(); ++m) {
+    const auto agreement = npy::load<float>(sc.knn_agreement[m]);
+    NE_CHECK(static_cast<std::int64_t>(agreement.size()) == N, DataError, "{}: {} rows for a training split of {}",
+             sc.knn_agreement[m].string(), agreement.size(), N);
+    losses[m] = selection_scores(losses[m], &agreement, sc.criterion);
   }
-  std::vector<std::vector<std::int64_t>> per;
-  auto clean = union_of_smallest(losses, keep, &per, sc.per_class ? &noisy : nullptr);
-  const auto& truth = split.labels();
+}
+
+// select_report.json: the union's and each modality's size, precision and recall against the true
+// labels, and the modalities' pairwise overlaps.
+nlohmann::json selection_report(const SelectConfig& sc, const TrainConfig& cfg, const data::Dataset& ds, double keep,
+                                const std::vector<std::int64_t>& noisy, const std::vector<std::int64_t>& truth,
+                                const std::vector<std::int64_t>& clean,
+                                const std::vector<std::vector<std::int64_t>>& per) {
+  const auto N = static_cast<std::int64_t>(truth.size());  // the training split's size
+  const std::vector<data::Modality>& mods = sc.modalities;
   auto stats = [&](const std::vector<std::int64_t>& idx) {
     std::int64_t ok = 0, total_clean = 0;
     for (auto i : idx) ok += noisy[i] == truth[i];
@@ -196,7 +191,6 @@ nlohmann::json Selector::run() {
     s["expert"] = sc.experts[m].string();
     report["per_modality"][data::modality_name(mods[m])] = s;
   }
-  // pairwise overlaps
   nlohmann::json overlap = nlohmann::json::object();
   for (std::size_t a = 0; a < mods.size(); ++a)
     for (std::size_t b = a + 1; b < mods.size(); ++b) {
@@ -205,6 +199,38 @@ nlohmann::json Selector::run() {
       overlap[std::string(data::modality_name(mods[a])) + "&" + data::modality_name(mods[b])] = inter.size();
     }
   report["overlap"] = overlap;
+  return report;
+}
+
+}  // namespace
+
+nlohmann::json Selector::run() {
+  const auto& cfg = cfg_;
+  const auto& sc = sc_;
+  NE_CHECK(sc.experts.size() == sc.modalities.size(), ConfigError, "{} experts for {} modalities", sc.experts.size(),
+           sc.modalities.size());
+  const auto device = parse_device(cfg.device);
+  models::apply_precision(cfg.precision_value(), device);  // the experts score in the run's precision
+  data::Dataset ds(cfg.dataset);
+  const auto& split = ds.split("train");
+  const auto noisy = cfg.labels.empty() ? split.labels() : ds.noisy_labels(cfg.labels, "train");
+  const double keep = sc.keep >= 0 ? sc.keep : 1.0 - label_noise_ratio(ds, cfg.labels);
+  NE_CHECK(keep > 0 && keep <= 1, ConfigError, "keep fraction must be in (0, 1], got {}", keep);
+  const std::vector<data::Modality>& mods = sc.modalities;
+  std::vector<models::Classifier> nets;
+  for (auto& p : sc.experts) {
+    auto net = models::load_classifier(p, device).second;
+    net->train(false);
+    nets.push_back(net);
+  }
+  auto lo = loader_options(cfg, false, mods);  // eval: no augmentation, centre crop, every sample
+  data::Loader loader(split, ds.meta().layout, lo, noisy);
+  const auto N = split.size();
+  auto losses = score_experts(nets, loader, N, device);
+  rank_with_knn(sc, losses, N);
+  std::vector<std::vector<std::int64_t>> per;
+  auto clean = union_of_smallest(losses, keep, &per, sc.per_class ? &noisy : nullptr);
+  const auto report = selection_report(sc, cfg, ds, keep, noisy, split.labels(), clean, per);
   fs::ensure_dir(sc.out_dir);
   npy::save(sc.out_dir / "clean_indices.npy", clean);
   json::write_file(sc.out_dir / "select_report.json", report);
