@@ -59,12 +59,11 @@ if(Python3_FOUND)
   set_tests_properties("tiers: every test case has one tier tag ([unit], [smoke] or [e2e])" PROPERTIES LABELS unit)
 endif()
 
-# No function in src/ is over 80 lines, brace to brace (issue 28). Trainer::prepare is let through
-# while the Trainer core's refactor (src/train/engine) is pending; drop its --allow then.
+# No function in src/ is over 80 lines, brace to brace (issue 28).
 if(Python3_FOUND)
   add_test(NAME "lint: no function in src/ is over 80 lines"
            COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/check_function_length.py ${PROJECT_SOURCE_DIR}/src
-                   --max 80 --allow train/engine/trainer.cpp:Trainer::prepare)
+                   --max 80)
   set_tests_properties("lint: no function in src/ is over 80 lines" PROPERTIES LABELS unit)
 endif()
 

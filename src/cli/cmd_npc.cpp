@@ -9,6 +9,7 @@
 #include "cli/train_flags.h"
 #include "common/error.h"
 #include "train/baselines/npc/npc_run.h"
+#include "train/engine/fault_injection.h"
 
 namespace ne::cli {
 namespace {
@@ -65,7 +66,9 @@ int run_npc_cmd(int argc, char** argv) {
   train::RunOptions ro;
   ro.resume = r.count("resume") > 0;
   ro.overwrite = !ro.resume;
-  if (r.count("abort-after-steps")) ro.abort_after_steps = r["abort-after-steps"].as<std::int64_t>();
+  train::FaultPlan faults;  // testing: one observer, installed only when asked
+  if (r.count("abort-after-steps")) faults.abort_after_steps = r["abort-after-steps"].as<std::int64_t>();
+  if (auto f = train::fault_injection(faults)) ro.observers.push_back(f);
   auto res = train::run_npc(c, ro);
   std::cout << fmt::format("npc: calibrated test top-1 {:.2f}% top-5 {:.2f}% (classifier {:.2f}%) -> {}\n",
                            100 * res["top1"].get<double>(), 100 * res["top5"].get<double>(),

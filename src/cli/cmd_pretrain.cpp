@@ -7,6 +7,7 @@
 #include "cli/command.h"
 #include "cli/train_flags.h"
 #include "common/error.h"
+#include "train/engine/fault_injection.h"
 #include "train/engine/trainer.h"
 #include "train/pretrain/recipe.h"
 
@@ -55,7 +56,9 @@ int run_pretrain(int argc, char** argv) {
   train::RunOptions ro;
   ro.resume = r.count("resume") > 0;
   ro.overwrite = r.count("overwrite") > 0;
-  if (r.count("abort-after-steps")) ro.abort_after_steps = r["abort-after-steps"].as<std::int64_t>();
+  train::FaultPlan faults;  // testing: one observer, installed only when asked
+  if (r.count("abort-after-steps")) faults.abort_after_steps = r["abort-after-steps"].as<std::int64_t>();
+  if (auto f = train::fault_injection(faults)) ro.observers.push_back(f);
   auto out = train::Trainer(cfg, ro).run();
   if (out.interrupted) return 130;
   const auto& last = out.result["last_epoch"];

@@ -46,7 +46,7 @@ TrainingPredictions training_predictions(const TrainContext& ctx, const std::vec
 }
 
 void NoiseRateObserver::on_start(const TrainContext& ctx, int) {
-  if (!estimate_.is_null()) ctx.method.set_noise_rate(estimate_.at("value").get<double>());  // resumed
+  if (!estimate_.is_null()) ctx.planner.set_noise_rate(estimate_.at("value").get<double>());  // resumed
 }
 
 void NoiseRateObserver::on_epoch_start(const TrainContext& ctx, int epoch) {
@@ -66,7 +66,7 @@ void NoiseRateObserver::on_epoch_start(const TrainContext& ctx, int epoch) {
   estimate_ = e.to_json();
   estimate_["epoch"] = epoch;
   estimate_["loss_mixture"] = mix.to_json();
-  ctx.method.set_noise_rate(e.value);
+  ctx.planner.set_noise_rate(e.value);
   NE_LOG_INFO("[noise-rate] loss-mixture estimate {:.3f} ({:.3f}-{:.3f}), reported only", mix.value, mix.low, mix.high);
   NE_LOG_INFO("[noise-rate] estimated noise rate {:.3f} (95% interval {:.3f}-{:.3f}; confident learning on {} "
               "training samples): tau = {:.3f}",

@@ -2,7 +2,7 @@
 // method.forget_rate "auto": at the start of the first epoch after the warm-up, the method's
 // networks score every training sample (un-augmented, eval mode); the confident-learning
 // estimate of their mean probabilities against the given labels (select/noise_rate.h; the loss
-// mixture is reported beside it) becomes the method's noise rate (co-teaching's tau, reported in every later metrics line). It is kept in the resume
+// mixture is reported beside it) becomes the noise rate of the epoch plans (engine/epoch_plan.h: co-teaching's tau, reported in every later metrics line). It is kept in the resume
 // state, printed with its interval and written to result.json as "noise_rate_estimate". The true labels are
 // never read.
 #include "train/engine/observer.h"

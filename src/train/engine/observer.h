@@ -12,6 +12,8 @@
 #include "data/dataset.h"
 #include "data/loader.h"
 #include "train/config.h"
+#include "train/engine/epoch_plan.h"
+#include "train/engine/process_context.h"
 #include "train/methods/method.h"
 
 namespace ne::train {
@@ -30,6 +32,8 @@ struct TrainContext {
   const std::vector<std::int64_t>& train_positions;  // training-split rows trained on (no val, no repeats)
   const std::vector<std::int64_t>& train_labels;     // per training-split row: the labels learned from
   const std::vector<data::Modality>& modalities;     // what each batch carries
+  const ProcessContext& process;                     // the processes of the run, who writes
+  EpochPlanner& planner;                             // the per-epoch plan (an estimate may set its tau)
 };
 
 struct StepReport {
@@ -52,6 +56,9 @@ class TrainObserver {
   virtual std::string name() const { return ""; }
   virtual void on_start(const TrainContext&, int /*first_epoch*/) {}
   virtual void on_epoch_start(const TrainContext&, int /*epoch*/) {}
+  // Before each step, on the batch the method is about to train on (only tests' FaultInjection,
+  // fault_injection.h, changes it).
+  virtual void before_step(const TrainContext&, int /*epoch*/, data::Batch&) {}
   virtual void on_step(const TrainContext&, const StepReport&) {}
   virtual void on_epoch_end(const TrainContext&, const EpochReport&) {}
   // After the last epoch: the result (result.json's content) may be filled in.

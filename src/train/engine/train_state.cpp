@@ -2,7 +2,6 @@
 
 #include "train/engine/train_state.h"
 
-#include "dist/world.h"
 
 #include "models/checkpoint_io.h"
 #include "common/error.h"
@@ -60,7 +59,8 @@ bool resumes_with(const nlohmann::json& saved, const TrainConfig& cfg) {
   return completed == resumable_config(cfg);
 }
 
-void save_state(const std::filesystem::path& dir, Method& m, const LoopState& st, const TrainConfig& cfg) {
+void save_state(const std::filesystem::path& dir, Method& m, const LoopState& st, const TrainConfig& cfg,
+                int processes) {
   torch::serialize::OutputArchive ar;
   for (int k = 0; k < m.num_nets(); ++k) {
     torch::serialize::OutputArchive net;
@@ -70,13 +70,13 @@ void save_state(const std::filesystem::path& dir, Method& m, const LoopState& st
   m.save(ar);
   nlohmann::json j = {{"format_version", kStateVersion}, {"epoch", st.epoch},    {"next_batch", st.next_batch},
                       {"sums", st.sums.to_json()},       {"observers", st.observers}, {"config", resumable_config(cfg)},
-                      {"processes", dist::world_size()}};
+                      {"processes", processes}};
   ar.write("state", c10::IValue(j.dump()));
   const auto path = dir / "state.pt";
   models::save_archive_atomic(ar, path);
 }
 
-LoopState load_state(const std::filesystem::path& dir, Method& m, const TrainConfig& cfg) {
+LoopState load_state(const std::filesystem::path& dir, Method& m, const TrainConfig& cfg, int processes) {
   const auto path = dir / "state.pt";
   NE_CHECK(std::filesystem::exists(path), CheckpointError, "--resume: no checkpoint {}", path.string());
   torch::serialize::InputArchive ar;
@@ -106,10 +106,10 @@ LoopState load_state(const std::filesystem::path& dir, Method& m, const TrainCon
   st.next_batch = j.at("next_batch");
   // mid-epoch, every process's position in its shard of the epoch depends on the number of processes
   const int saved_procs = j.value("processes", 1);
-  NE_CHECK(st.next_batch == 0 || saved_procs == dist::world_size(), CheckpointError,
+  NE_CHECK(st.next_batch == 0 || saved_procs == processes, CheckpointError,
            "{}: written mid-epoch (epoch {} batch {}) by a job of {} process(es); resume it with {} (this job has {}), "
            "or from an epoch's end", path.string(), st.epoch + 1, st.next_batch, saved_procs, saved_procs,
-           dist::world_size());
+           processes);
   st.sums = EpochSums::from_json(j.at("sums"));
   st.observers = j.at("observers");
   return st;

@@ -37,7 +37,9 @@ nlohmann::json resumable_config(const TrainConfig& c);
 // the resume of an older run's state; another value or an unknown key does).
 bool resumes_with(const nlohmann::json& saved, const TrainConfig& cfg);
 
-void save_state(const std::filesystem::path& run_dir, Method& m, const LoopState& st, const TrainConfig& cfg);
-LoopState load_state(const std::filesystem::path& run_dir, Method& m, const TrainConfig& cfg);
+// processes: how many processes run the job (a state written mid-epoch resumes with as many)
+void save_state(const std::filesystem::path& run_dir, Method& m, const LoopState& st, const TrainConfig& cfg,
+                int processes);
+LoopState load_state(const std::filesystem::path& run_dir, Method& m, const TrainConfig& cfg, int processes);
 
 }  // namespace ne::train

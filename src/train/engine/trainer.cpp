@@ -3,8 +3,6 @@
 #include "train/engine/trainer.h"
 
 #include <chrono>
-#include <csignal>
-#include <limits>
 #include <thread>
 
 #include "common/error.h"
@@ -12,14 +10,12 @@
 #include "common/json_util.h"
 #include "common/log.h"
 #include "common/rng.h"
-#include "common/seed_streams.h"
 #include "common/signal.h"
-#include "dist/world.h"
 #include "models/autocast.h"
 #include "train/engine/device.h"
+#include "train/engine/epoch_plan.h"
 #include "train/engine/evaluator.h"
 #include "train/engine/loaders.h"
-#include "train/engine/lr_schedule.h"
 #include "train/engine/observers.h"
 #include "train/engine/noise_rate_observer.h"
 #include "train/engine/run_lock.h"
@@ -31,6 +27,8 @@ namespace ne::train {
 
 // Everything one run holds between on_start and on_finish.
 struct Trainer::Run {
+  ProcessContext proc;
+  Parallel* par = nullptr;  // proc.parallel
   torch::Device device = torch::kCPU;
   std::unique_ptr<data::Dataset> ds;
   std::filesystem::path dir;
@@ -38,11 +36,11 @@ struct Trainer::Run {
   std::vector<std::int64_t> labels, train_idx;
   std::vector<data::Modality> modalities;
   std::unique_ptr<Method> method;
+  std::unique_ptr<EpochPlanner> planner;
   std::unique_ptr<data::Loader> train_loader, val_loader, test_loader;
   std::unique_ptr<TrainContext> ctx;
   std::vector<std::shared_ptr<TrainObserver>> observers;
   LoopState st;
-  std::int64_t steps_this_process = 0;
   std::unique_ptr<RunLock> lock;
   template <class F>
   void notify(F&& f) {
@@ -69,11 +67,11 @@ void warn_unused_steps(const TrainConfig& cfg) {
 
 // --parallel-nets: whether a pair of networks gets a thread each (ConfigError for "on" where the
 // numbers would not be reproducible).
-bool use_parallel_nets(const TrainConfig& cfg, const torch::Device& device) {
+bool use_parallel_nets(const TrainConfig& cfg, const torch::Device& device, const Parallel& par) {
   if (cfg.parallel_nets == ParallelNets::off) return false;
   // dropout draws from the one global generator (in an order two threads would make random);
   // multi-process jobs: collectives (synchronised BatchNorm) must come in one order
-  const bool reproducible = cfg.model.dropout == 0 && !dist::active();
+  const bool reproducible = cfg.model.dropout == 0 && !par.multi();
   if (cfg.parallel_nets == ParallelNets::on) {
     NE_CHECK(reproducible, ConfigError, "--parallel-nets on: not with model.dropout > 0 (the two threads' draws "
              "would come in a random order) nor inside a multi-process job; use auto or off");
@@ -95,46 +93,13 @@ std::vector<std::int64_t> training_positions(const ValSplit& vs, const std::vect
   return out;
 }
 
-// The networks' parameters and/or buffers, in a fixed order (the same on every process).
-std::vector<torch::Tensor> net_tensors(Method& m, bool params, bool buffers) {
-  std::vector<torch::Tensor> out;
-  for (int k = 0; k < m.num_nets(); ++k) {
-    if (params)
-      for (auto& p : m.net_module(k).parameters()) out.push_back(p);
-    if (buffers)
-      for (auto& b : m.net_module(k).buffers()) out.push_back(b);
-  }
-  return out;
-}
-
-// In place on every process: the partial epoch's sums (steps and skipped batches summed, not per
-// process) and the method's epoch statistics, over every process.
-void reduce_partial_epoch(EpochSums& sm, Method& m) {
-  auto t = torch::tensor({sm.loss, double(sm.samples), double(sm.correct), double(sm.steps), double(sm.skipped)},
-                         torch::kDouble);
-  dist::allreduce_sum(t);
-  sm.loss = t[0].item<double>();
-  sm.samples = static_cast<std::int64_t>(t[1].item<double>());
-  sm.correct = static_cast<std::int64_t>(t[2].item<double>());
-  sm.steps = static_cast<std::int64_t>(t[3].item<double>());
-  sm.skipped = static_cast<std::int64_t>(t[4].item<double>());
-  m.reduce_epoch_stats();
-}
-
-// A process other than rank 0 after a reduction: rank 0 holds the sums so far (the elapsed
-// seconds stay: they are per process).
-void clear_partial_epoch(EpochSums& sm, Method& m) {
-  const double secs = sm.seconds;
-  sm = EpochSums{};
-  sm.seconds = secs;
-  m.reset_epoch_stats();
-}
-
 }  // namespace
 
 void Trainer::prepare(Run& r) {
   const auto& cfg = cfg_;
   cfg.validate();
+  r.proc = ro_.context.parallel ? ro_.context : ProcessContext::of_process();
+  r.par = r.proc.parallel.get();
   if (cfg.threads > 0) torch::set_num_threads(cfg.threads);  // the config's "threads" (0: the CLI's choice)
   warn_unused_steps(cfg);
   r.device = parse_device(cfg.device);
@@ -145,10 +110,26 @@ void Trainer::prepare(Run& r) {
     NE_LOG_INFO("[train] {}: forward passes in {} (autocast; weights, losses and checkpoints fp32)", cfg.name,
                 precision_name(cfg.precision_value()));
   r.ds = std::make_unique<data::Dataset>(cfg.dataset);
-  const auto& meta = r.ds->meta();
-  const auto& train_split = r.ds->split("train");
   r.labels = !setup_.train_labels.empty() ? setup_.train_labels : training_labels(*r.ds, cfg.labels);
-  r.dir = std::filesystem::path(cfg.out) / cfg.name;
+  open_run_dir(r);
+  r.modalities = setup_.modalities.empty() ? std::vector<data::Modality>{cfg.modality} : setup_.modalities;
+  r.vs = make_val_split(r.labels, r.ds->meta().num_classes, cfg.val_fraction, cfg.seed);
+  r.train_idx = training_positions(r.vs, setup_.subset, r.ds->split("train").size());
+  NE_CHECK(static_cast<int>(r.train_idx.size()) >= cfg.batch_size, ConfigError,
+           "only {} training samples for batch size {}", r.train_idx.size(), cfg.batch_size);
+  build_method(r);
+  make_loaders(r);
+  r.ctx.reset(new TrainContext{cfg, r.dir, *r.ds, r.ds->split("train"), *r.method, r.val_loader.get(),
+                               *r.test_loader, r.ds->meta().num_classes, r.train_loader->batches_per_epoch(),
+                               r.train_idx, r.labels, r.modalities, r.proc, *r.planner});
+  add_observers(r);
+  resume(r);
+  log_start(r);
+  r.notify([&](TrainObserver& o) { o.on_start(*r.ctx, r.st.epoch); });
+}
+
+void Trainer::open_run_dir(Run& r) {
+  r.dir = std::filesystem::path(cfg_.out) / cfg_.name;
   if (!ro_.resume && !ro_.overwrite && std::filesystem::exists(r.dir / "state.pt"))
     throw ConfigError(fmt::format("run directory {} already holds a run: use --resume to continue it or --overwrite "
                                   "to start over",
@@ -156,65 +137,77 @@ void Trainer::prepare(Run& r) {
   fs::ensure_dir(r.dir);
   // multi-process jobs: rank 0 holds the lock and writes every output (fs::output_suppressed on
   // the others); every rank reads the same state.pt on resume
-  if (dist::is_writer()) r.lock = std::make_unique<RunLock>(r.dir);  // before anything in the directory is written
-  json::write_file(r.dir / "config.json", cfg.to_json());
+  if (r.proc.writes()) r.lock = std::make_unique<RunLock>(r.dir);  // before anything in the directory is written
+  json::write_file(r.dir / "config.json", cfg_.to_json());
+}
 
-  r.modalities = setup_.modalities.empty() ? std::vector<data::Modality>{cfg.modality} : setup_.modalities;
-  const auto& modalities = r.modalities;
-  r.vs = make_val_split(r.labels, meta.num_classes, cfg.val_fraction, cfg.seed);
-  r.train_idx = training_positions(r.vs, setup_.subset, train_split.size());
-  NE_CHECK(static_cast<int>(r.train_idx.size()) >= cfg.batch_size, ConfigError,
-           "only {} training samples for batch size {}", r.train_idx.size(), cfg.batch_size);
-
+void Trainer::build_method(Run& r) {
+  const auto& cfg = cfg_;
   r.method = (setup_.factory ? setup_.factory : MethodFactory(make_method))(cfg, *r.ds, r.device);
   r.method->set_skip_non_finite(cfg.nan_policy == NanPolicy::skip_batch);
-  if (use_parallel_nets(cfg, r.device) && r.method->set_parallel_nets(true))
+  if (use_parallel_nets(cfg, r.device, *r.par) && r.method->set_parallel_nets(true))
     NE_LOG_INFO("[train] {}: the networks run side by side on two threads, {} intra-op thread(s) each "
                 "(--parallel-nets; the same numbers as one after the other)", cfg.name, torch::get_num_threads());
-  if (dist::active()) dist::broadcast(net_tensors(*r.method, true, true));  // every process starts from rank 0's networks
-  auto topt = loader_options(cfg, true, modalities);
+  r.par->share_networks(*r.method);  // every process starts from rank 0's networks
+  const double tau = r.method->uses_noise_rate() ? initial_noise_rate(cfg, *r.ds) : 0.0;
+  r.planner = std::make_unique<EpochPlanner>(cfg, r.par->lr_scale(), tau);
+}
+
+void Trainer::make_loaders(Run& r) {
+  const auto& cfg = cfg_;
+  const auto& meta = r.ds->meta();
+  const auto& train_split = r.ds->split("train");
+  auto topt = loader_options(cfg, true, r.modalities);
   topt.subset = repeated(r.train_idx, cfg.data.repeat);
-  topt.shard_rank = dist::rank();  // this process's share of every epoch (one shard without a job)
-  topt.shard_count = dist::world_size();
+  topt.shard_rank = r.par->rank();  // this process's share of every epoch (one shard without a job)
+  topt.shard_count = r.par->world_size();
   topt.coords = meta.coord_channels();  // a 2-D pose's score channel is not rotated
   r.method->adjust_train_loader(topt);
   r.train_loader = std::make_unique<data::Loader>(train_split, meta.layout, topt, r.labels);
   if (!r.vs.val.empty()) {
-    auto vopt = loader_options(cfg, false, modalities);
+    auto vopt = loader_options(cfg, false, r.modalities);
     vopt.subset = r.vs.val;
     r.val_loader = std::make_unique<data::Loader>(train_split, meta.layout, vopt, r.labels);
   }
-  r.test_loader = std::make_unique<data::Loader>(r.ds->split("test"), meta.layout, loader_options(cfg, false, modalities));
-  r.ctx.reset(new TrainContext{cfg, r.dir, *r.ds, train_split, *r.method, r.val_loader.get(), *r.test_loader,
-                               meta.num_classes, r.train_loader->batches_per_epoch(), r.train_idx, r.labels,
-                               r.modalities});
+  r.test_loader =
+      std::make_unique<data::Loader>(r.ds->split("test"), meta.layout, loader_options(cfg, false, r.modalities));
+}
 
+void Trainer::add_observers(Run& r) {
   if (setup_.default_outputs) r.observers = r.method->label_free() ? label_free_observers() : default_observers();
   // method.forget_rate "auto": the noise rate estimated after the warm-up, for methods that use one
-  if (cfg.method.forget_rate.is_auto() && r.method->uses_noise_rate())
+  if (cfg_.method.forget_rate.is_auto() && r.method->uses_noise_rate())
     r.observers.push_back(std::make_shared<NoiseRateObserver>());
   r.observers.insert(r.observers.end(), extra_.begin(), extra_.end());
-  if (ro_.resume && std::filesystem::exists(r.dir / "state.pt")) {
-    r.st = load_state(r.dir, *r.method, cfg);
-    r.notify([&](TrainObserver& o) {
-      if (!o.name().empty() && r.st.observers.contains(o.name())) o.load(r.st.observers.at(o.name()));
-    });
-    // mid-epoch: state.pt holds the partial epoch's sums over every process; rank 0 carries them
-    if (dist::rank() > 0 && r.st.next_batch > 0) clear_partial_epoch(r.st.sums, *r.method);
-    NE_LOG_INFO("[train] resuming {} at epoch {} batch {}", r.dir.string(), r.st.epoch + 1, r.st.next_batch);
-  }
+  r.observers.insert(r.observers.end(), ro_.observers.begin(), ro_.observers.end());
+}
+
+void Trainer::resume(Run& r) {
+  if (!ro_.resume || !std::filesystem::exists(r.dir / "state.pt")) return;
+  r.st = load_state(r.dir, *r.method, cfg_, r.par->world_size());
+  r.notify([&](TrainObserver& o) {
+    if (!o.name().empty() && r.st.observers.contains(o.name())) o.load(r.st.observers.at(o.name()));
+  });
+  // mid-epoch: state.pt holds the partial epoch's sums over every process; rank 0 carries them
+  if (r.st.next_batch > 0) r.par->keep_on_writer(r.st.sums, *r.method);
+  NE_LOG_INFO("[train] resuming {} at epoch {} batch {}", r.dir.string(), r.st.epoch + 1, r.st.next_batch);
+}
+
+void Trainer::log_start(const Run& r) const {
+  const auto& cfg = cfg_;
   NE_LOG_INFO("[train] {}: method {} backbone {} modality {}, {} train / {} val / {} test samples, {} batches/epoch, "
               "{} epochs, device {}, {} threads",
-              cfg.name, r.method->name(), models::backbone_name(cfg.model.backbone), data::modality_name(cfg.modality), r.train_idx.size(), r.vs.val.size(),
-              r.ds->split("test").size(), r.ctx->batches_per_epoch, cfg.epochs, cfg.device, torch::get_num_threads());
-  if (dist::active())
+              cfg.name, r.method->name(), models::backbone_name(cfg.model.backbone), data::modality_name(cfg.modality),
+              r.train_idx.size(), r.vs.val.size(), r.ds->split("test").size(), r.ctx->batches_per_epoch, cfg.epochs,
+              cfg.device, torch::get_num_threads());
+  const int W = r.par->world_size();
+  if (r.par->multi())
     NE_LOG_INFO("[train] {}: {} processes, batch {} per process = global batch {}, {} batches/epoch per process, "
-                "BatchNorm {}", dist::describe(), dist::world_size(), cfg.batch_size, cfg.batch_size * dist::world_size(),
-                r.ctx->batches_per_epoch, dist::sync_bn() ? "synchronised" : "per process");
-  if (dist::lr_scale() != 1.0)
-    NE_LOG_INFO("[train] --scale-lr: learning rate x{} ({} -> {})", dist::lr_scale(), cfg.optim.lr,
-                cfg.optim.lr * dist::lr_scale());
-  r.notify([&](TrainObserver& o) { o.on_start(*r.ctx, r.st.epoch); });
+                "BatchNorm {}", r.par->describe(), W, cfg.batch_size, cfg.batch_size * W, r.ctx->batches_per_epoch,
+                r.par->sync_bn() ? "synchronised" : "per process");
+  if (r.par->lr_scale() != 1.0)
+    NE_LOG_INFO("[train] --scale-lr: learning rate x{} ({} -> {})", r.par->lr_scale(), cfg.optim.lr,
+                cfg.optim.lr * r.par->lr_scale());
 }
 
 TrainOutcome Trainer::run() {
@@ -236,9 +229,9 @@ TrainOutcome Trainer::run() {
     r.st.next_batch = 0;
     r.st.sums = EpochSums{};
     checkpoint(r);
-    dist::barrier();  // rank 0's files of this epoch exist before any rank goes on
+    r.par->barrier();  // rank 0's files of this epoch exist before any rank goes on
     r.st.epoch = e;  // the for-increment moves to e + 1
-    if (dist::active() ? dist::any(interrupted()) : interrupted()) {
+    if (r.par->any(interrupted())) {
       outcome.interrupted = true;
       return outcome;
     }
@@ -248,100 +241,89 @@ TrainOutcome Trainer::run() {
                            {"backbone", cfg.model.backbone}, {"epochs", cfg.epochs}};
   r.notify([&](TrainObserver& o) { o.on_finish(*r.ctx, result); });
   json::write_file(r.dir / "result.json", result);
-  if (!ro_.rank_weights_dir.empty()) {  // testing: bypasses the rank > 0 write suppression on purpose
-    std::vector<torch::Tensor> all;
-    for (auto& t : net_tensors(*r.method, true, true)) all.push_back(t.detach().cpu());
-    fs::ensure_dir(ro_.rank_weights_dir);
-    torch::save(all, (ro_.rank_weights_dir / fmt::format("rank{}.pt", dist::rank())).string());
-  }
-  dist::barrier();
+  r.par->barrier();
   outcome.result = result;
   return outcome;
 }
 
 bool Trainer::train_epoch(Run& r, int e) {
-  const auto& cfg = cfg_;
-  const auto lr = lr_at(cfg.optim, cfg.schedule, cfg.epochs, e);
   const auto nb = r.ctx->batches_per_epoch;
-  const double scale = dist::lr_scale();  // --scale-lr: the rate times the number of processes
-  r.method->begin_epoch(e, lr.lr * scale, lr.beta1);
   if (r.st.next_batch == 0) r.method->reset_epoch_stats();
   r.method->set_train(true);
   r.train_loader->start_epoch(e, r.st.next_batch);
   r.notify([&](TrainObserver& o) { o.on_epoch_start(*r.ctx, e); });
+  // after on_epoch_start: a noise-rate estimate made there is this epoch's tau
+  r.method->begin_epoch(r.planner->at(e));
   const auto t0 = std::chrono::steady_clock::now();
   const double secs_before = r.st.sums.seconds;
   auto elapsed = [&] { return secs_before + std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(); };
   while (auto b = r.train_loader->next()) {
-    if (per_iteration(cfg.schedule)) r.method->set_lr(scale * lr_at(cfg.optim, cfg.schedule, cfg.epochs, e, double(b->batch_index) / nb).lr);
-    // dropout and any sampling inside a step: a function of (seed, epoch, batch), so resume is exact
-    // (and of the process: rank 0, as a single process, keeps the plain stream)
-    const auto step_seed = derive_seed(cfg.seed, (static_cast<std::uint64_t>(e) << 32) + b->batch_index);
-    torch::manual_seed(dist::rank() == 0 ? step_seed : derive_seed(step_seed, static_cast<std::uint64_t>(dist::rank())));
-    if (ro_.nan_at_step >= 0 && e * nb + b->batch_index == ro_.nan_at_step) {
-      b->x.at(0) = b->x.at(0).clone();
-      b->x.at(0).view(-1)[0] = std::numeric_limits<float>::quiet_NaN();
-    }
-    auto s = r.method->train_step(*b, e);
-    if (s.skipped && cfg.nan_policy == NanPolicy::skip_batch) {
-      ++r.st.sums.skipped;
-      NE_LOG_WARN("[train] epoch {} step {}: the loss or a gradient is not finite ({}); batch skipped, no weight "
-                  "changed (--nan-policy skip-batch; {} skipped this epoch)", e + 1, b->batch_index, s.loss, r.st.sums.skipped);
-    } else {
-      NE_CHECK(std::isfinite(s.loss) && !s.skipped, Error,
-               "epoch {} step {}: the loss is not finite ({}); stopped with the last good checkpoint {} kept (lower "
-               "the learning rate, check the input; --nan-policy skip-batch skips such batches)",
-               e + 1, b->batch_index, s.loss, (r.dir / "state.pt").string());
-      r.st.sums.add(s);
-    }
-    r.st.next_batch = b->batch_index + 1;
-    if (ro_.abort_after_steps > 0 && ++r.steps_this_process >= ro_.abort_after_steps) std::raise(SIGKILL);
+    if (r.planner->per_iteration()) r.method->set_lr(r.planner->lr_within(e, double(b->batch_index) / nb));
+    train_step(r, e, *b);
     const auto& sm = r.st.sums;
     const auto n = std::max<std::int64_t>(1, sm.samples);
     const StepReport sr{e, sm.steps, sm.samples, sm.loss / n, double(sm.correct) / n};
     r.notify([&](TrainObserver& o) { o.on_step(*r.ctx, sr); });
-    const bool periodic = cfg.checkpoint_every_steps > 0 && r.st.next_batch % cfg.checkpoint_every_steps == 0 &&
-                          r.st.next_batch < nb;
-    // a signal to any process stops every process at the same step
-    const bool stop_now = dist::active() ? dist::any(interrupted()) : interrupted();
-    if (periodic || stop_now) {
-      r.st.sums.seconds = elapsed();
-      // a multi-process job: rank 0 saves the partial epoch's sums over every process, and from
-      // here on holds them while the others count afresh, so the epoch's final reduction (and a
-      // resume from this checkpoint) counts every step once
-      if (dist::active()) reduce_partial_epoch(r.st.sums, *r.method);
-      checkpoint(r);
-      if (dist::active() && dist::rank() > 0) clear_partial_epoch(r.st.sums, *r.method);
-      dist::barrier();
-      if (stop_now) {
-        NE_LOG_INFO("[train] interrupted at epoch {} batch {}: checkpoint written to {}; continue with --resume", e + 1,
-                    r.st.next_batch, (r.dir / "state.pt").string());
-        return false;
-      }
-    }
+    if (step_checkpoint(r, e, elapsed())) return false;
   }
   r.st.sums.seconds = elapsed();
-  if (dist::active()) {  // the epoch's sums over every process (the metrics describe the global batch)
-    reduce_partial_epoch(r.st.sums, *r.method);
-    r.st.sums.steps /= dist::world_size();  // steps per process
-    r.st.sums.skipped /= dist::world_size();
-    // per-process BatchNorm: rank 0's running statistics for everyone (as DDP)
-    if (!dist::sync_bn()) dist::broadcast(net_tensors(*r.method, false, true));
-  }
+  r.par->end_epoch(r.st.sums, *r.method);  // the epoch's sums over every process (the global batch)
   NE_CHECK(r.st.sums.steps > 0 || r.st.sums.skipped == 0, Error,
            "epoch {}: every batch ({}) had a non-finite loss or gradient and was skipped; stopped with the last good "
            "checkpoint {} kept", e + 1, r.st.sums.skipped, (r.dir / "state.pt").string());
   return true;
 }
 
+void Trainer::train_step(Run& r, int e, data::Batch& b) {
+  const auto& cfg = cfg_;
+  // dropout and any sampling inside a step: a function of (seed, epoch, batch), so resume is exact
+  // (and of the process: rank 0, as a single process, keeps the plain stream)
+  const auto step_seed = derive_seed(cfg.seed, (static_cast<std::uint64_t>(e) << 32) + b.batch_index);
+  torch::manual_seed(r.par->step_seed(step_seed));
+  r.notify([&](TrainObserver& o) { o.before_step(*r.ctx, e, b); });
+  auto s = r.method->train_step(b, e);
+  if (s.skipped && cfg.nan_policy == NanPolicy::skip_batch) {
+    ++r.st.sums.skipped;
+    NE_LOG_WARN("[train] epoch {} step {}: the loss or a gradient is not finite ({}); batch skipped, no weight "
+                "changed (--nan-policy skip-batch; {} skipped this epoch)", e + 1, b.batch_index, s.loss,
+                r.st.sums.skipped);
+  } else {
+    NE_CHECK(std::isfinite(s.loss) && !s.skipped, Error,
+             "epoch {} step {}: the loss is not finite ({}); stopped with the last good checkpoint {} kept (lower "
+             "the learning rate, check the input; --nan-policy skip-batch skips such batches)",
+             e + 1, b.batch_index, s.loss, (r.dir / "state.pt").string());
+    r.st.sums.add(s);
+  }
+  r.st.next_batch = b.batch_index + 1;
+}
+
+bool Trainer::step_checkpoint(Run& r, int e, double seconds) {
+  const auto nb = r.ctx->batches_per_epoch;
+  const bool periodic = cfg_.checkpoint_every_steps > 0 && r.st.next_batch % cfg_.checkpoint_every_steps == 0 &&
+                        r.st.next_batch < nb;
+  const bool stop_now = r.par->any(interrupted());  // a signal to any process stops every process at the same step
+  if (!periodic && !stop_now) return false;
+  r.st.sums.seconds = seconds;
+  // a multi-process job: rank 0 saves the partial epoch's sums over every process, and from here on
+  // holds them while the others count afresh, so the epoch's final reduction (and a resume from
+  // this checkpoint) counts every step once
+  r.par->reduce(r.st.sums, *r.method);
+  checkpoint(r);
+  r.par->keep_on_writer(r.st.sums, *r.method);
+  r.par->barrier();
+  if (stop_now)
+    NE_LOG_INFO("[train] interrupted at epoch {} batch {}: checkpoint written to {}; continue with --resume", e + 1,
+                r.st.next_batch, (r.dir / "state.pt").string());
+  return stop_now;
+}
+
 EpochReport Trainer::evaluate_epoch(Run& r, int e) {
   const auto& cfg = cfg_;
   const auto& sm = r.st.sums;
-  const auto lr = lr_at(cfg.optim, cfg.schedule, cfg.epochs, e);
   r.method->set_train(false);
   EpochReport rep;
   rep.epoch = e;
-  rep.line = {{"epoch", e}, {"lr", lr.lr * dist::lr_scale()}, {"train_loss", sm.loss / std::max<std::int64_t>(1, sm.samples)},
+  rep.line = {{"epoch", e}, {"lr", r.planner->at(e).lr}, {"train_loss", sm.loss / std::max<std::int64_t>(1, sm.samples)},
               {"train_acc", double(sm.correct) / std::max<std::int64_t>(1, sm.samples)},
               {"samples_per_s", sm.samples / std::max(1e-9, sm.seconds)}, {"epoch_s", sm.seconds}};
   if (sm.skipped > 0) rep.line["skipped_batches"] = sm.skipped;
@@ -379,7 +361,7 @@ void Trainer::checkpoint(Run& r) {
   r.notify([&](TrainObserver& o) {
     if (!o.name().empty()) r.st.observers[o.name()] = o.save();
   });
-  save_state(r.dir, *r.method, r.st, cfg_);
+  save_state(r.dir, *r.method, r.st, cfg_, r.par->world_size());
 }
 
 TrainOutcome run_training(const TrainConfig& cfg, const RunOptions& ro) { return Trainer(cfg, ro).run(); }

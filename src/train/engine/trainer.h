@@ -27,6 +27,7 @@
 #include "data/dataset.h"
 #include "train/config.h"
 #include "train/engine/observer.h"
+#include "train/engine/process_context.h"
 #include "train/methods/method.h"
 
 namespace ne::train {
@@ -34,11 +35,12 @@ namespace ne::train {
 struct RunOptions {
   bool resume = false;     // continue from state.pt
   bool overwrite = false;  // start over in an existing run directory
-  std::int64_t abort_after_steps = 0;  // testing crash recovery: SIGKILL itself after this many steps
-  std::int64_t nan_at_step = -1;       // testing --nan-policy: one NaN in the input of this step (epoch * batches + batch)
-  // testing multi-process runs: every rank writes its final networks' parameters and buffers to
-  // <dir>/rank<R>.pt (a torch::save'd tensor list), rank 0 included
-  std::filesystem::path rank_weights_dir;
+  // the processes the run works with (parallel null: ProcessContext::of_process(), the job this
+  // process joined, else one process)
+  ProcessContext context;
+  // installed after the default observers and Trainer::add_observer's (e.g. tests' FaultInjection,
+  // fault_injection.h)
+  std::vector<std::shared_ptr<TrainObserver>> observers;
 };
 
 using MethodFactory = std::function<std::unique_ptr<Method>(const TrainConfig&, const data::Dataset&, torch::Device)>;
@@ -71,7 +73,15 @@ class Trainer {
  private:
   struct Run;
   void prepare(Run& r);                 // dataset, split, method, loaders, observers, resume
+  void open_run_dir(Run& r);            // the refusal, the lock, config.json
+  void build_method(Run& r);            // the method, its networks shared, the epoch planner
+  void make_loaders(Run& r);
+  void add_observers(Run& r);
+  void resume(Run& r);                  // from state.pt when asked and there
+  void log_start(const Run& r) const;
   bool train_epoch(Run& r, int epoch);  // false when interrupted (a checkpoint was written)
+  void train_step(Run& r, int epoch, data::Batch& b);
+  bool step_checkpoint(Run& r, int epoch, double seconds);  // true: interrupted
   EpochReport evaluate_epoch(Run& r, int epoch);
   void checkpoint(Run& r);
 

@@ -35,9 +35,9 @@ ClassifierMethod::ClassifierMethod(const models::ModelSpec& spec, const TrainCon
 
 torch::Tensor ClassifierMethod::predict(const data::Batch& b, int k) { return nets_.at(k)->forward(b.x.at(0).to(device_)); }
 
-void ClassifierMethod::begin_epoch(int, double lr, double beta1) {
-  beta1_ = beta1;
-  set_lr(lr);
+void ClassifierMethod::begin_epoch(const EpochPlan& plan) {
+  beta1_ = plan.beta1;
+  set_lr(plan.lr);
 }
 
 void ClassifierMethod::set_lr(double lr) {

@@ -15,7 +15,7 @@ class ClassifierMethod : public Method {
   int num_nets() const override { return static_cast<int>(nets_.size()); }
   torch::nn::Module& net_module(int k) override { return *nets_.at(k); }
   torch::Tensor predict(const data::Batch& b, int k) override;
-  void begin_epoch(int epoch, double lr, double beta1) override;
+  void begin_epoch(const EpochPlan& plan) override;
   void set_lr(double lr) override;
   void set_train(bool train) override;
   void save(torch::serialize::OutputArchive& ar) override;

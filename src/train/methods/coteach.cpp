@@ -5,7 +5,6 @@
 #include "common/error.h"
 #include "common/npy.h"
 #include "dist/world.h"
-#include "train/engine/lr_schedule.h"
 
 namespace ne::train {
 
@@ -70,11 +69,9 @@ torch::Tensor knn_label_nll(const std::filesystem::path& file, std::int64_t rows
   return (-((t * k + 1) / double(k + num_classes)).log()).to(torch::kFloat);
 }
 
-CoTeachMethod::CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, double tau, torch::Device d,
+CoTeachMethod::CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, torch::Device d,
                              std::int64_t train_rows)
-    : ClassifierMethod(spec, cfg, 2, d), tau_(tau), num_gradual_(cfg.method.num_gradual), exponent_(cfg.method.exponent),
-      warmup_(cfg.method.warmup_epochs), groups_(cfg.method.small_loss_groups),
-      debias_(cfg.method.small_loss_debias) {
+    : ClassifierMethod(spec, cfg, 2, d), groups_(cfg.method.small_loss_groups), debias_(cfg.method.small_loss_debias) {
   if (!cfg.method.small_loss_knn.empty()) {
     knn_nll_ = knn_label_nll(cfg.method.small_loss_knn, train_rows, cfg.method.knn_k, spec.num_classes).to(d);
     knn_weight_ = cfg.method.knn_weight;
@@ -86,9 +83,12 @@ bool CoTeachMethod::set_parallel_nets(bool on) {
   return true;
 }
 
-double CoTeachMethod::forget_rate(int epoch) const { return forget_rate_at(tau_, num_gradual_, exponent_, epoch, warmup_); }
+void CoTeachMethod::begin_epoch(const EpochPlan& plan) {
+  ClassifierMethod::begin_epoch(plan);
+  plan_ = plan;
+}
 
-StepStats CoTeachMethod::train_step(const data::Batch& b, int epoch) {
+StepStats CoTeachMethod::train_step(const data::Batch& b, int) {
   auto x = b.x.at(0).to(device_);
   auto y = b.y.to(device_);
   auto clean = b.y.eq(b.y_true).to(device_);
@@ -105,7 +105,7 @@ StepStats CoTeachMethod::train_step(const data::Batch& b, int epoch) {
     r1 = (r1.defined() ? r1 : ce1.detach()) + knn;
     r2 = (r2.defined() ? r2 : ce2.detach()) + knn;
   }
-  auto [loss1, loss2, keep1, keep2] = coteach_losses(ce1, ce2, forget_rate(epoch), groups_, r1, r2);
+  auto [loss1, loss2, keep1, keep2] = coteach_losses(ce1, ce2, plan_.forget_rate, groups_, r1, r2);
   StepStats s;
   s.skipped = !backward_and_step_pair(loss1, *opts_[0], loss2, *opts_[1], *pair_);
   s.samples = y.size(0);
@@ -143,11 +143,11 @@ void CoTeachMethod::load(torch::serialize::InputArchive& ar) {
   stats_ = t.to(torch::kLong).clone();
 }
 
-nlohmann::json CoTeachMethod::epoch_info(int epoch) const {
+nlohmann::json CoTeachMethod::epoch_info(int) const {
   auto a = stats_.accessor<std::int64_t, 1>();
   const double seen = static_cast<double>(std::max<std::int64_t>(1, a[0]));
-  return {{"forget_rate", forget_rate(epoch)},
-          {"tau", tau_},
+  return {{"forget_rate", plan_.forget_rate},
+          {"tau", plan_.noise_rate},
           {"kept_fraction", {a[1] / seen, a[2] / seen}},
           {"kept_precision", {double(a[3]) / std::max<std::int64_t>(1, a[1]), double(a[4]) / std::max<std::int64_t>(1, a[2])}}};
 }

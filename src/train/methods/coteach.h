@@ -43,28 +43,24 @@ torch::Tensor knn_label_nll(const std::filesystem::path& agreement_file, std::in
 class CoTeachMethod : public ClassifierMethod {
  public:
   // train_rows: the training split's size (the kNN agreement file must cover it)
-  CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, double tau, torch::Device d,
-                std::int64_t train_rows = 0);
+  CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, torch::Device d, std::int64_t train_rows = 0);
   std::string name() const override { return "coteach"; }
+  // the plan's forget rate R(T) (and tau, reported) for the epoch's steps
+  void begin_epoch(const EpochPlan& plan) override;
   StepStats train_step(const data::Batch& b, int epoch) override;
   void reset_epoch_stats() override;
   void reduce_epoch_stats() override;
   void save(torch::serialize::OutputArchive& ar) override;
   void load(torch::serialize::InputArchive& ar) override;
-  // forget_rate, tau, and per network the kept fraction and the kept samples' precision against
+  // the plan's forget_rate and tau, and per network the kept fraction and the kept samples' precision against
   // the true labels (a diagnostic: the selection itself never sees them)
   nlohmann::json epoch_info(int epoch) const override;
   bool uses_noise_rate() const override { return true; }
-  void set_noise_rate(double tau) override { tau_ = tau; }
   // the two networks' forwards, then backwards, side by side on two threads (same numbers)
   bool set_parallel_nets(bool on) override;
 
  private:
-  double forget_rate(int epoch) const;
-  double tau_;
-  int num_gradual_;
-  double exponent_;
-  int warmup_;
+  EpochPlan plan_;  // this epoch's
   int groups_;
   bool debias_;
   torch::Tensor knn_nll_;  // (train rows,) the kNN term, undefined without method.small_loss_knn

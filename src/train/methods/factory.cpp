@@ -4,7 +4,6 @@
 
 #include "common/error.h"
 #include "common/log.h"
-#include "train/engine/loaders.h"
 #include "train/methods/ce.h"
 #include "train/methods/coteach.h"
 #include "train/methods/moco.h"
@@ -31,19 +30,11 @@ std::unique_ptr<Method> make_method(const TrainConfig& cfg, const data::Dataset&
   switch (cfg.method.name) {
     case MethodKind::ce:
       return std::make_unique<CeMethod>(spec, cfg, device);
-    case MethodKind::coteach: {
-      const auto& fr = cfg.method.forget_rate;
-      if (fr.is_auto()) {
-        NE_LOG_INFO("[coteach] forget rate tau: estimated from the training losses after {} warm-up epoch(s)",
-                    cfg.method.warmup_epochs);
-        return std::make_unique<CoTeachMethod>(spec, cfg, 0.0, device, ds.split("train").size());
-      }
-      const double tau = fr.is_given() ? fr.value : label_noise_ratio(ds, cfg.labels);
-      NE_LOG_INFO("[coteach] forget rate tau = {:.3f}{}", tau, fr.is_given() ? "" : " (the label file's noise ratio)");
-      if (!cfg.method.small_loss_knn.empty())
+    case MethodKind::coteach: {  // its forget rate tau: the Trainer's plan (engine/epoch_plan.h)
+      if (!cfg.method.small_loss_knn.empty() && !cfg.method.forget_rate.is_auto())
         NE_LOG_INFO("[coteach] small-loss rank + {} x the kNN label term of {}", cfg.method.knn_weight,
                     cfg.method.small_loss_knn);
-      return std::make_unique<CoTeachMethod>(spec, cfg, tau, device, ds.split("train").size());
+      return std::make_unique<CoTeachMethod>(spec, cfg, device, ds.split("train").size());
     }
     case MethodKind::sop: {
       SopOptions o;

@@ -54,6 +54,17 @@ bool Method::gradients_finite(std::initializer_list<torch::optim::Optimizer*> op
   return true;
 }
 
+std::vector<torch::Tensor> net_tensors(Method& m, bool params, bool buffers) {
+  std::vector<torch::Tensor> out;
+  for (int k = 0; k < m.num_nets(); ++k) {
+    if (params)
+      for (auto& p : m.net_module(k).parameters()) out.push_back(p);
+    if (buffers)
+      for (auto& b : m.net_module(k).buffers()) out.push_back(b);
+  }
+  return out;
+}
+
 torch::Tensor per_sample_ce(const torch::Tensor& logits, const torch::Tensor& y) {
   return torch::nn::functional::cross_entropy(logits, y,
                                               torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kNone));

@@ -15,6 +15,7 @@
 
 #include "data/loader.h"
 #include "models/classifier.h"
+#include "train/engine/epoch_plan.h"
 
 namespace ne::train {
 
@@ -42,8 +43,9 @@ class Method {
   virtual torch::Tensor predict(const data::Batch& b, int k) = 0;
   // What the method needs from the training loader (e.g. SOP+'s second view, NPC's last batch).
   virtual void adjust_train_loader(data::LoaderOptions&) const {}
-  // Once per epoch before its first step (learning rate, Adam beta1, epoch-level state).
-  virtual void begin_epoch(int epoch, double lr, double beta1) = 0;
+  // Once per epoch before its first step: the epoch's plan (learning rate, Adam beta1,
+  // co-teaching's forget rate; engine/epoch_plan.h), and epoch-level state.
+  virtual void begin_epoch(const EpochPlan& plan) = 0;
   // When an epoch starts from its first batch (not when a run resumes inside it): clear the
   // statistics epoch_info() reports.
   virtual void reset_epoch_stats() {}
@@ -54,10 +56,10 @@ class Method {
   // Optimizer states, per-sample state and the epoch's statistics, for exact resume.
   virtual void save(torch::serialize::OutputArchive& ar) = 0;
   virtual void load(torch::serialize::InputArchive& ar) = 0;
-  // Whether the method needs the training labels' noise rate (co-teaching's tau), and the
-  // estimate it is then given (method.forget_rate "auto": engine/noise_rate_observer.h).
+  // Whether the method needs the training labels' noise rate (co-teaching's tau): the Trainer then
+  // plans its forget rate from it (EpochPlan; method.forget_rate "auto": the estimate of
+  // engine/noise_rate_observer.h from the epoch after the warm-up).
   virtual bool uses_noise_rate() const { return false; }
-  virtual void set_noise_rate(double) {}
   // Multi-process jobs: sums the epoch's statistics over processes (dist::allreduce_sum) before
   // epoch_info() reports them, so the metrics describe the global batch.
   virtual void reduce_epoch_stats() {}
@@ -102,6 +104,9 @@ class Method {
   bool gradients_finite(std::initializer_list<torch::optim::Optimizer*> opts);
   bool skip_non_finite_ = false;
 };
+
+// The networks' parameters and/or buffers, in a fixed order (the same on every process).
+std::vector<torch::Tensor> net_tensors(Method& m, bool params, bool buffers);
 
 // Per-sample cross-entropy (no reduction).
 torch::Tensor per_sample_ce(const torch::Tensor& logits, const torch::Tensor& y);

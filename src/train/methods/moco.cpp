@@ -28,9 +28,9 @@ void MocoMethod::adjust_train_loader(data::LoaderOptions& o) const {
   o.second_view = false;
 }
 
-void MocoMethod::begin_epoch(int, double lr, double beta1) {
-  beta1_ = beta1;
-  set_lr(lr);
+void MocoMethod::begin_epoch(const EpochPlan& plan) {
+  beta1_ = plan.beta1;
+  set_lr(plan.lr);
 }
 
 void MocoMethod::set_lr(double lr) { set_optimizer_lr(*opt_, lr, beta1_); }

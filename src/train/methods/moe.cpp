@@ -78,7 +78,7 @@ models::MoeOutput MoeMethod::fused(const data::Batch& b, bool use_cache) {
 
 torch::Tensor MoeMethod::predict(const data::Batch& b, int) { return fused(b, false).logits; }
 
-void MoeMethod::begin_epoch(int, double lr, double) { set_lr(lr); }
+void MoeMethod::begin_epoch(const EpochPlan& plan) { set_lr(plan.lr); }
 
 void MoeMethod::reset_epoch_stats() {
   weight_sum_.zero_();

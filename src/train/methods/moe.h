@@ -36,7 +36,7 @@ class MoeMethod : public Method {
   int num_nets() const override { return 1; }
   torch::nn::Module& net_module(int) override { return *moe_; }
   torch::Tensor predict(const data::Batch& b, int k) override;
-  void begin_epoch(int epoch, double lr, double beta1) override;
+  void begin_epoch(const EpochPlan& plan) override;
   void reset_epoch_stats() override;
   void reduce_epoch_stats() override;
   void set_lr(double lr) override;

@@ -69,7 +69,7 @@ TEST_CASE("nan policy: a non-finite batch updates nothing, the next step equals 
   b->set_skip_non_finite(skip);
   REQUIRE(bit_equal(weights(*a), weights(*b)));
   for (auto* m : {a.get(), b.get()}) {
-    m->begin_epoch(0, 0.1, 0.9);
+    m->begin_epoch(EpochPlan{0, 0.1, 0.9});
     m->set_train(true);
   }
   const auto before = weights(*a);

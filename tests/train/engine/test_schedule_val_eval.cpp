@@ -17,6 +17,7 @@
 #include "train/pipeline/ensemble.h"
 #include "train/pipeline/stage_runner.h"
 #include "train/engine/evaluator.h"
+#include "train/engine/coteach_plan.h"
 #include "train/engine/lr_schedule.h"
 #include "train/methods/coteach.h"
 #include "train/select/selector.h"
@@ -31,13 +32,13 @@ TEST_CASE("CTR-GCN step schedule: 5-epoch linear warm-up, x0.1 at 35 and 55", "[
   o.lr = 0.1;
   ScheduleConfig s;
   std::vector<double> want = {0.02, 0.04, 0.06, 0.08, 0.1};
-  for (int e = 0; e < 5; ++e) REQUIRE(lr_at(o, s, 65, e).lr == Approx(want[e]));
-  REQUIRE(lr_at(o, s, 65, 5).lr == Approx(0.1));
-  REQUIRE(lr_at(o, s, 65, 34).lr == Approx(0.1));
-  REQUIRE(lr_at(o, s, 65, 35).lr == Approx(0.01));
-  REQUIRE(lr_at(o, s, 65, 54).lr == Approx(0.01));
-  REQUIRE(lr_at(o, s, 65, 55).lr == Approx(0.001));
-  REQUIRE(lr_at(o, s, 65, 64).lr == Approx(0.001));
+  for (int e = 0; e < 5; ++e) REQUIRE(lr_at(o, s, 65, e) == Approx(want[e]));
+  REQUIRE(lr_at(o, s, 65, 5) == Approx(0.1));
+  REQUIRE(lr_at(o, s, 65, 34) == Approx(0.1));
+  REQUIRE(lr_at(o, s, 65, 35) == Approx(0.01));
+  REQUIRE(lr_at(o, s, 65, 54) == Approx(0.01));
+  REQUIRE(lr_at(o, s, 65, 55) == Approx(0.001));
+  REQUIRE(lr_at(o, s, 65, 64) == Approx(0.001));
 }
 
 TEST_CASE("co-teaching plan: constant, then linear decay to 0 and beta1 0.1 from 60%", "[unit][schedule]") {
@@ -48,17 +49,18 @@ TEST_CASE("co-teaching plan: constant, then linear decay to 0 and beta1 0.1 from
   s.kind = ScheduleKind::coteach;
   s.decay_start = 0.6;
   // NoiseEraSAR: 55 epochs, decay start int(0.6 * 55) = 33
-  REQUIRE(lr_at(o, s, 55, 32).lr == Approx(1e-3));
-  REQUIRE(lr_at(o, s, 55, 32).beta1 == Approx(0.9));
-  REQUIRE(lr_at(o, s, 55, 33).lr == Approx(1e-3 * 22 / 22.0));
-  REQUIRE(lr_at(o, s, 55, 33).beta1 == Approx(0.1));
-  REQUIRE(lr_at(o, s, 55, 44).lr == Approx(1e-3 * 11 / 22.0));
-  REQUIRE(lr_at(o, s, 55, 54).lr == Approx(1e-3 / 22.0));
+  REQUIRE(coteach_lr_plan(o, s, 55, 32).lr == Approx(1e-3));
+  REQUIRE(coteach_lr_plan(o, s, 55, 32).beta1 == Approx(0.9));
+  REQUIRE(coteach_lr_plan(o, s, 55, 33).lr == Approx(1e-3 * 22 / 22.0));
+  REQUIRE(coteach_lr_plan(o, s, 55, 33).beta1 == Approx(0.1));
+  REQUIRE(coteach_lr_plan(o, s, 55, 44).lr == Approx(1e-3 * 11 / 22.0));
+  REQUIRE(coteach_lr_plan(o, s, 55, 54).lr == Approx(1e-3 / 22.0));
+  REQUIRE_THROWS_AS(lr_at(o, s, 55, 0), Error);  // not a generic schedule
   s.kind = ScheduleKind::cosine;
   s.warmup_epochs = 5;
   o.lr = 0.1;
-  REQUIRE(lr_at(o, s, 90, 5, 0.0).lr == Approx(0.1));
-  REQUIRE(lr_at(o, s, 90, 89, 1.0).lr == Approx(1e-4));
+  REQUIRE(lr_at(o, s, 90, 5, 0.0) == Approx(0.1));
+  REQUIRE(lr_at(o, s, 90, 89, 1.0) == Approx(1e-4));
 }
 
 TEST_CASE("validation split: stratified by label, disjoint, covering, seeded", "[unit][val]") {

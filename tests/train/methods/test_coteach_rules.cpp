@@ -17,7 +17,7 @@
 #include "train/pipeline/ensemble.h"
 #include "train/pipeline/stage_runner.h"
 #include "train/engine/evaluator.h"
-#include "train/engine/lr_schedule.h"
+#include "train/engine/coteach_plan.h"
 #include "train/methods/coteach.h"
 #include "train/select/selector.h"
 #include "train/engine/val_split.h"

@@ -73,7 +73,7 @@ TEST_CASE("moe.unfreeze_experts: experts change when on, stay bit-identical when
     MoeMethod m(mc, cfg, spec.layout, 1, torch::kCPU);
     const auto before = expert_state(m);
     m.set_train(true);
-    m.begin_epoch(0, 0.05, 0.9);
+    m.begin_epoch(EpochPlan{0, 0.05, 0.9});
     for (int s = 0; s < 2; ++s) m.train_step(b, 0);
     const auto after = expert_state(m);
     REQUIRE(before.size() == after.size());
@@ -110,7 +110,7 @@ TEST_CASE("MoE with the gate and joint expert beside the bone and motion experts
       REQUIRE(m.set_parallel_nets(parallel));
       torch::manual_seed(11);
       m.set_train(true);
-      m.begin_epoch(0, 0.05, 0.9);
+      m.begin_epoch(EpochPlan{0, 0.05, 0.9});
       for (int s = 0; s < 3; ++s) REQUIRE_FALSE(m.train_step(b, 0).skipped);
       std::vector<torch::Tensor> st;
       for (auto& p : m.net_module(0).named_parameters(true)) st.push_back(p.value().detach().clone());
@@ -139,7 +139,7 @@ TEST_CASE("moe on 2-D skeletons: the gate takes 3 x 2 channels, trains, saves an
   torch::manual_seed(5);
   const auto b = random_batch(2, {0, 1, 2, 0});
   m.set_train(true);
-  m.begin_epoch(0, 0.05, 0.9);
+  m.begin_epoch(EpochPlan{0, 0.05, 0.9});
   const auto s = m.train_step(b, 0);
   REQUIRE_FALSE(s.skipped);
   REQUIRE(std::isfinite(s.loss));

@@ -27,7 +27,7 @@ torch::Tensor NpcMethod::predict(const data::Batch& b, int) {
   return torch::log(post.clamp_min(1e-12));
 }
 
-void NpcMethod::begin_epoch(int, double lr, double) { set_lr(lr); }
+void NpcMethod::begin_epoch(const EpochPlan& plan) { set_lr(plan.lr); }
 
 void NpcMethod::reset_epoch_stats() { sums_.zero_(); }
 

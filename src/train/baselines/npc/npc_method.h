@@ -22,7 +22,7 @@ class NpcMethod : public Method {
   torch::nn::Module& net_module(int) override { return *model_; }
   torch::Tensor predict(const data::Batch& b, int k) override;
   void adjust_train_loader(data::LoaderOptions& o) const override { o.drop_last = false; }
-  void begin_epoch(int epoch, double lr, double beta1) override;
+  void begin_epoch(const EpochPlan& plan) override;
   void reset_epoch_stats() override;
   void set_lr(double lr) override;
   StepStats train_step(const data::Batch& b, int epoch) override;

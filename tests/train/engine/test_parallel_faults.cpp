@@ -1,0 +1,123 @@
+// The Trainer's seams for processes and faults: one process's strategy (engine/parallel.h) leaves
+// every sum as it is and waits for nothing; faults come only from FaultInjection
+// (engine/fault_injection.h), which no default Trainer has.
+#include <catch2/catch.hpp>
+
+#include <torch/torch.h>
+
+#include <cmath>
+
+#include "common/error.h"
+
+#include "train/config.h"
+#include "test_util.h"
+#include "train/engine/fault_injection.h"
+#include "train/engine/loaders.h"
+#include "train/engine/observers.h"
+#include "train/engine/parallel.h"
+#include "train/engine/process_context.h"
+#include "train/engine/train_state.h"
+#include "train/engine/trainer.h"
+#include "train/methods/ce.h"
+#include "train/methods/factory.h"
+
+using namespace ne;
+using namespace ne::train;
+
+namespace {
+const char* kSynth = "--classes 4 --subjects 4 --views 2 --reps 4 --frames 48 --min-length 32 --max-length 48";
+
+models::ModelSpec tiny_spec() {
+  models::ModelSpec s;
+  s.in_channels = 3;
+  s.num_classes = 4;
+  s.persons = 1;
+  s.base_channels = 8;
+  return s;
+}
+
+bool same(const EpochSums& a, const EpochSums& b) {
+  return a.loss == b.loss && a.samples == b.samples && a.correct == b.correct && a.steps == b.steps &&
+         a.skipped == b.skipped && a.seconds == b.seconds;
+}
+
+data::Batch batch(std::int64_t index) {
+  data::Batch b;
+  b.x = {torch::ones({2, 3, 8, 25, 1})};
+  b.y = torch::zeros({2}, torch::kLong);
+  b.batch_index = index;
+  return b;
+}
+}  // namespace
+
+TEST_CASE("single process: reduce, keep_on_writer and end_epoch are the identity", "[unit][dist]") {
+  TrainConfig cfg;
+  CeMethod m(tiny_spec(), cfg, torch::kCPU);
+  SingleProcess one;
+  EpochSums sm;
+  sm.loss = 3.5, sm.samples = 7, sm.correct = 2, sm.steps = 3, sm.skipped = 1, sm.seconds = 0.25;
+  const auto before = sm;
+  const auto w0 = net_tensors(m, true, true);
+  std::vector<torch::Tensor> w;
+  for (const auto& t : w0) w.push_back(t.detach().clone());
+  one.reduce(sm, m);
+  one.keep_on_writer(sm, m);
+  one.end_epoch(sm, m);
+  one.share_networks(m);
+  one.barrier();
+  CHECK(same(sm, before));
+  const auto w1 = net_tensors(m, true, true);
+  REQUIRE(w1.size() == w.size());
+  for (std::size_t i = 0; i < w.size(); ++i) CHECK(torch::equal(w1[i], w[i]));
+  CHECK(one.any(true));
+  CHECK_FALSE(one.any(false));
+  CHECK(one.rank() == 0);
+  CHECK(one.world_size() == 1);
+  CHECK(one.writes());
+  CHECK_FALSE(one.multi());
+  CHECK(one.lr_scale() == 1.0);
+  CHECK(one.step_seed(12345) == 12345);
+  // outside a multi-process job the process's strategy is one process
+  CHECK_FALSE(ProcessContext::of_process().parallel->multi());
+  CHECK_THROWS_AS(c10d_group(), Error);
+}
+
+TEST_CASE("faults: a default Trainer has no fault hook, FaultInjection alone puts the NaN in its step", "[unit][nan]") {
+  // RunOptions install no observer unless asked, and no default observer touches a batch
+  CHECK(RunOptions{}.observers.empty());
+  CHECK(fault_injection(FaultPlan{}) == nullptr);
+  auto observers = default_observers();
+  for (auto& o : label_free_observers()) observers.push_back(o);
+  for (auto& o : observers) CHECK(dynamic_cast<FaultInjection*>(o.get()) == nullptr);
+
+  // the nan-policy tests' dataset (test_nan_policy.cpp): made once per process
+  data::Dataset ds(test::synth_dataset(kSynth));
+  TrainConfig cfg;
+  CeMethod m(tiny_spec(), cfg, torch::kCPU);
+  data::Loader test_loader(ds.split("test"), ds.meta().layout, loader_options(cfg, false, {data::Modality::joint}));
+  const auto proc = ProcessContext::single_process();
+  EpochPlanner planner(cfg, 1.0, 0.0);
+  const std::vector<std::int64_t> none;
+  const std::vector<data::Modality> mods{data::Modality::joint};
+  const TrainContext ctx{cfg, "", ds, ds.split("train"), m, nullptr, test_loader, ds.meta().num_classes,
+                         /*batches_per_epoch=*/4, none, none, mods, proc, planner};
+  for (auto& o : observers) {
+    auto b = batch(1);
+    o->before_step(ctx, 0, b);
+    CHECK(torch::isfinite(b.x[0]).all().item<bool>());
+  }
+  FaultPlan plan;
+  plan.nan_at_step = 6;  // epoch 1 (4 batches an epoch), batch 2
+  auto faults = fault_injection(plan);
+  REQUIRE(faults != nullptr);
+  for (int e = 0; e < 3; ++e)
+    for (std::int64_t i = 0; i < 4; ++i) {
+      auto b = batch(i);
+      const auto input = b.x[0];
+      faults->before_step(ctx, e, b);
+      const bool poisoned = !torch::isfinite(b.x[0]).all().item<bool>();
+      CHECK(poisoned == (e == 1 && i == 2));
+      CHECK(torch::isfinite(input).all().item<bool>());  // the loader's tensor itself stays untouched
+      if (poisoned) CHECK(std::isnan(b.x[0].view(-1)[0].item<float>()));
+    }
+}
