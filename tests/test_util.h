@@ -27,6 +27,20 @@ struct TempDir {
   std::filesystem::path operator/(const std::string& s) const { return path / s; }
 };
 
+// Changes the working directory for its lifetime (tests of paths relative to it).
+struct InDir {
+  std::filesystem::path old;
+  explicit InDir(const std::filesystem::path& dir) : old(std::filesystem::current_path()) {
+    std::filesystem::current_path(dir);
+  }
+  ~InDir() {
+    std::error_code ec;
+    std::filesystem::current_path(old, ec);
+  }
+  InDir(const InDir&) = delete;
+  InDir& operator=(const InDir&) = delete;
+};
+
 struct RunResult {
   int code = -1;
   std::string output;  // stdout + stderr

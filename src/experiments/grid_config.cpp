@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "common/config_root.h"
 #include "common/error.h"
 #include "common/json_util.h"
 #include "common/vocabulary.h"
@@ -51,26 +52,32 @@ struct NoiseEntry {
   json patch;  // further noise keys (variant, partner_prob, ...)
 };
 
-// The base run config (or {}) with the grid's "run" patch applied.
-json read_base(const json& j, const std::string& what) {
+// The base run config (or {}) with the grid's "run" patch applied. The base's own relative paths
+// resolve against its root, the grid's (its "base", and the paths in "run") against the grid's.
+json read_base(const json& j, const std::string& what, const ConfigRoot& root) {
   json base = json::object();
   if (j.contains("base")) {
-    const auto path = ne::json::get<std::string>(j, "base", what);
+    const auto written = ne::json::get<std::string>(j, "base", what);
+    const auto path = root.resolve(written);
     std::error_code ec;  // (the throwing exists() raises filesystem_error on e.g. a name too long)
-    NE_CHECK(std::filesystem::exists(path, ec) && !ec, ConfigError, "{}: base run config {} does not exist{}", what,
-             path, ec ? " (" + ec.message() + ")" : "");
+    NE_CHECK(std::filesystem::exists(path, ec) && !ec, ConfigError, "{}: base run config {} does not exist{} ({})", what,
+             written, ec ? " (" + ec.message() + ")" : "", root.explain(written));
     base = ne::json::read_file(path);
     NE_CHECK(base.is_object(), ConfigError, "{}: base run config {} is not a JSON object", what, path);
+    ConfigRoot::take(base, path).resolve_keys(base, run_config_path_keys());
   }
   if (j.contains("run")) {
     NE_CHECK(j["run"].is_object(), ConfigError, "{}: \"run\" must be an object (a patch of the base run config)", what);
-    base.merge_patch(j["run"]);
+    json patch = j["run"];
+    root.resolve_keys(patch, run_config_path_keys());
+    base.merge_patch(patch);
   }
   return base;
 }
 
 // "datasets": each a name and a run-config patch; absent: the base's dataset, named by its folder.
-std::vector<DatasetEntry> read_datasets(const json& j, const json& base, const std::string& what) {
+std::vector<DatasetEntry> read_datasets(const json& j, const json& base, const std::string& what,
+                                        const ConfigRoot& root) {
   std::vector<DatasetEntry> datasets;
   if (j.contains("datasets")) {
     NE_CHECK(j["datasets"].is_array() && !j["datasets"].empty(), ConfigError, "{}: \"datasets\" must be a non-empty list",
@@ -80,6 +87,7 @@ std::vector<DatasetEntry> read_datasets(const json& j, const json& base, const s
                "{}: each dataset needs a \"name\" (and run-config keys such as \"dataset\"): {}", what, d.dump());
       DatasetEntry e{d["name"].get<std::string>(), d};
       e.patch.erase("name");
+      root.resolve_keys(e.patch, run_config_path_keys());
       datasets.push_back(e);
     }
   } else {
@@ -186,17 +194,20 @@ GridConfig GridConfig::load(const std::filesystem::path& file, const std::filesy
   std::error_code ec;
   NE_CHECK(std::filesystem::exists(file, ec) && !ec, ConfigError, "grid config {} does not exist{}", file.string(),
            ec ? " (" + ec.message() + ")" : "");
-  return from_json(ne::json::read_file(file), file.string(), out);
+  return from_json(ne::json::read_file(file), file.string(), out, file);
 }
 
-GridConfig GridConfig::from_json(const json& j, const std::string& what, const std::filesystem::path& out) {
+GridConfig GridConfig::from_json(json j, const std::string& what, const std::filesystem::path& out,
+                                 const std::filesystem::path& file) {
   NE_CHECK(j.is_object(), ConfigError, "{}: a grid config is a JSON object", what);
-  ne::json::check_keys(j, {"description", "name", "base", "run", "datasets", "backbones", "methods", "noise", "seeds"}, what);
+  const ConfigRoot root = ConfigRoot::take(j, file);
+  ne::json::check_keys(j, {"description", "name", "root", "base", "run", "datasets", "backbones", "methods", "noise", "seeds"},
+                       what);
   GridConfig g;
   g.name = ne::json::get_or<std::string>(j, "name", g.name, what);
   g.description = ne::json::get_or<std::string>(j, "description", "", what);
-  const json base = read_base(j, what);
-  const auto datasets = read_datasets(j, base, what);
+  const json base = read_base(j, what, root);
+  const auto datasets = read_datasets(j, base, what, root);
   const auto backbones = read_backbones(j, base, what);
   g.methods = list_of<std::string>(j, "methods", what, {"ce", "noiseerasar"});
   const auto groups = method_groups(g.methods, what);

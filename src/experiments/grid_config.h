@@ -5,7 +5,8 @@
 //
 //   {
 //     "name": "grid-smoke",
-//     "base": "configs/demo.json",           // a run config (path from the current directory)
+//     "root": "..",                          // relative paths resolve against this (from the file's folder)
+//     "base": "configs/demo.json",           // a run config (path from the root; no "root": the working directory)
 //     "run": { ... },                        // JSON merge patch applied to the base (optional)
 //     "datasets": [{"name": "synth", "dataset": "data/synth", "synth": {...}}],  // name + run-config patch
 //     "backbones": ["ctrgcn"],
@@ -44,9 +45,13 @@ struct GridConfig {
   std::vector<GridCell> cells;
 
   // Parses a grid config file (every error names it) and expands its cells; `out` is the grid's
-  // output folder (each cell runs in out/<cell name>).
+  // output folder (each cell runs in out/<cell name>). Relative paths inside it (its "base", the
+  // paths of "run" and "datasets", the base's own) resolve against its root (common/config_root.h):
+  // the cells' configs hold them resolved, and no "root" key.
   static GridConfig load(const std::filesystem::path& file, const std::filesystem::path& out);
-  static GridConfig from_json(const nlohmann::json& j, const std::string& what, const std::filesystem::path& out);
+  // `file`: the file j was read from (its "root" is relative to that file's folder); empty: none.
+  static GridConfig from_json(nlohmann::json j, const std::string& what, const std::filesystem::path& out,
+                              const std::filesystem::path& file = {});
 };
 
 // The method group a grid method belongs to (common/vocabulary.h: coteach, ensemble ->

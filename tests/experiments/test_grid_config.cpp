@@ -184,3 +184,53 @@ TEST_CASE("report: a run asked only for npc does not report its dependency ce ro
   std::ofstream(tmp / "bad" / "summary.json") << R"({"rows": [{"method": "ce"}], "noise": {}})";
   REQUIRE_THROWS_WITH(experiments::collect_runs(tmp.path), Catch::Contains("bad/summary.json"));
 }
+
+TEST_CASE("grid config: its paths and its base's resolve against each file's \"root\", from any working directory",
+          "[unit][grid]") {
+  test::TempDir tmp("ne-grid-root");
+  const auto proj = std::filesystem::canonical(tmp.path) / "proj", elsewhere = std::filesystem::canonical(tmp.path) / "cwd";
+  std::filesystem::create_directories(proj / "configs");
+  std::filesystem::create_directories(elsewhere);
+  ne::json::write_file(proj / "configs" / "base.json",
+                       {{"root", ".."}, {"dataset", "data/base-set"}, {"out", "runs"}, {"train", {{"epochs", 2}}}});
+  Json g = small_grid();
+  g["root"] = "..";
+  g["base"] = "configs/base.json";
+  ne::json::write_file(proj / "configs" / "g.json", g);
+  test::InDir in(elsewhere);
+  const auto grid = experiments::GridConfig::load(proj / "configs" / "g.json", "out");
+  REQUIRE(grid.cells.size() == 2 * 2 * 2 * 2 * 2);
+  CHECK(grid.cells[0].config["dataset"] == (proj / "data/a").string());  // the grid's own "datasets"
+  CHECK(grid.cells[0].config["out"] == "out");                            // the command line's: the working directory
+  CHECK_FALSE(grid.cells[0].config.contains("root"));
+  g.erase("datasets");  // the base's dataset, against the base's root
+  ne::json::write_file(proj / "configs" / "g.json", g);
+  CHECK(experiments::GridConfig::load(proj / "configs" / "g.json", "out").cells[0].config["dataset"] ==
+        (proj / "data/base-set").string());
+
+  // the error names the path as written, the path tried and both bases
+  g["base"] = "configs/missing.json";
+  ne::json::write_file(proj / "configs" / "g.json", g);
+  REQUIRE_THROWS_WITH(experiments::GridConfig::load(proj / "configs" / "g.json", "out"),
+                      Catch::Contains("base run config configs/missing.json does not exist") &&
+                          Catch::Contains("resolve against its \"root\" \"..\" (from its folder " + (proj / "configs").string()) &&
+                          Catch::Contains("tried " + (proj / "configs/missing.json").string()));
+  g.erase("root");  // without a root: the working directory, and the message says so
+  ne::json::write_file(proj / "configs" / "g.json", g);
+  REQUIRE_THROWS_WITH(experiments::GridConfig::load(proj / "configs" / "g.json", "out"),
+                      Catch::Contains("has no \"root\" key") && Catch::Contains("working directory " + elsewhere.string()) &&
+                          Catch::Contains("tried " + (elsewhere / "configs/missing.json").string()));
+}
+
+TEST_CASE("grid config: configs/grid-smoke.json loads from another working directory", "[unit][grid]") {
+  // the repository: the folder above NE_TEST_DATA that holds configs/ (tests/data here, tests/import/data in
+  // the sanitized build)
+  auto repo = std::filesystem::canonical(NE_TEST_DATA);
+  while (!std::filesystem::exists(repo / "configs" / "grid-smoke.json") && repo.has_relative_path()) repo = repo.parent_path();
+  test::TempDir tmp("ne-grid-smoke-cwd");
+  test::InDir in(tmp.path);
+  const auto g = experiments::GridConfig::load(repo / "configs" / "grid-smoke.json", "out");
+  REQUIRE(g.cells.size() == 4);
+  CHECK(g.cells[0].config["dataset"] == (repo / "data" / "synth-grid-smoke").string());
+  CHECK(g.cells[0].config["train"]["epochs"] == 6);  // its "run" patch over configs/demo.json
+}

@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "common/child_process.h"
+#include "common/config_root.h"
 #include "common/error.h"
 #include "common/fs.h"
 #include "common/json_util.h"
@@ -34,7 +35,10 @@ std::string seeded_name(std::string name, std::uint64_t seed) {
 
 Pipeline::Pipeline(PipelineOptions po) : po_(std::move(po)) {
   ctx_.what = po_.config.string();
-  ctx_.pc = PipelineConfig::from_json(json::read_file(po_.config), ctx_.what);
+  auto j = json::read_file(po_.config);
+  root_ = ConfigRoot::take(j, po_.config);  // its relative paths resolve against its "root" (docs/configs.md)
+  root_.resolve_keys(j, run_config_path_keys());
+  ctx_.pc = PipelineConfig::from_json(j, ctx_.what);
   name_ = ctx_.pc.name;
   if (po_.seed > 0) {
     // one seed of a config: the noise draw and every initialisation/augmentation follow it
@@ -50,8 +54,9 @@ void Pipeline::prepare(bool write) {
   const auto& pc = ctx_.pc;
   const std::string dataset = pc.dataset;
   if (!std::filesystem::exists(std::filesystem::path(dataset) / "meta.json")) {
-    NE_CHECK(pc.synth.has_value(), DataError, "{}: dataset {} does not exist (add a \"synth\" section to generate one)",
-             ctx_.what, dataset);
+    NE_CHECK(pc.synth.has_value(), DataError,
+             "{}: dataset {} does not exist (add a \"synth\" section to generate one); {}", ctx_.what, dataset,
+             root_.explain(dataset));
     NE_CHECK(write, DataError, "{}: dataset {} does not exist yet (the first run generates it)", ctx_.what, dataset);
     NE_LOG_INFO("[run] generating the synthetic dataset in {}", dataset);
     data::write_synth_dataset(*pc.synth, dataset);

@@ -10,6 +10,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "common/config_root.h"
 #include "train/config.h"
 #include "train/pipeline/stage_graph.h"
 
@@ -42,6 +43,7 @@ class Pipeline {
   // summary.json from the nodes' results, their rows in graph order
   nlohmann::json summary(const std::vector<std::string>& order, const StageResults& results) const;
   PipelineOptions po_;
+  ConfigRoot root_;  // what the config's relative paths resolved against (named in errors)
   std::string name_;
   RunContext ctx_;
 };

@@ -1,0 +1,56 @@
+// Paths inside a config resolve against its "root" (common/config_root.h, docs/configs.md): the
+// shipped grid runs from another working directory, and a run's missing dataset is named with the
+// path tried and both bases.
+#include <catch2/catch.hpp>
+
+#include "common/json_util.h"
+#include "test_util.h"
+
+using namespace ne;
+namespace sfs = std::filesystem;
+
+namespace {
+const sfs::path kRepo = sfs::path(NE_TOOLS_DIR) / "..";
+
+std::string quoted(const sfs::path& p) { return "'" + p.string() + "'"; }
+}  // namespace
+
+TEST_CASE("config paths: grid --config configs/grid-smoke.json --list from another working directory",
+          "[smoke][config]") {
+  test::TempDir tmp("ne-config-paths");
+  const auto repo = sfs::canonical(kRepo);
+  const auto r = test::run_shell("cd " + quoted(tmp.path) + " && " + NE_BINARY + " grid --config " +
+                                 quoted(repo / "configs/grid-smoke.json") + " --list --out g");
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  REQUIRE_THAT(r.output, Catch::Contains("synth-ctrgcn-symmetric20-ce-seed1"));
+  // the cells' run configs (written under --out, which is the working directory's) name the dataset under the root
+  const auto cell = ne::json::read_file(tmp / "g" / "grid" / "synth-ctrgcn-symmetric20-ce-seed1.json");
+  CHECK(cell["dataset"] == (repo / "data" / "synth-grid-smoke").string());
+}
+
+TEST_CASE("config paths: run names a missing dataset with the path tried and both bases", "[smoke][config]") {
+  test::TempDir tmp("ne-config-paths");
+  const auto base = sfs::canonical(tmp.path);
+  sfs::create_directories(base / "proj" / "configs");
+  sfs::create_directories(base / "cwd");
+  const auto cfg = base / "proj" / "configs" / "r.json";
+  ne::json::write_file(cfg, {{"root", ".."}, {"name", "r"}, {"dataset", "data/missing"}, {"out", "runs"}});
+  auto r = test::run_shell("cd " + quoted(base / "cwd") + " && " + NE_BINARY + " run --config " + quoted(cfg) +
+                           " --list-stages");
+  INFO(r.output);
+  CHECK(r.code != 0);
+  CHECK_THAT(r.output, Catch::Contains("dataset " + (base / "proj/data/missing").string() + " does not exist") &&
+                           Catch::Contains("resolve against its \"root\" \"..\" (from its folder " +
+                                           (base / "proj/configs").string() + "): " + (base / "proj").string()));
+  // without "root": the working directory, said so, and the config's folder named
+  ne::json::write_file(cfg, {{"name", "r"}, {"dataset", "data/missing"}, {"out", "runs"}});
+  r = test::run_shell("cd " + quoted(base / "cwd") + " && " + NE_BINARY + " run --config " + quoted(cfg) +
+                      " --list-stages");
+  INFO(r.output);
+  CHECK(r.code != 0);
+  CHECK_THAT(r.output, Catch::Contains("has no \"root\" key") &&
+                           Catch::Contains("working directory " + (base / "cwd").string()) &&
+                           Catch::Contains("not its folder " + (base / "proj/configs").string()) &&
+                           Catch::Contains("tried " + (base / "cwd/data/missing").string()));
+}
