@@ -32,6 +32,8 @@ void add_bench_options(cxxopts::Options& opts) {
       "json", "one JSON object per line per measurement")(
       "precision", "fp32 | bf16 (autocast; fp32 with a warning on a CPU without bf16 instructions) | fp16 (CUDA, "
       "--mode infer); also times a 2048^2 matrix product in it, the reference rate", cxxopts::value<std::string>()->default_value("fp32"))(
+      "recompute", "training steps recompute each unit's activations in the backward pass (models/recompute.h): "
+      "peak RSS with it; GFLOP/s counts the model's work, not the extra forward")(
       "profile", "write a per-operator trace of the timed steps (chrome://tracing JSON) to this file",
       cxxopts::value<std::string>())(
       "procs", "N >= 2: training throughput of N processes (a Gloo job on 127.0.0.1; --threads and --batch per "
@@ -89,6 +91,7 @@ models::BenchOptions bench_options_from(const cxxopts::ParseResult& r, bool over
   bo.device = r["device"].as<std::string>();
   bo.measure_mm = !dist::active();  // a process of a --procs job: its launcher compares
   bo.precision = parse_precision(r["precision"].as<std::string>());
+  bo.recompute = r.count("recompute") > 0;
   if (r.count("profile")) bo.profile = r["profile"].as<std::string>();
   return bo;
 }
@@ -104,7 +107,7 @@ void print_bench_json(const models::BenchReport& rep, const models::BenchOptions
                         {"ms_per_step", res.ms_per_step}, {"gflops_per_s", res.gflops_per_s},
                         {"peak_rss_mb", res.peak_rss_mb},    {"width", spec.base_channels},
                         {"macs_per_sample", rep.macs_per_sample},   {"malloc", malloc_mode}, {"steps", bo.steps},
-                        {"topo", rep.topo}, {"precision", precision_name(rep.precision)},
+                        {"topo", rep.topo}, {"precision", precision_name(rep.precision)}, {"recompute", rep.recompute},
                         {"mm_gflops_per_s", rep.mm_gflops_per_s}, {"mm_fraction", res.mm_fraction}};
     j["peak_cuda_mb"] = nullptr;  // not exposed by this LibTorch build's C++ API
     if (dist::active() && res.mode == "train") {
@@ -120,9 +123,10 @@ void print_bench_table(const models::BenchReport& rep, const models::BenchOption
   const auto& spec = bo.spec;
   std::cout << fmt::format(
       "{} width {} | batch {} | T {} | M {} | {} threads | {} | {:.3f} GMAC/sample | malloc {} | topology {} | {} "
-      "(mm {:.1f} GFLOP/s)\n",
+      "(mm {:.1f} GFLOP/s){}\n",
       models::backbone_name(spec.backbone), spec.base_channels, bo.batch, bo.frames, spec.persons, rep.threads, rep.device,
-      rep.macs_per_sample / 1e9, malloc_mode, rep.topo, precision_name(rep.precision), rep.mm_gflops_per_s);
+      rep.macs_per_sample / 1e9, malloc_mode, rep.topo, precision_name(rep.precision), rep.mm_gflops_per_s,
+      rep.recompute ? " | recompute" : "");
   std::cout << fmt::format("{:<6} {:>12} {:>12} {:>10} {:>9} {:>12}\n", "mode", "samples/s", "ms/step", "GFLOP/s", "of mm",
                            "peak RSS MB");
   for (auto& res : rep.results)

@@ -52,6 +52,8 @@ void add_train_flags(cxxopts::Options& opts) {
       "precision", "forward passes in fp32 | bf16 (mixed: convolutions and matrix products in bf16, losses and "
       "weights fp32; a CPU without bf16 instructions falls back to fp32 with a warning) | fp16 (CUDA only)",
       cxxopts::value<std::string>())(
+      "recompute", "recompute each TCN-GCN unit's activations in the backward pass instead of keeping them "
+      "(less memory for large batches, one more forward pass; the same numbers)")(
       "init-from", "warm start: load this pretrained backbone (a `pretrain` run's encoder.pt, or a classifier "
       "checkpoint) into every network, the classifier head fresh (train.init_from)", cxxopts::value<std::string>())(
       "resume", "continue the run from its last checkpoint")("overwrite", "start the run over")(
@@ -128,6 +130,7 @@ train::TrainConfig train_config_from_flags(const cxxopts::ParseResult& r, train:
     if (cfg.precision == Precision::fp32) cfg.precision.reset();  // stored as absent (config.h)
   }
   if (r.count("init-from")) cfg.init_from = r["init-from"].as<std::string>();
+  if (r.count("recompute")) cfg.recompute = true;
   if (r.count("threads")) cfg.threads = r["threads"].as<int>();
   if (cfg.dataset.empty()) cfg.dataset = default_dataset();
   return cfg;

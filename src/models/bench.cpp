@@ -16,6 +16,7 @@
 
 #include "common/error.h"
 #include "models/autocast.h"
+#include "models/recompute.h"
 #include "models/topo_product.h"
 
 namespace ne::models {
@@ -98,6 +99,7 @@ BenchReport run_bench(const BenchOptions& o) {
   }
   if (mode != "infer") {
     model->train();
+    set_recompute(o.recompute);  // training only: evaluation never recomputes
     torch::optim::SGD opt(model->parameters(), torch::optim::SGDOptions(0.01).momentum(0.9).nesterov(true).weight_decay(4e-4));
     timed("train", [&] {
       opt.zero_grad();
@@ -109,7 +111,9 @@ BenchReport run_bench(const BenchOptions& o) {
       opt.step();
     }, 3.0);
   }
+  set_recompute(false);
   rep.precision = precision;
+  rep.recompute = o.recompute;
   if (o.measure_mm) {
     rep.mm_gflops_per_s = mm_gflops_per_s(precision, device);
     for (auto& res : results) res.mm_fraction = res.gflops_per_s / rep.mm_gflops_per_s;

@@ -18,6 +18,9 @@ struct BenchOptions {
   std::string profile;         // per-operator trace prefix (empty: none)
   Precision precision = Precision::fp32;  // the forward passes' (models/autocast.h)
   bool measure_mm = true;      // time a 2048^2 matrix product in that precision (the reference rate)
+  // training steps with activation recomputation (models/recompute.h); GFLOP/s still counts the
+  // model's own work (3 forward passes' MACs a step), not the recompute's extra forward
+  bool recompute = false;
   // replaces loss.backward() in every training step (a multi-process benchmark's backward with
   // its gradient all-reduce)
   std::function<void(const torch::Tensor& loss, const std::vector<torch::Tensor>& params)> backward;
@@ -35,6 +38,7 @@ struct BenchReport {
   int threads = 0;
   std::string device, topo;
   Precision precision = Precision::fp32;  // in force (bf16 falls back to fp32 on CPUs without it)
+  bool recompute = false;
   double mm_gflops_per_s = 0;             // torch::mm, 2048^2, in `precision`, this process (0: not measured)
 };
 

@@ -5,6 +5,7 @@
 #include "models/autocast.h"
 #include "models/graph.h"
 #include "models/macs.h"
+#include "models/recompute.h"
 
 namespace ne::models {
 
@@ -76,7 +77,11 @@ torch::Tensor StGcnImpl::forward_features(torch::Tensor x) {
   // data_bn shares statistics across persons: (N*M, V*C, T).
   auto y = data_bn(x.permute({0, 4, 3, 1, 2}).contiguous().view({n * m, v * c, t}));
   y = y.view({n, m, v, c, t}).permute({0, 1, 3, 4, 2}).contiguous().view({n * m, c, t, v});
-  for (size_t i = 0; i < blocks.size(); ++i) y = blocks[i]->forward(y, A * edge_importance[i]);
+  for (size_t i = 0; i < blocks.size(); ++i) {
+    auto block = [this, i](const torch::Tensor& t) { return blocks[i]->forward(t, A * edge_importance[i]); };
+    // --recompute: a block with dropout would draw other masks the second time, so it runs as is
+    y = i > 0 && opt.dropout > 0 ? block(y) : recomputed(*blocks[i], block, y);
+  }
   // global average pool over (T, V), then mean over persons
   return to_fp32(y.mean({2, 3}).view({n, m, -1}).mean(1));
 }

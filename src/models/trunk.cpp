@@ -8,6 +8,7 @@
 #include "models/init.h"
 #include "models/autocast.h"
 #include "models/macs.h"
+#include "models/recompute.h"
 
 namespace ne::models {
 
@@ -20,6 +21,11 @@ TcnGcnUnitImpl::TcnGcnUnitImpl(std::shared_ptr<GraphConvImpl> gcn, int64_t in, i
 }
 
 torch::Tensor TcnGcnUnitImpl::forward(torch::Tensor x) {
+  // --recompute (models/recompute.h): only x is kept for the backward pass, which runs the unit again
+  return recomputed(*this, [this](const torch::Tensor& t) { return forward_unit(t); }, x);
+}
+
+torch::Tensor TcnGcnUnitImpl::forward_unit(const torch::Tensor& x) {
   auto y = tcn1(gcn1->forward(x));
   if (has_residual) {
     if (residual) {

@@ -29,7 +29,8 @@ struct TrunkOptions {
 struct TcnGcnUnitImpl : torch::nn::Module {
   TcnGcnUnitImpl(std::shared_ptr<GraphConvImpl> gcn, int64_t in, int64_t out, int64_t stride, bool residual,
                  bool separate_tcn_bias);
-  torch::Tensor forward(torch::Tensor x);  // (N', C_in, T, V) -> (N', C_out, T/s, V)
+  torch::Tensor forward(torch::Tensor x);  // (N', C_in, T, V) -> (N', C_out, T/s, V); --recompute aware
+  torch::Tensor forward_unit(const torch::Tensor& x);  // the same, always keeping its activations
   std::shared_ptr<GraphConvImpl> gcn1;
   MsTcn tcn1{nullptr};
   UnitTcn residual{nullptr};  // null: identity or none (see has_residual)

@@ -161,6 +161,7 @@ nlohmann::json TrainConfig::to_json() const { return config::section_to_json(*th
 void TrainConfig::merge_json(const nlohmann::json& j, const std::string& what) {
   config::merge_section(*this, j, what);
   if (precision == Precision::fp32) precision.reset();  // fp32 is stored as absent (config.h)
+  if (recompute == false) recompute.reset();             // so is recompute off
 }
 
 }  // namespace ne::train

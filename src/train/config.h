@@ -14,7 +14,7 @@
 #include "common/precision.h"
 #include "data/kinds.h"
 #include "models/kinds.h"
-#include "train/pretrain/pretrain_config.h"
+#include "train/pretrain_config.h"
 
 namespace ne {
 void to_json(nlohmann::json& j, Precision p);
@@ -208,6 +208,10 @@ struct TrainConfig {
   // the key existed (stage identities, and binaries from before it, read it unchanged).
   std::optional<Precision> precision;
   Precision precision_value() const { return precision.value_or(Precision::fp32); }
+  // --recompute: activation recomputation per TCN-GCN unit while training (models/recompute.h):
+  // the same numbers, less memory, one more forward pass. Absent = off, and off is stored as
+  // absent (as precision), so existing config.json files and stage identities read unchanged.
+  std::optional<bool> recompute;
   OptimConfig optim;
   ScheduleConfig schedule;
   DataConfig data;
@@ -227,7 +231,8 @@ struct TrainConfig {
         v("device", s.device), v("threads", s.threads), v("report_test_best", s.report_test_best),
         v("checkpoint_every_steps", s.checkpoint_every_steps), v("log_every_steps", s.log_every_steps),
         v("expert_checkpoint", s.expert_checkpoint), v("nan_policy", s.nan_policy), v("parallel_nets", s.parallel_nets),
-        v("precision", s.precision), v("optim", s.optim), v("schedule", s.schedule), v("data", s.data),
+        v("precision", s.precision), v("recompute", s.recompute), v("optim", s.optim), v("schedule", s.schedule),
+        v("data", s.data),
         v("method", s.method), v("model", s.model), v("init_from", s.init_from), v("pretrain", s.pretrain);
   }
 
