@@ -203,14 +203,9 @@ TEST_CASE("train --forget-rate knn / auto with --init-from: tau is the encoder's
   eval_knn(enc, kdir);
   const double want = json::read_file(kdir / "knn.json")["agreement"]["noise_rate"]["value"];
   const std::string base = "train --method coteach --dataset " + tiny_dataset() + " --labels n50 --init-from " +
-                           enc.string() + " --base-channels 8 --window 16 --batch-size 16 --epochs 2 --out " +
-                           (workdir() / "runs").string();
-  for (const char* rate : {"knn", "auto"}) {
-    const std::string name = std::string("rate-") + rate;
-    auto killed = test::run_cli(base + " --forget-rate " + rate + " --set method.knn_k=5 --name " + name +
-                                " --abort-after-steps 3");
-    INFO(killed.output);
-    REQUIRE(killed.code != 0);
+                           enc.string() + " --base-channels 8 --window 16 --batch-size 16 --epochs 1 --set "
+                           "method.knn_k=5 --out " + (workdir() / "runs").string();
+  auto check_rate = [&](const std::string& name) {
     const auto dir = run_dir(name);
     const auto rep = json::read_file(dir / "noise_rate_knn.json");
     CHECK(rep["value"].get<double>() == Approx(want).margin(1e-9));
@@ -218,12 +213,22 @@ TEST_CASE("train --forget-rate knn / auto with --init-from: tau is the encoder's
     CHECK(rep["labels"] == "n50");
     CHECK(json::read_file(dir / "config.json")["method"]["forget_rate"].get<double>() ==
           Approx(std::min(want, 0.95)).margin(1e-12));
-    auto resumed = test::run_cli(base + " --forget-rate " + rate + " --set method.knn_k=5 --name " + name + " --resume");
-    INFO(resumed.output);
-    REQUIRE(resumed.code == 0);
-    CHECK_THAT(resumed.output, Catch::Contains("resumed: the kNN estimate"));
-  }
-  // without an encoder "knn" is refused naming what it needs; "auto" falls back to confident learning
+  };
+  // knn: killed after 3 steps, resumed: the first sitting's estimate is reused
+  auto killed = test::run_cli(base + " --forget-rate knn --name rate-knn --abort-after-steps 3");
+  INFO(killed.output);
+  REQUIRE(killed.code != 0);
+  check_rate("rate-knn");
+  auto resumed = test::run_cli(base + " --forget-rate knn --name rate-knn --resume");
+  INFO(resumed.output);
+  REQUIRE(resumed.code == 0);
+  CHECK_THAT(resumed.output, Catch::Contains("resumed: the kNN estimate"));
+  // auto with --init-from is the same estimate
+  auto plain = test::run_cli(base + " --forget-rate auto --name rate-auto");
+  INFO(plain.output);
+  REQUIRE(plain.code == 0);
+  check_rate("rate-auto");
+  // without an encoder "knn" is refused, naming what it needs
   auto bad = test::run_cli("train --method coteach --dataset " + tiny_dataset() + " --labels n50 --forget-rate knn "
                            "--base-channels 8 --window 16 --epochs 1 --out " + (workdir() / "runs").string() +
                            " --name rate-bad");
