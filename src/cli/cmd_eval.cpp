@@ -28,7 +28,7 @@ int run_eval(int argc, char** argv) {
       "moe", "the checkpoint is a CM-MoE")("split", "split", cxxopts::value<std::string>()->default_value("test"))(
       "eval-out", "write scores.npy, confusion.csv and metrics.json here (--knn: knn.json)", cxxopts::value<std::string>())(
       "each-expert", "with --moe: also each of the MoE's own experts alone (as trained with the gate, or frozen); "
-      "--eval-out gets scores_joint.npy, scores_bone.npy, scores_motion.npy");
+      "--eval-out gets scores_<modality>.npy (scores_joint.npy, scores_bone.npy, scores_motion.npy)");
   add_knn_eval_flags(opts);
   add_train_flags(opts);
   add_common(opts);
@@ -48,18 +48,19 @@ int run_eval(int argc, char** argv) {
   std::vector<std::pair<std::string, train::EvalResult>> each;  // --each-expert
   if (r.count("moe")) {
     auto moe = train::load_moe(r["ckpt"].as<std::string>(), device);
-    data::Loader l(sp, ds.meta().layout,
-                   train::loader_options(cfg, false, {data::Modality::joint, data::Modality::bone, data::Modality::motion}));
+    std::vector<data::Modality> mods;  // the experts', in the gate's order
+    for (const auto& name : moe->names) mods.push_back(data::parse_modality(name));
+    data::Loader l(sp, ds.meta().layout, train::loader_options(cfg, false, mods));
     res = train::evaluate(l, [&](const data::Batch& b) {
-      return moe->forward(b.x[0].to(device), b.x[1].to(device), b.x[2].to(device)).logits;
+      std::vector<torch::Tensor> xs;
+      for (const auto& x : b.x) xs.push_back(x.to(device));
+      return moe->forward(xs).logits;
     }, K, true);
-    if (r.count("each-expert")) {
-      const char* names[3] = {"joint", "bone", "motion"};
-      for (int k = 0; k < 3; ++k)
-        each.emplace_back(names[k], train::evaluate(l, [&](const data::Batch& b) {
+    if (r.count("each-expert"))
+      for (std::size_t k = 0; k < mods.size(); ++k)
+        each.emplace_back(moe->names[k], train::evaluate(l, [&](const data::Batch& b) {
           return moe->experts[k]->forward(b.x[k].to(device));
         }, K, true));
-    }
   } else {
     auto [spec, net] = models::load_classifier(r["ckpt"].as<std::string>(), device);
     NE_CHECK(spec.num_classes == K, ConfigError, "{} has {} classes, the dataset {}", r["ckpt"].as<std::string>(),

@@ -9,6 +9,7 @@
 #include "common/config_fields.h"
 #include "common/error.h"
 #include "common/npy.h"
+#include "data/per_modality.h"
 #include "train/pipeline/moe_finetuner.h"
 
 namespace ne::cli {
@@ -17,8 +18,10 @@ namespace {
 int run_moe(int argc, char** argv) {
   cxxopts::Options opts(argv[0], "Train the CM-MoE gate over the joint/bone/motion experts on the clean set "
                                  "(defaults: SGD Nesterov lr 0.01, wd 5e-4, 10 epochs, batch 32)");
-  opts.add_options("moe")("joint", "joint expert", cxxopts::value<std::string>())(
-      "bone", "bone expert", cxxopts::value<std::string>())("motion", "motion expert", cxxopts::value<std::string>())(
+  for (const auto m : data::kStreams)  // --joint, --bone, --motion
+    opts.add_options("moe")(data::modality_name(m), fmt::format("{} expert", data::modality_name(m)),
+                            cxxopts::value<std::string>());
+  opts.add_options("moe")(
       "clean", "clean_indices.npy from `select` (default: all training samples)", cxxopts::value<std::string>())(
       "unfreeze-experts", "train the experts with the gate (the reference code)")(
       "cache-experts", "frozen experts: compute their logits once on the un-augmented clean set")(
@@ -33,20 +36,17 @@ int run_moe(int argc, char** argv) {
   init_distributed(r, cfg.device);
   if (!r.count("name") && cfg.name == "train") cfg.name = "moe";
   train::MoeConfig mc;
-  NE_CHECK(r.count("joint") && r.count("bone") && r.count("motion"), ConfigError, "--joint, --bone and --motion are required");
-  mc.joint = r["joint"].as<std::string>();
-  mc.bone = r["bone"].as<std::string>();
-  mc.motion = r["motion"].as<std::string>();
+  for (const auto m : data::kStreams)
+    if (r.count(data::modality_name(m))) mc.experts.set(m, r[data::modality_name(m)].as<std::string>());
+  NE_CHECK(!mc.experts.empty(), ConfigError, "give the experts the gate fuses: one or more of --joint, --bone, --motion");
   mc.unfreeze_experts = r.count("unfreeze-experts") > 0;
   mc.cache_experts = r.count("cache-experts") > 0;
   mc.fuse = models::parse_moe_fuse(r["fuse"].as<std::string>());
   mc.gate_base_channels = r["gate-width"].as<int>();
   auto resolved = cfg.to_json();
   resolved["moe"] = config::section_to_json(mc);  // the options; the wiring beside them
-  resolved["moe"].update({{"joint", mc.joint.string()},
-                          {"bone", mc.bone.string()},
-                          {"motion", mc.motion.string()},
-                          {"clean", r.count("clean") ? r["clean"].as<std::string>() : std::string()}});
+  for (const auto& [m, path] : mc.experts) resolved["moe"][data::modality_name(m)] = path.string();
+  resolved["moe"]["clean"] = r.count("clean") ? r["clean"].as<std::string>() : std::string();
   if (dump_config_if_asked(r, resolved)) return 0;
   std::vector<std::int64_t> clean;
   if (r.count("clean")) clean = npy::load<std::int64_t>(r["clean"].as<std::string>());

@@ -1,4 +1,4 @@
-// noiseerasar select: global sample selection with the three experts -> clean_indices.npy.
+// noiseerasar select: global sample selection with the experts given (--joint, --bone, --motion) -> clean_indices.npy.
 #include <torch/torch.h>
 
 #include <iostream>
@@ -8,6 +8,7 @@
 #include "dist/world.h"
 #include "cli/train_flags.h"
 #include "common/error.h"
+#include "data/per_modality.h"
 #include "train/select/selector.h"
 
 namespace ne::cli {
@@ -15,9 +16,10 @@ namespace {
 
 int run_select(int argc, char** argv) {
   cxxopts::Options opts(argv[0], "Global sample selection: keep each expert's lowest-loss fraction, write the union");
-  opts.add_options("selection")("joint", "joint expert checkpoint", cxxopts::value<std::string>())(
-      "bone", "bone expert checkpoint", cxxopts::value<std::string>())(
-      "motion", "motion expert checkpoint", cxxopts::value<std::string>())(
+  for (const auto m : data::kStreams)  // --joint, --bone, --motion
+    opts.add_options("selection")(data::modality_name(m), fmt::format("{} expert checkpoint", data::modality_name(m)),
+                                  cxxopts::value<std::string>());
+  opts.add_options("selection")(
       "keep", "fraction kept per modality (default 1 - noise ratio)", cxxopts::value<double>())(
       "per-class", "keep that fraction of each noisy label's samples, not of all samples")(
       "select-out", "output folder for clean_indices.npy and select_report.json", cxxopts::value<std::string>());
@@ -29,20 +31,17 @@ int run_select(int argc, char** argv) {
   auto cfg = train_config_from_flags(r);
   init_distributed(r, cfg.device);
   train::SelectConfig sc;
-  sc.modalities.clear();
-  for (const char* m : {"joint", "bone", "motion"})
-    if (r.count(m)) {
-      sc.modalities.push_back(data::parse_modality(m));
-      sc.experts.push_back(r[m].as<std::string>());
-    }
+  data::PerModality<std::string> experts;  // the flags given
+  for (const auto m : data::kStreams)
+    if (r.count(data::modality_name(m))) experts.set(m, r[data::modality_name(m)].as<std::string>());
+  sc.modalities = experts.modalities();
+  for (const auto& path : experts.values()) sc.experts.push_back(path);
   NE_CHECK(!sc.experts.empty(), ConfigError, "give at least one expert (--joint, --bone, --motion)");
   if (r.count("keep")) sc.keep = r["keep"].as<double>();
   sc.per_class = r.count("per-class") > 0;
   NE_CHECK(r.count("select-out"), ConfigError, "--select-out is required");
   sc.out_dir = r["select-out"].as<std::string>();
   auto resolved = cfg.to_json();
-  nlohmann::json experts = nlohmann::json::object();
-  for (std::size_t i = 0; i < sc.experts.size(); ++i) experts[data::modality_name(sc.modalities[i])] = sc.experts[i].string();
   resolved["select"] = {{"experts", experts}, {"keep", sc.keep}, {"per_class", sc.per_class}, {"select_out", sc.out_dir.string()}};
   if (dump_config_if_asked(r, resolved)) return 0;
   auto rep = train::Selector(cfg, sc).run();

@@ -37,10 +37,11 @@ torch::Tensor GateImpl::forward(torch::Tensor x) {
   return torch::softmax(logits, 1);
 }
 
-MoEImpl::MoEImpl(Classifier joint, Classifier bone, Classifier motion, Gate g, MoeFuse f) : gate(std::move(g)), fuse(f) {
-  experts[0] = register_module("expert_joint", std::move(joint));
-  experts[1] = register_module("expert_bone", std::move(bone));
-  experts[2] = register_module("expert_motion", std::move(motion));
+MoEImpl::MoEImpl(std::vector<Classifier> ex, std::vector<std::string> n, Gate g, MoeFuse f)
+    : names(std::move(n)), gate(std::move(g)), fuse(f) {
+  NE_CHECK(!ex.empty() && ex.size() == names.size() && static_cast<int64_t>(ex.size()) == gate->opt.num_experts, Error,
+           "moe: {} experts, {} names, a gate with {} outputs", ex.size(), names.size(), gate->opt.num_experts);
+  for (std::size_t k = 0; k < ex.size(); ++k) experts.push_back(register_module("expert_" + names[k], std::move(ex[k])));
   register_module("gate", gate);
   set_experts_frozen(true);
 }
@@ -59,13 +60,16 @@ void MoEImpl::train(bool on) {
     for (auto& e : experts) e->eval();
 }
 
-MoeOutput MoEImpl::forward(const torch::Tensor& joint, const torch::Tensor& bone, const torch::Tensor& motion) {
-  auto w = gate_weights(joint, bone, motion);
-  return fuse_outputs({expert_logits(0, joint), expert_logits(1, bone), expert_logits(2, motion)}, w);
+MoeOutput MoEImpl::forward(const std::vector<torch::Tensor>& xs) {
+  auto w = gate_weights(xs);
+  std::vector<torch::Tensor> logits;
+  for (std::size_t k = 0; k < experts.size(); ++k) logits.push_back(expert_logits(static_cast<int>(k), xs.at(k)));
+  return fuse_outputs(logits, w);
 }
 
-torch::Tensor MoEImpl::gate_weights(const torch::Tensor& joint, const torch::Tensor& bone, const torch::Tensor& motion) {
-  return gate(torch::cat({joint, bone, motion}, 1));  // (N, 3)
+torch::Tensor MoEImpl::gate_weights(const std::vector<torch::Tensor>& xs) {
+  TORCH_CHECK(xs.size() == experts.size(), "moe: ", xs.size(), " inputs for ", experts.size(), " experts");
+  return gate(torch::cat(xs, 1));  // (N, E)
 }
 
 torch::Tensor MoEImpl::expert_logits(int k, const torch::Tensor& x) {
@@ -76,8 +80,8 @@ torch::Tensor MoEImpl::expert_logits(int k, const torch::Tensor& x) {
   return experts[k]->forward(x);
 }
 
-MoeOutput MoEImpl::fuse_outputs(const std::array<torch::Tensor, 3>& logits, const torch::Tensor& w) const {
-  auto stacked = torch::stack({logits[0], logits[1], logits[2]}, 1);  // (N, 3, K)
+MoeOutput MoEImpl::fuse_outputs(const std::vector<torch::Tensor>& logits, const torch::Tensor& w) const {
+  auto stacked = torch::stack(logits, 1);  // (N, E, K)
   torch::Tensor fused;
   if (fuse == MoeFuse::logits)
     fused = (stacked * w.unsqueeze(-1)).sum(1);

@@ -1,11 +1,11 @@
 #pragma once
-// CM-MoE (NoiseEraSAR final/model/ctrgcn.py `Gate`, `Model_moe`): three experts (joint, bone,
-// motion classifiers) fused by a gate that sees the concatenated 9-channel input.
+// CM-MoE (NoiseEraSAR final/model/ctrgcn.py `Gate`, `Model_moe`): experts (the joint, bone and
+// motion classifiers; any one or more named streams) fused by a gate that sees their inputs
+// concatenated (9 channels for three 3-D streams).
 #include <torch/torch.h>
 
-#include <array>
-
 #include <string>
+#include <vector>
 
 #include "common/skeleton_layout.h"
 #include "models/classifier.h"
@@ -40,26 +40,29 @@ TORCH_MODULE(Gate);
 
 struct MoeOutput {
   torch::Tensor logits;   // (N, K); with fuse=probs: log of the mixture probabilities
-  torch::Tensor weights;  // (N, 3) gate weights
+  torch::Tensor weights;  // (N, E) gate weights, one per expert
 };
 
 struct MoEImpl : torch::nn::Module {
-  // fuse=logits: sum_k w_k * logits_k (the reference code); fuse=probs: log(sum_k w_k softmax_k)
-  // (the paper's Eq. 2), so cross-entropy on `logits` is the mixture's NLL either way.
-  MoEImpl(Classifier joint, Classifier bone, Classifier motion, Gate gate, MoeFuse fuse = MoeFuse::logits);
-  // joint, bone, motion: (N, 3, T, V, M) each
-  MoeOutput forward(const torch::Tensor& joint, const torch::Tensor& bone, const torch::Tensor& motion);
+  // experts[k] is named names[k] ("joint", "bone", "motion": its parameters are expert_<name>.*);
+  // the gate has one output per expert. fuse=logits: sum_k w_k * logits_k (the reference code);
+  // fuse=probs: log(sum_k w_k softmax_k) (the paper's Eq. 2), so cross-entropy on `logits` is the
+  // mixture's NLL either way.
+  MoEImpl(std::vector<Classifier> experts, std::vector<std::string> names, Gate gate, MoeFuse fuse = MoeFuse::logits);
+  // xs[k]: expert k's input, (N, C, T, V, M)
+  MoeOutput forward(const std::vector<torch::Tensor>& xs);
   // forward()'s pieces, for callers that run them on different threads (the same operations):
   // the gate's weights, expert k's logits (without autograd when frozen), and their fusion.
-  torch::Tensor gate_weights(const torch::Tensor& joint, const torch::Tensor& bone, const torch::Tensor& motion);
+  torch::Tensor gate_weights(const std::vector<torch::Tensor>& xs);
   torch::Tensor expert_logits(int k, const torch::Tensor& x);
-  MoeOutput fuse_outputs(const std::array<torch::Tensor, 3>& logits, const torch::Tensor& w) const;
+  MoeOutput fuse_outputs(const std::vector<torch::Tensor>& logits, const torch::Tensor& w) const;
   // Frozen (the default): experts in eval mode with requires_grad false, kept in eval by train().
   // Unfrozen: experts train with the gate (what the reference code does).
   void set_experts_frozen(bool frozen);
   bool experts_frozen() const { return frozen_; }
   void train(bool on = true) override;
-  Classifier experts[3];
+  std::vector<Classifier> experts;
+  std::vector<std::string> names;  // per expert
   Gate gate{nullptr};
   MoeFuse fuse;
 

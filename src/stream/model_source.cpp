@@ -6,6 +6,7 @@
 #include "common/json_util.h"
 #include "common/log.h"
 #include "data/meta.h"
+#include "data/per_modality.h"
 #include "models/checkpoint_io.h"
 #include "train/config.h"
 #include "train/methods/moe.h"
@@ -61,7 +62,7 @@ LoadedPredictor load_checkpoint_predictor(const sfs::path& ckpt, const SourceOve
 }
 
 LoadedPredictor load_moe_predictor(const sfs::path& run, const SourceOverrides& o) {
-  NE_CHECK(!o.modality, ConfigError, "--modality: a CM-MoE reads joint, bone and motion");
+  NE_CHECK(!o.modality, ConfigError, "--modality: a CM-MoE reads its experts' modalities (joint, bone and motion)");
   const sfs::path ckpt = sfs::is_directory(run) ? run / "expert.pt" : run;
   const auto config = ckpt.parent_path() / "moe_config.json";
   NE_CHECK(sfs::exists(config), ConfigError, "{}: no moe_config.json (not a finished `moe` run directory?)",
@@ -70,7 +71,7 @@ LoadedPredictor load_moe_predictor(const sfs::path& run, const SourceOverrides& 
   NE_CHECK(stored.contains("train"), ConfigError, "{}: no \"train\" section", config.string());
   const auto cfg = read_config(config, &stored["train"], o);
   auto moe = train::load_moe(ckpt, torch::kCPU);
-  const auto spec = models::load_classifier(ckpt.parent_path() / "expert_joint.pt", torch::kCPU).first;
+  const auto spec = models::load_classifier(ckpt.parent_path() / ("expert_" + moe->names.at(0) + ".pt"), torch::kCPU).first;
   StreamPredictor p(spec, moe, view_of(cfg));
   return {std::move(p), class_names(cfg, o, spec.num_classes), config};
 }
@@ -79,12 +80,17 @@ StreamPredictor random_predictor(const models::ModelSpec& spec, bool moe, int ga
   torch::manual_seed(1);
   if (!moe) return StreamPredictor(spec, models::make_classifier(spec), data::Modality::joint, view);
   models::GateOptions go;
-  go.in_channels = 3 * spec.in_channels;
+  go.in_channels = static_cast<std::int64_t>(data::kStreams.size()) * spec.in_channels;
   go.num_joints = spec.layout.num_joints;
   go.persons = spec.persons;
   go.base_channels = gate_width;
-  auto m = models::MoE(models::make_classifier(spec), models::make_classifier(spec), models::make_classifier(spec),
-                       models::Gate(go, spec.layout));
+  std::vector<models::Classifier> experts;
+  std::vector<std::string> names;
+  for (const auto m : data::kStreams) {
+    experts.push_back(models::make_classifier(spec));
+    names.emplace_back(data::modality_name(m));
+  }
+  auto m = models::MoE(std::move(experts), std::move(names), models::Gate(go, spec.layout));
   return StreamPredictor(spec, m, view);
 }
 

@@ -35,8 +35,8 @@ StreamPredictor::StreamPredictor(models::ModelSpec spec, models::Classifier net,
 StreamPredictor::StreamPredictor(models::ModelSpec spec, models::MoE moe, ViewOptions view)
     : spec_(std::move(spec)),
       moe_(std::move(moe)),
-      modalities_{data::Modality::joint, data::Modality::bone, data::Modality::motion},
       view_(view) {
+  for (const auto& name : moe_->names) modalities_.push_back(data::parse_modality(name));
   moe_->train(false);
 }
 
@@ -53,7 +53,7 @@ std::vector<torch::Tensor> StreamPredictor::inputs(const float* ctvm, int window
 torch::Tensor StreamPredictor::logits(const std::vector<torch::Tensor>& x) {
   torch::InferenceMode guard;
   if (net_) return net_->forward(x.at(0));
-  return moe_->forward(x.at(0), x.at(1), x.at(2)).logits;
+  return moe_->forward(x).logits;
 }
 
 WindowScores StreamPredictor::scores(const float* ctvm, int window, int valid) {

@@ -14,7 +14,8 @@ MoE small_moe(MoeFuse fuse, int width = 8) {
   s.num_classes = 5;
   GateOptions g;
   g.base_channels = width;
-  return MoE(make_classifier(s), make_classifier(s), make_classifier(s), Gate(g, ntu25_layout()), fuse);
+  return MoE(std::vector<Classifier>{make_classifier(s), make_classifier(s), make_classifier(s)},
+             std::vector<std::string>{"joint", "bone", "motion"}, Gate(g, ntu25_layout()), fuse);
 }
 }  // namespace
 
@@ -38,7 +39,7 @@ TEST_CASE("frozen experts stay in eval mode and get no gradient, the gate does",
   REQUIRE(moe->gate->is_training());
   for (auto& e : moe->experts) REQUIRE_FALSE(e->is_training());
   auto x = [] { return torch::randn({3, 3, 12, 25, 2}); };
-  auto out = moe->forward(x(), x(), x());
+  auto out = moe->forward({x(), x(), x()});
   REQUIRE(out.logits.sizes() == torch::IntArrayRef({3, 5}));
   REQUIRE(torch::allclose(out.weights.sum(1), torch::ones(3)));
   torch::nn::functional::cross_entropy(out.logits, torch::tensor({0, 1, 2})).backward();
@@ -50,7 +51,7 @@ TEST_CASE("frozen experts stay in eval mode and get no gradient, the gate does",
   moe->set_experts_frozen(false);
   moe->train();
   for (auto& e : moe->experts) REQUIRE(e->is_training());
-  auto out2 = moe->forward(x(), x(), x());
+  auto out2 = moe->forward({x(), x(), x()});
   torch::nn::functional::cross_entropy(out2.logits, torch::tensor({0, 1, 2})).backward();
   REQUIRE(moe->experts[1]->named_parameters()["fc.weight"].grad().defined());
 }
@@ -64,7 +65,7 @@ TEST_CASE("fuse=logits is the weighted sum of expert logits, fuse=probs the log 
   // small inputs keep the untrained experts' logits moderate (no softmax underflow)
   auto j = 0.01 * torch::randn({2, 3, 12, 25, 2}), b = 0.01 * torch::randn({2, 3, 12, 25, 2}),
        m = 0.01 * torch::randn({2, 3, 12, 25, 2});
-  auto out = moe->forward(j, b, m);
+  auto out = moe->forward({j, b, m});
   auto w = moe->gate(torch::cat({j, b, m}, 1));
   torch::Tensor l[3] = {moe->experts[0]->forward(j), moe->experts[1]->forward(b), moe->experts[2]->forward(m)};
   torch::Tensor expect;

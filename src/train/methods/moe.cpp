@@ -21,27 +21,33 @@ MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const Skeleton
   if (!cfg.init_from.empty())  // the experts come trained (their own runs take init_from); the gate is no backbone
     NE_LOG_WARN("[moe] init_from {} is not used: the CM-MoE's experts are loaded from their checkpoints and its "
                 "gate is not a backbone of that shape; warm-start the experts' training runs instead", cfg.init_from);
-  models::Classifier ex[3];
-  const std::filesystem::path paths[3] = {mc.joint, mc.bone, mc.motion};
-  int channels = 0;  // per modality: 3 (x, y, z) or 2 (2-D skeletons); the gate sees all three modalities
-  for (int k = 0; k < 3; ++k) {
-    auto loaded = models::load_classifier(paths[k], d);
-    NE_CHECK(k == 0 || loaded.first.in_channels == channels, ConfigError,
-             "moe: expert {} takes {} input channels, expert {} takes {}: the three experts must come from one dataset",
-             paths[k].string(), loaded.first.in_channels, paths[0].string(), channels);
+  NE_CHECK(!mc.experts.empty(), ConfigError, "moe: no expert checkpoint given");
+  std::vector<models::Classifier> ex;
+  std::vector<std::string> names;
+  int channels = 0;  // per modality: 3 (x, y, z) or 2 (2-D skeletons); the gate sees every expert's modality
+  for (const auto& [m, path] : mc.experts) {
+    auto loaded = models::load_classifier(path, d);
+    NE_CHECK(ex.empty() || loaded.first.in_channels == channels, ConfigError,
+             "moe: expert {} takes {} input channels, expert {} takes {}: the experts must come from one dataset",
+             path.string(), loaded.first.in_channels, mc.experts.values().front().string(), channels);
     channels = loaded.first.in_channels;
     num_classes_ = loaded.first.num_classes;
     experts_use_dropout_ = experts_use_dropout_ || loaded.first.dropout > 0;
-    ex[k] = loaded.second;
+    ex.push_back(loaded.second);
+    names.emplace_back(data::modality_name(m));
+    modalities_.push_back(m);
   }
+  const auto E = static_cast<std::int64_t>(ex.size());
+  weight_sum_ = torch::zeros({E});
   models::GateOptions go;
-  go.in_channels = 3 * channels;
+  go.in_channels = E * channels;
+  go.num_experts = E;
   go.num_joints = layout.num_joints;
   go.persons = persons;
   go.base_channels = mc.gate_base_channels;
   go.dropout = mc.gate_dropout;
   torch::manual_seed(cfg.seed + seed_stream::kGateInit);
-  moe_ = models::MoE(ex[0], ex[1], ex[2], models::Gate(go, layout), mc.fuse);
+  moe_ = models::MoE(std::move(ex), std::move(names), models::Gate(go, layout), mc.fuse);
   moe_->set_experts_frozen(!mc.unfreeze_experts);
   moe_->to(d);
   std::vector<torch::Tensor> params;
@@ -53,27 +59,33 @@ MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const Skeleton
 
 void MoeMethod::build_cache(data::Loader& loader) {
   moe_->train(false);
-  // rows: the split position, then the three experts' logits (a multi-process job shares the work)
+  // rows: the split position, then the experts' logits (a multi-process job shares the work)
+  const auto E = static_cast<std::int64_t>(moe_->experts.size());
   const auto rows = score_all(loader, [&](const data::Batch& b) {
-    auto lj = moe_->experts[0]->forward(b.x[0].to(device_));
-    auto lb = moe_->experts[1]->forward(b.x[1].to(device_));
-    auto lm = moe_->experts[2]->forward(b.x[2].to(device_));
-    return torch::cat({b.index.to(torch::kDouble).unsqueeze(1), torch::stack({lj, lb, lm}, 1).reshape({lj.size(0), -1})
+    std::vector<torch::Tensor> logits;
+    for (std::int64_t k = 0; k < E; ++k) logits.push_back(moe_->experts[k]->forward(b.x[k].to(device_)));
+    return torch::cat({b.index.to(torch::kDouble).unsqueeze(1), torch::stack(logits, 1).reshape({logits[0].size(0), -1})
                                                                      .to(torch::kCPU).to(torch::kDouble)}, 1);
-  }, 1 + 3 * num_classes_);
+  }, 1 + E * num_classes_);
   for (std::int64_t i = 0; i < rows.size(0); ++i)
     cache_[static_cast<std::int64_t>(rows[i][0].item<double>())] =
-        rows[i].narrow(0, 1, 3 * num_classes_).to(torch::kFloat).reshape({3, num_classes_});
+        rows[i].narrow(0, 1, E * num_classes_).to(torch::kFloat).reshape({E, num_classes_});
   NE_LOG_INFO("[moe] cached expert logits for {} samples (experts frozen, un-augmented)", cache_.size());
 }
 
 models::MoeOutput MoeMethod::fused(const data::Batch& b, bool use_cache) {
-  if (!use_cache || cache_.empty()) return moe_->forward(b.x.at(0).to(device_), b.x.at(1).to(device_), b.x.at(2).to(device_));
+  const auto E = moe_->experts.size();
+  const bool cached = use_cache && !cache_.empty();
+  std::vector<torch::Tensor> xs;  // on the device, or (cached: the gate's input alone) where they are
+  for (std::size_t k = 0; k < E; ++k) xs.push_back(cached ? b.x.at(k) : b.x.at(k).to(device_));
+  if (!cached) return moe_->forward(xs);
   std::vector<torch::Tensor> rows;
   for (std::int64_t i = 0; i < b.index.size(0); ++i) rows.push_back(cache_.at(b.index[i].item<std::int64_t>()));
-  auto logits = torch::stack(rows).to(device_);  // (B, 3, K)
-  auto w = moe_->gate->forward(torch::cat({b.x[0], b.x[1], b.x[2]}, 1).to(device_));  // (B, 3)
-  return moe_->fuse_outputs({logits.select(1, 0), logits.select(1, 1), logits.select(1, 2)}, w);
+  auto logits = torch::stack(rows).to(device_);  // (B, E, K)
+  auto w = moe_->gate->forward(torch::cat(xs, 1).to(device_));  // (B, E)
+  std::vector<torch::Tensor> per_expert;
+  for (std::size_t k = 0; k < E; ++k) per_expert.push_back(logits.select(1, static_cast<std::int64_t>(k)));
+  return moe_->fuse_outputs(per_expert, w);
 }
 
 torch::Tensor MoeMethod::predict(const data::Batch& b, int) { return fused(b, false).logits; }
@@ -88,8 +100,9 @@ void MoeMethod::reset_epoch_stats() {
 void MoeMethod::reduce_epoch_stats() {
   auto t = torch::cat({weight_sum_.to(torch::kDouble), torch::tensor({double(weight_count_)}, torch::kDouble)});
   dist::allreduce_sum(t);
-  weight_sum_ = t.narrow(0, 0, 3).to(torch::kFloat);
-  weight_count_ = static_cast<std::int64_t>(t[3].item<double>());
+  const auto E = weight_sum_.size(0);
+  weight_sum_ = t.narrow(0, 0, E).to(torch::kFloat);
+  weight_count_ = static_cast<std::int64_t>(t[E].item<double>());
 }
 
 void MoeMethod::set_lr(double lr) { set_optimizer_lr(*opt_, lr, 0.9); }
@@ -104,12 +117,16 @@ StepStats MoeMethod::train_step(const data::Batch& b, int) {
   auto y = b.y.to(device_);
   const bool parallel = pair_->parallel() && !(mc_.cache_experts && !cache_.empty());
   models::MoeOutput out;
-  std::array<torch::Tensor, 3> logits;
-  if (parallel) {
-    auto xj = b.x.at(0).to(device_), xb = b.x.at(1).to(device_), xm = b.x.at(2).to(device_);
+  const auto E = moe_->experts.size();
+  std::vector<torch::Tensor> logits(E);
+  if (parallel) {  // the gate and the first expert beside the other experts
+    std::vector<torch::Tensor> xs;
+    for (std::size_t k = 0; k < E; ++k) xs.push_back(b.x.at(k).to(device_));
     torch::Tensor w;
-    pair_->run([&] { w = moe_->gate_weights(xj, xb, xm), logits[0] = moe_->expert_logits(0, xj); },
-               [&] { logits[1] = moe_->expert_logits(1, xb), logits[2] = moe_->expert_logits(2, xm); });
+    pair_->run([&] { w = moe_->gate_weights(xs), logits[0] = moe_->expert_logits(0, xs[0]); },
+               [&] {
+                 for (std::size_t k = 1; k < E; ++k) logits[k] = moe_->expert_logits(static_cast<int>(k), xs[k]);
+               });
     out = moe_->fuse_outputs(logits, w);
   } else {
     out = fused(b, mc_.cache_experts);
@@ -118,9 +135,15 @@ StepStats MoeMethod::train_step(const data::Batch& b, int) {
   std::function<void()> split_backward;
   if (parallel && mc_.unfreeze_experts)
     split_backward = [&] {  // the gradients at the gate's weights and the experts' logits, then each part's backward
-      auto g = torch::autograd::grad({loss}, {out.weights, logits[0], logits[1], logits[2]});
+      std::vector<torch::Tensor> wrt = {out.weights};
+      wrt.insert(wrt.end(), logits.begin(), logits.end());
+      auto g = torch::autograd::grad({loss}, wrt);
       pair_->run([&] { torch::autograd::backward({out.weights, logits[0]}, {g[0], g[1]}); },
-                 [&] { torch::autograd::backward({logits[1], logits[2]}, {g[2], g[3]}); });
+                 [&] {
+                   if (E > 1)
+                     torch::autograd::backward(std::vector<torch::Tensor>(logits.begin() + 1, logits.end()),
+                                               std::vector<torch::Tensor>(g.begin() + 2, g.end()));
+                 });
     };
   StepStats s;
   s.skipped = !backward_and_step(loss, {opt_.get()}, split_backward);
@@ -134,10 +157,10 @@ StepStats MoeMethod::train_step(const data::Batch& b, int) {
 }
 
 nlohmann::json MoeMethod::epoch_info(int) const {
-  std::vector<double> w(3, 0.0);
-  if (weight_count_ > 0)
-    for (int k = 0; k < 3; ++k) w[k] = weight_sum_[k].item<double>() / weight_count_;
-  return {{"mean_gate_weight", {{"joint", w[0]}, {"bone", w[1]}, {"motion", w[2]}}}};
+  data::PerModality<double> w;
+  for (std::size_t k = 0; k < modalities_.size(); ++k)
+    w.set(modalities_[k], weight_count_ > 0 ? weight_sum_[k].item<double>() / weight_count_ : 0.0);
+  return {{"mean_gate_weight", w}};
 }
 
 void MoeMethod::save(torch::serialize::OutputArchive& ar) {
@@ -165,6 +188,8 @@ void MoeMethod::load(torch::serialize::InputArchive& ar) {
 
 void MoeMethod::export_net(int, const std::filesystem::path& path) {
   torch::serialize::OutputArchive ar;
+  std::vector<std::string> experts;
+  for (const auto& p : mc_.experts.values()) experts.push_back(p.string());
   nlohmann::json meta = {{"format_version", kMoeFormat},
                          {"kind", "noiseerasar-moe"},
                          {"fuse", mc_.fuse},
@@ -172,7 +197,8 @@ void MoeMethod::export_net(int, const std::filesystem::path& path) {
                          {"gate", {{"base_channels", mc_.gate_base_channels}, {"dropout", mc_.gate_dropout},
                                    {"num_joints", moe_->gate->opt.num_joints}, {"persons", moe_->gate->opt.persons},
                                    {"in_channels", moe_->gate->opt.in_channels}}},
-                         {"experts", {mc_.joint.string(), mc_.bone.string(), mc_.motion.string()}}};
+                         {"experts", experts},
+                         {"modalities", moe_->names}};
   ar.write("__noiseerasar_meta__", c10::IValue(meta.dump()));
   torch::serialize::OutputArchive m;
   moe_->save(m);
@@ -181,12 +207,9 @@ void MoeMethod::export_net(int, const std::filesystem::path& path) {
   // the expert specs are needed to rebuild the module: keep copies of the expert checkpoints,
   // written once per process (not kept from an earlier run in the directory, whose experts may
   // have been other networks)
-  const std::filesystem::path src[3] = {mc_.joint, mc_.bone, mc_.motion};
-  const char* names[3] = {"joint", "bone", "motion"};
-  for (int k = 0; k < 3; ++k) {
-    auto dst = path.parent_path() / fmt::format("expert_{}.pt", names[k]);
-    if (!expert_copies_written_) fs::copy_atomic(src[k], dst);
-  }
+  if (!expert_copies_written_)
+    for (const auto& [m, src] : mc_.experts)
+      fs::copy_atomic(src, path.parent_path() / fmt::format("expert_{}.pt", data::modality_name(m)));
   expert_copies_written_ = true;
 }
 
@@ -213,14 +236,17 @@ models::MoE load_moe(const std::filesystem::path& path, torch::Device device) {
   auto meta = nlohmann::json::parse(mv.toStringRef());
   NE_CHECK(meta.value("kind", "") == "noiseerasar-moe" && meta.value("format_version", 0) == kMoeFormat, CheckpointError,
            "{}: not a noiseerasar MoE checkpoint of format {}", path.string(), kMoeFormat);
-  const char* names[3] = {"joint", "bone", "motion"};
-  models::Classifier ex[3];
+  // the experts' modalities, in the gate's order (absent from checkpoints written before a gate
+  // could fuse other streams than joint, bone and motion)
+  std::vector<std::string> streams;
+  for (const auto m : data::kStreams) streams.emplace_back(data::modality_name(m));
+  const auto names = meta.value("modalities", streams);
+  std::vector<models::Classifier> ex;
   models::ModelSpec spec;
-  for (int k = 0; k < 3; ++k) {
-    auto p = path.parent_path() / fmt::format("expert_{}.pt", names[k]);
-    auto loaded = models::load_classifier(p, device);
+  for (const auto& name : names) {
+    auto loaded = models::load_classifier(path.parent_path() / fmt::format("expert_{}.pt", name), device);
     spec = loaded.first;
-    ex[k] = loaded.second;
+    ex.push_back(loaded.second);
   }
   models::GateOptions go;
   go.base_channels = meta["gate"]["base_channels"];
@@ -228,7 +254,8 @@ models::MoE load_moe(const std::filesystem::path& path, torch::Device device) {
   go.num_joints = meta["gate"]["num_joints"];
   go.persons = meta["gate"]["persons"];
   go.in_channels = meta["gate"].value("in_channels", 9);  // absent before 2-D gates
-  auto moe = models::MoE(ex[0], ex[1], ex[2], models::Gate(go, spec.layout), models::parse_moe_fuse(meta["fuse"]));
+  go.num_experts = static_cast<std::int64_t>(ex.size());
+  auto moe = models::MoE(std::move(ex), names, models::Gate(go, spec.layout), models::parse_moe_fuse(meta["fuse"]));
   torch::serialize::InputArchive m;
   ar.read("moe", m);
   moe->load(m);

@@ -1,12 +1,13 @@
 #pragma once
 // CM-MoE fine-tuning as a method of the training loop: the gate (and optionally the experts)
-// trained with cross-entropy on the fused logits, over batches that carry joint, bone and motion
-// from one augmentation draw.
+// trained with cross-entropy on the fused logits, over batches that carry the experts' modalities
+// (joint, bone and motion by default) from one augmentation draw, in modality order.
 #include <torch/torch.h>
 
 #include <filesystem>
 #include <map>
 
+#include "data/per_modality.h"
 #include "models/moe.h"
 #include "train/config.h"
 #include "train/engine/pair_exec.h"
@@ -15,7 +16,7 @@
 namespace ne::train {
 
 struct MoeConfig {
-  std::filesystem::path joint, bone, motion;  // expert checkpoints (noiseerasar classifier .pt)
+  data::PerModality<std::filesystem::path> experts;  // expert checkpoints (noiseerasar classifier .pt)
   bool unfreeze_experts = false;               // the reference code trains the experts too
   bool cache_experts = false;                  // frozen experts: logits computed once, un-augmented
   models::MoeFuse fuse = models::MoeFuse::logits;  // logits (reference code) | probs (paper Eq. 2)
@@ -47,11 +48,11 @@ class MoeMethod : public Method {
   nlohmann::json epoch_info(int epoch) const override;
   void export_net(int k, const std::filesystem::path& path) override;
   void restore_net(int k, const std::filesystem::path& path) override;
-  // The gate and the joint expert on one thread, the bone and motion experts on another, forward
+  // The gate and the first expert on one thread, the other experts on another, forward
   // and (experts trained) backward: the same numbers. Not when an expert draws random numbers
   // (dropout) beside the gate's dropout.
   bool set_parallel_nets(bool on) override;
-  // Precomputes expert logits (N x 3 x K) for the given un-augmented loader (cache_experts).
+  // Precomputes expert logits (N x E x K) for the given un-augmented loader (cache_experts).
   void build_cache(data::Loader& loader);
 
  private:
@@ -61,15 +62,16 @@ class MoeMethod : public Method {
   std::int64_t num_classes_ = 0;
   models::MoE moe_{nullptr};
   std::unique_ptr<torch::optim::Optimizer> opt_;
-  std::map<std::int64_t, torch::Tensor> cache_;  // dataset index -> (3, K) expert logits
-  torch::Tensor weight_sum_ = torch::zeros({3});  // this epoch's gate weights, summed
+  std::vector<data::Modality> modalities_;       // the experts', in the gate's order
+  std::map<std::int64_t, torch::Tensor> cache_;  // dataset index -> (E, K) expert logits
+  torch::Tensor weight_sum_;                     // (E): this epoch's gate weights, summed
   std::int64_t weight_count_ = 0;
-  bool expert_copies_written_ = false;
+  bool expert_copies_written_ = false;  // this process has copied the input experts beside its checkpoints
   bool experts_use_dropout_ = false;
-  std::unique_ptr<PairExecutor> pair_ = std::make_unique<PairExecutor>(false);  // this process has copied the input experts beside its checkpoints
+  std::unique_ptr<PairExecutor> pair_ = std::make_unique<PairExecutor>(false);
 };
 
-// A saved MoE (gate + experts): load for evaluation.
+// A saved MoE (gate + experts): load for evaluation; its names() are the experts' modalities.
 models::MoE load_moe(const std::filesystem::path& path, torch::Device device);
 
 }  // namespace ne::train

@@ -1,8 +1,9 @@
 #pragma once
-// The MoE fine-tuner (the design card's name for the CM-MoE stage): loads the three experts
-// (frozen by default, moe.unfreeze_experts trains them too), trains the gate with the Trainer on
-// the Selector's clean subset with the noisy labels, and reports the fused accuracy and the gate
-// weights per modality and per class on the test set.
+// The MoE fine-tuner (the design card's name for the CM-MoE stage): the Trainer with the MoE
+// method (methods/moe.h: the experts, frozen by default, moe.unfreeze_experts trains them too) on
+// the Selector's clean subset with the noisy labels, and the stage's own outputs as observers
+// (moe_report.h): moe_config.json when it starts, the gate weights per modality and per class on
+// the test set in result.json when it finishes.
 #include "train/engine/trainer.h"
 #include "train/engine/loaders.h"
 #include "train/engine/device.h"
@@ -14,7 +15,7 @@ namespace ne::train {
 TrainConfig moe_defaults(TrainConfig base);
 // What makes two MoE stages the same: the training config and the MoE options (not the expert
 // paths, which are wiring; a pipeline compares the experts' times instead). MoeFineTuner writes
-// it to <run dir>/moe_config.json.
+// it to <run dir>/moe_config.json when its run starts (IdentityFileWriter).
 nlohmann::json moe_identity(const TrainConfig& cfg, const MoeConfig& mc);
 // A stored moe_config.json with the keys it lacks set to today's defaults (see Stage::complete).
 nlohmann::json complete_moe_identity(const nlohmann::json& stored);
@@ -25,6 +26,9 @@ class MoeFineTuner {
   TrainOutcome run(const RunOptions& ro);
 
  private:
+  // The MoE method over mc_'s experts (their logits cached on the clean set with cache_experts),
+  // batches of their modalities, the clean subset.
+  TrainSetup setup() const;
   TrainConfig cfg_;
   MoeConfig mc_;
   std::vector<std::int64_t> clean_;

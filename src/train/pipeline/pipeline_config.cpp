@@ -2,6 +2,7 @@
 
 #include "common/config_fields.h"
 #include "common/error.h"
+#include "data/per_modality.h"
 
 #include <algorithm>
 #include <cmath>
@@ -63,8 +64,15 @@ PipelineConfig PipelineConfig::from_json(const nlohmann::json& j, const std::str
   config::merge_section(c, j, what);
   if (c.synth && !(j["synth"].contains("max_length")))  // default: the whole stored length
     c.synth->max_length = std::min(c.synth->max_length, c.synth->max_frames);
-  NE_CHECK(c.modalities == std::vector<data::Modality>({data::Modality::joint, data::Modality::bone, data::Modality::motion}),
-           ConfigError, "{}: modalities must be [joint, bone, motion] (the CM-MoE gate fuses exactly those three)", what);
+  data::check_streams(c.modalities, what);
+  if (!(j.contains("ensemble") && j.at("ensemble").contains("weights"))) {  // the reference weights of these streams
+    c.ensemble.weights.clear();
+    for (const auto m : c.modalities) c.ensemble.weights.push_back(EnsembleSection::reference_weight(m));
+  }
+  NE_CHECK(!(c.pretrain && c.pretrain->baselines && (c.runs(RunMethod::ce) || c.runs(RunMethod::sop))) ||
+               std::find(c.modalities.begin(), c.modalities.end(), data::Modality::joint) != c.modalities.end(),
+           ConfigError, "{}: pretrain.baselines warm-starts ce-joint and sop-joint from pretrain-joint: modalities must "
+           "include joint", what);
   NE_CHECK(c.select.keep < 0 || (c.select.keep > 0 && c.select.keep <= 1), ConfigError,
            "{}: select.keep must be in (0, 1] (or absent: 1 - the noise ratio), got {}", what, c.select.keep);
   NE_CHECK(!c.noise || (c.noise->ratio >= 0 && c.noise->ratio < 1), ConfigError, "{}: noise.ratio must be in [0, 1), got {}",

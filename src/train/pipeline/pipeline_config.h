@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 
 #include "data/kinds.h"
+#include "data/per_modality.h"
 #include "data/synth.h"
 #include "noise/noise.h"
 #include "train/baselines/npc/npc_run.h"
@@ -98,7 +99,9 @@ struct MoeSection {
 };
 
 struct EnsembleSection {
-  std::vector<double> weights = {0.6, 0.6, 0.4};  // per modality (the reference's fixed weights)
+  // per modality of the run, in its order (absent: the reference's fixed weights of those modalities)
+  std::vector<double> weights = {0.6, 0.6, 0.4};
+  static double reference_weight(data::Modality m) { return m == data::Modality::motion ? 0.4 : 0.6; }
   EnsembleChoice choose = EnsembleChoice::fixed;
   template <class S, class V>
   static void fields(S& s, V&& v) {
@@ -117,7 +120,9 @@ struct PipelineConfig {
   nlohmann::json baseline = nlohmann::json::object();  // the ce stage's overrides
   std::optional<BaselinesSection> baselines;           // absent: no SOP/NPC stages
   nlohmann::json coteach = nlohmann::json::object();   // the co-teaching stages' (and selection's) overrides
-  std::vector<data::Modality> modalities = {data::Modality::joint, data::Modality::bone, data::Modality::motion};
+  // the streams: one or more of joint, bone, motion, in that order (data::check_streams); one
+  // co-teaching stage each, the ensemble over them, the selection's union and the gate's experts
+  std::vector<data::Modality> modalities = {data::kStreams.begin(), data::kStreams.end()};
   // empty: ce, the baselines listed in `baselines` (when present) and noiseerasar; otherwise
   // exactly these groups (sop/npc take their settings from `baselines` or its defaults)
   std::vector<RunMethod> methods;

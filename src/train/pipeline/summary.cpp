@@ -1,6 +1,8 @@
 #include "train/pipeline/pipeline.h"
 #include "train/pipeline/verdict.h"
 
+#include "data/per_modality.h"
+
 #include <fmt/format.h>
 
 namespace ne::train {
@@ -23,10 +25,14 @@ std::string format_summary_md(const nlohmann::json& s) {
                        s["forget_rate"]["value"].get<double>(), s["forget_rate"]["source"].get<std::string>(),
                        s["selection"].value("keep_per_modality", 0.0),
                        s["selection"].value("per_class", false) ? " of each noisy label's samples" : "");
-  if (s.contains("gate_weights_test"))
-    out += fmt::format("Mean CM-MoE gate weights on test: joint {:.3f}, bone {:.3f}, motion {:.3f}.\n",
-                       s["gate_weights_test"]["joint"].get<double>(), s["gate_weights_test"]["bone"].get<double>(),
-                       s["gate_weights_test"]["motion"].get<double>());
+  if (s.contains("gate_weights_test")) {
+    std::string w;
+    for (const auto m : data::kStreams)
+      if (s["gate_weights_test"].contains(data::modality_name(m)))
+        w += fmt::format("{}{} {:.3f}", w.empty() ? "" : ", ", data::modality_name(m),
+                         s["gate_weights_test"][data::modality_name(m)].get<double>());
+    out += "Mean CM-MoE gate weights on test: " + w + ".\n";
+  }
   if (s.contains("wall_s") && !s["wall_s"].empty()) {
     std::string w;
     for (auto it = s["wall_s"].begin(); it != s["wall_s"].end(); ++it)

@@ -14,6 +14,7 @@
 #include "common/log.h"
 #include "common/npy.h"
 #include "data/dataset.h"
+#include "data/per_modality.h"
 #include "models/checkpoint_io.h"
 #include "train/config.h"
 #include "train/engine/device.h"
@@ -41,8 +42,10 @@ std::vector<Expert> find_experts(const std::filesystem::path& dir) {
     e.cfg.merge_json(json::read_file(cfg), cfg.string());
     out.push_back(std::move(e));
   };
-  for (const char* m : {"joint", "bone", "motion"})
-    if (std::filesystem::exists(dir / (std::string("coteach-") + m) / "expert.pt")) add(dir / (std::string("coteach-") + m));
+  for (const auto m : data::kStreams) {
+    const auto stage = dir / (std::string("coteach-") + data::modality_name(m));
+    if (std::filesystem::exists(stage / "expert.pt")) add(stage);
+  }
   if (out.empty() && std::filesystem::exists(dir / "expert.pt")) add(dir);
   NE_CHECK(!out.empty(), DataError,
            "{}: neither a pipeline run (coteach-*/expert.pt) nor a training run (expert.pt): nothing to score",
@@ -130,8 +133,8 @@ std::vector<float> score_training_set(const std::vector<Expert>& experts, const 
 std::vector<float> knn_evidence(const std::filesystem::path& run_dir, std::int64_t N, nlohmann::json& files) {
   std::vector<float> mean;
   files = nlohmann::json::array();
-  for (const char* m : {"joint", "bone", "motion"}) {
-    const auto p = run_dir / "knn" / (std::string("agreement_") + m + ".npy");
+  for (const auto m : data::kStreams) {
+    const auto p = run_dir / "knn" / (std::string("agreement_") + data::modality_name(m) + ".npy");
     if (!std::filesystem::exists(p)) continue;
     const auto a = npy::load<float>(p);
     NE_CHECK(static_cast<std::int64_t>(a.size()) == N, DataError, "{}: {} rows for a training split of {}", p.string(),

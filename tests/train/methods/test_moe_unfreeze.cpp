@@ -31,9 +31,9 @@ void save_experts(const test::TempDir& dir, const models::ModelSpec& spec, int s
     auto net = models::make_classifier(spec);
     models::save_classifier(dir / (std::string(names[k]) + ".pt"), spec, *net);
   }
-  mc.joint = dir / "joint.pt";
-  mc.bone = dir / "bone.pt";
-  mc.motion = dir / "motion.pt";
+  mc.experts = {{data::Modality::joint, dir / "joint.pt"},
+                {data::Modality::bone, dir / "bone.pt"},
+                {data::Modality::motion, dir / "motion.pt"}};
 }
 // A width-8, single-person NW-UCLA-layout classifier spec.
 models::ModelSpec tiny_spec(int classes, int channels) {
@@ -149,12 +149,12 @@ TEST_CASE("moe on 2-D skeletons: the gate takes 3 x 2 channels, trains, saves an
   auto back = load_moe(dir / "moe.pt", torch::kCPU);
   REQUIRE(back->gate->opt.in_channels == 6);
   torch::NoGradGuard ng;
-  REQUIRE(torch::allclose(back->forward(b.x[0], b.x[1], b.x[2]).logits, logits, 1e-5, 1e-6));
+  REQUIRE(torch::allclose(back->forward(b.x).logits, logits, 1e-5, 1e-6));
 
   // experts from datasets with different channel counts are refused, naming the files
   spec.in_channels = 3;
   models::save_classifier(dir / "motion3.pt", spec, *models::make_classifier(spec));
-  mc.motion = dir / "motion3.pt";
+  mc.experts.set(data::Modality::motion, dir / "motion3.pt");
   REQUIRE_THROWS_WITH(MoeMethod(mc, cfg, spec.layout, 1, torch::kCPU),
                       Catch::Contains("motion3.pt") && Catch::Contains("one dataset"));
 }

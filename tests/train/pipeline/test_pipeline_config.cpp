@@ -12,7 +12,16 @@ using namespace ne::train;
 
 namespace {
 const std::filesystem::path kConfigs = std::filesystem::path(NE_TEST_DATA) / ".." / ".." / "configs";
+// The ConfigError a run config "c.json" gets, or "no error".
+std::string config_error(const nlohmann::json& j) {
+  try {
+    PipelineConfig::from_json(j, "c.json");
+  } catch (const ConfigError& e) {
+    return std::string(e.what());
+  }
+  return std::string("no error");
 }
+}  // namespace
 
 TEST_CASE("every shipped run config parses and round-trips", "[unit][config]") {
   int n = 0;
@@ -65,14 +74,7 @@ TEST_CASE("run config sections are typed: values land in the structs, defaults s
 }
 
 TEST_CASE("run config errors name the file, the section, the key and the valid values", "[unit][config]") {
-  auto err = [](const nlohmann::json& j) {
-    try {
-      PipelineConfig::from_json(j, "c.json");
-    } catch (const ConfigError& e) {
-      return std::string(e.what());
-    }
-    return std::string("no error");
-  };
+  const auto err = config_error;
   CHECK_THAT(err({{"moe", {{"gate_base_channel", 16}}}}),
              Catch::Contains("c.json: moe: unknown key 'gate_base_channel'") && Catch::Contains("did you mean 'gate_base_channels'?"));
   CHECK_THAT(err({{"moe", {{"fuse", "mean"}}}}), Catch::Contains("c.json: moe: key 'fuse'") && Catch::Contains("valid: logits, probs"));
@@ -81,7 +83,9 @@ TEST_CASE("run config errors name the file, the section, the key and the valid v
   CHECK_THAT(err({{"noise", {{"type", "pairflip"}}}}), Catch::Contains("c.json: noise: key 'type'"));
   CHECK_THAT(err({{"noise", {{"ratio", "half"}}}}), Catch::Contains("wrong type"));
   CHECK_THAT(err({{"synth", {{"frame", 40}}}}), Catch::Contains("did you mean 'frames'?"));
-  CHECK_THAT(err({{"modalities", {"joint", "bone"}}}), Catch::Contains("modalities must be [joint, bone, motion]"));
+  CHECK(err({{"modalities", {"joint", "bone"}}}) == "no error");  // a subset: see the modalities test case
+  CHECK_THAT(err({{"modalities", {"motion", "joint"}}}), Catch::Contains("c.json: modalities must list one or more of "
+                                                                         "joint, bone, motion, each once and in that order"));
   CHECK_THAT(err({{"modalities", {"joint", "bone", "depth"}}}), Catch::Contains("unknown modality 'depth'"));
   CHECK_THAT(err({{"ensemble", {{"weights", {0.5, 0.5}}}}}), Catch::Contains("one weight per modality"));
   CHECK_THAT(err({{"nmae", "x"}}), Catch::Contains("did you mean 'name'?"));
@@ -157,4 +161,30 @@ TEST_CASE("run config methods: the groups a run trains", "[unit][config]") {
   pc = PipelineConfig::from_json({{"methods", {"noiseerasar"}}, {"baselines", {{"methods", {"sop", "npc"}}}}}, "c.json");
   CHECK_FALSE(pc.runs(RunMethod::ce));
   CHECK(pc.baseline_methods().empty());  // an explicit list wins over baselines.methods
+}
+
+TEST_CASE("run config modalities: one or more of joint, bone, motion in that order, with their ensemble weights",
+          "[unit][config]") {
+  using data::Modality;
+  auto pc = PipelineConfig::from_json({{"modalities", {"joint", "motion"}}}, "c.json");
+  CHECK((pc.modalities == std::vector<Modality>{Modality::joint, Modality::motion}));
+  CHECK(pc.ensemble.weights == std::vector<double>{0.6, 0.4});  // the reference's weights of those streams
+  CHECK((PipelineConfig::from_json({{"modalities", {"b"}}}, "c.json").modalities == std::vector<Modality>{Modality::bone}));
+  CHECK(PipelineConfig::from_json(pc.to_json(), "again").to_json() == pc.to_json());
+  CHECK(PipelineConfig::from_json({{"name", "x"}}, "c.json").ensemble.weights == std::vector<double>{0.6, 0.6, 0.4});
+  auto given = PipelineConfig::from_json({{"modalities", {"bone", "motion"}}, {"ensemble", {{"weights", {1.0, 2.0}}}}}, "c.json");
+  CHECK(given.ensemble.weights == std::vector<double>{1.0, 2.0});
+  const auto err = config_error;
+  const std::string rule = "c.json: modalities must list one or more of joint, bone, motion, each once and in that order "
+                           "(one co-taught expert each, fused by the CM-MoE gate in that order); got ";
+  CHECK(err({{"modalities", nlohmann::json::array()}}) == rule + "[]");
+  CHECK(err({{"modalities", {"bone", "joint"}}}) == rule + "[bone, joint]");
+  CHECK(err({{"modalities", {"joint", "joint"}}}) == rule + "[joint, joint]");
+  CHECK(err({{"modalities", {"joint", "bone_motion"}}}) == rule + "[joint, bone_motion]");
+  CHECK_THAT(err({{"modalities", {"joint", "depth"}}}), Catch::Contains("unknown modality 'depth'"));
+  CHECK_THAT(err({{"modalities", {"joint", "bone"}}, {"ensemble", {{"weights", {0.6, 0.6, 0.4}}}}}),
+             Catch::Contains("ensemble.weights needs one weight per modality (2), got 3"));
+  CHECK_THAT(err({{"modalities", {"bone"}}, {"pretrain", {{"baselines", true}}}}),
+             Catch::Contains("c.json: pretrain.baselines warm-starts ce-joint and sop-joint from pretrain-joint"));
+  CHECK(err({{"modalities", {"bone"}}, {"pretrain", {{"baselines", false}}}}) == "no error");
 }

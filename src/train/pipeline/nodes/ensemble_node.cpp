@@ -3,6 +3,7 @@
 // validation split. Cheap: recomputed on every run.
 #include <torch/torch.h>
 
+#include "data/per_modality.h"
 #include "train/engine/evaluator.h"
 #include "train/pipeline/ensemble.h"
 #include "train/pipeline/stage_nodes.h"
@@ -27,8 +28,7 @@ class EnsembleNode : public StageNode {
     std::vector<std::pair<std::string, std::vector<double>>> ensembles = {{"ensemble", weights}};
     if (ctx.pc.ensemble.choose == EnsembleChoice::val)  // the fixed-weight row stays (the paper's ablation)
       ensembles.push_back({"ensemble-val", choose_stream_weights(ctx.root, modalities, ds, ctx.labels, weights, choice)});
-    std::string mods;
-    for (const auto& m : modalities) mods += (mods.empty() ? "" : "+") + m;
+    const std::string mods = data::modality_names(ctx.pc.modalities);  // "joint+bone+motion"
     StageResult r;
     for (const auto& [method, w] : ensembles) {
       auto fused = ensemble_scores(scores, w);

@@ -1,8 +1,10 @@
 // The CM-MoE stage: the gate (and, with moe.unfreeze_experts, the experts) on the clean set. Its
-// identity is its training config and MoE options (moe_config.json); its inputs are the three
-// experts and the clean set, so a retrained expert or a new selection reruns it.
+// identity is its training config and MoE options (moe_config.json); its inputs are the experts
+// (one co-teaching stage per modality of the run) and the clean set, so a retrained expert or a
+// new selection reruns it.
 #include <torch/torch.h>
 
+#include "common/error.h"
 #include "train/pipeline/moe_finetuner.h"
 #include "train/pipeline/stage_nodes.h"
 
@@ -16,15 +18,17 @@ class MoeNode : public StageNode {
     cfg_.name = "moe";
     cfg_.merge_json(ctx.pc.moe.train, ctx.what + ": moe.train");
     mc_ = ctx.pc.moe.options;
-    mc_.joint = ctx.root / coteach.at(0) / "expert.pt";
-    mc_.bone = ctx.root / coteach.at(1) / "expert.pt";
-    mc_.motion = ctx.root / coteach.at(2) / "expert.pt";
+    NE_CHECK(coteach.size() == ctx.pc.modalities.size(), Error, "moe: {} expert stages for {} modalities",
+             coteach.size(), ctx.pc.modalities.size());
+    for (std::size_t k = 0; k < coteach.size(); ++k)
+      mc_.experts.set(ctx.pc.modalities[k], ctx.root / coteach[k] / "expert.pt");
     stage_.name = cfg_.name;
     stage_.dir = ctx.root / cfg_.name;
     stage_.identity = moe_identity(cfg_, mc_);
     stage_.identity_file = "moe_config.json";
     stage_.complete = complete_moe_identity;
-    stage_.inputs = {mc_.joint, mc_.bone, mc_.motion, ctx.root / "select" / "clean_indices.npy"};
+    stage_.inputs = mc_.experts.values();
+    stage_.inputs.push_back(ctx.root / "select" / "clean_indices.npy");
   }
   StageStatus status(const RunContext& ctx) const override {
     for (const auto& in : stage_.inputs)
@@ -36,15 +40,18 @@ class MoeNode : public StageNode {
     StageResult r;
     r.result = run_stage(stage_, ctx.fresh_for(name()), [&](const RunOptions& ro) { return MoeFineTuner(cfg_, mc_, clean).run(ro); });
     r.wall_s["moe"] = r.result.value("wall_s", 0.0);
-    r.rows.push_back(summary_row("noiseerasar", "joint+bone+motion", r.result["best_val"], "best-val"));
-    r.rows.push_back(summary_row("noiseerasar", "joint+bone+motion", r.result["last"], "last"));
+    r.rows.push_back(summary_row("noiseerasar", mc_.experts.names(), r.result["best_val"], "best-val"));
+    r.rows.push_back(summary_row("noiseerasar", mc_.experts.names(), r.result["last"], "last"));
     r.summary["noiseerasar_selected"] = r.result["selected"];
     r.candidate = "noiseerasar";
     r.expert = stage_.dir / "expert.pt";
     r.val_acc = chosen_val_acc(r.result);
     set_last_epoch(r, r.result, stage_.dir);
-    const auto& g = r.result["gate_weights_test"];
-    r.summary["gate_weights_test"] = {{"joint", g["joint"]}, {"bone", g["bone"]}, {"motion", g["motion"]}};
+    auto& g = r.summary["gate_weights_test"];  // the means, without the per-class rows
+    for (const auto m : mc_.experts.modalities()) {
+      const char* n = data::modality_name(m);
+      g[n] = r.result["gate_weights_test"][n];
+    }
     return r;
   }
 
