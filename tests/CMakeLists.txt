@@ -67,6 +67,14 @@ if(Python3_FOUND)
   set_tests_properties("lint: no function in src/ is over 80 lines" PROPERTIES LABELS unit)
 endif()
 
+# src/train's libraries are linked one way and its includes follow them (cmake/train_layers.cmake,
+# run at every configure); the check itself refuses an include against the order.
+add_test(NAME "layers: src/train includes follow the layer order, and one against it is refused"
+         COMMAND ${CMAKE_COMMAND} -DNE_SOURCE_DIR=${PROJECT_SOURCE_DIR}
+                 -DWORK=${CMAKE_CURRENT_BINARY_DIR}/train_layers_fixture
+                 -P ${CMAKE_CURRENT_SOURCE_DIR}/train/check_train_layers.cmake)
+set_tests_properties("layers: src/train includes follow the layer order, and one against it is refused" PROPERTIES LABELS unit)
+
 # fuzz-replay: each libFuzzer target's entry point over its committed corpus, built with the
 # normal compiler (tests/fuzz/replay_main.cpp; no libFuzzer, no sanitizers: tools/sanitize.sh runs
 # the sanitized build). A parser that crashes or aborts on a committed input fails here.

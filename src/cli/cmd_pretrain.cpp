@@ -9,6 +9,7 @@
 #include "common/error.h"
 #include "train/engine/fault_injection.h"
 #include "train/engine/trainer.h"
+#include "train/methods/factory.h"
 #include "train/pretrain/recipe.h"
 
 namespace ne::cli {
@@ -59,7 +60,7 @@ int run_pretrain(int argc, char** argv) {
   train::FaultPlan faults;  // testing: one observer, installed only when asked
   if (r.count("abort-after-steps")) faults.abort_after_steps = r["abort-after-steps"].as<std::int64_t>();
   if (auto f = train::fault_injection(faults)) ro.observers.push_back(f);
-  auto out = train::Trainer(cfg, ro).run();
+  auto out = train::run_training(cfg, ro);
   if (out.interrupted) return 130;
   const auto& last = out.result["last_epoch"];
   std::cout << fmt::format("{}: encoder {}{}\n", cfg.name, (out.run_dir / "encoder.pt").string(),

@@ -13,6 +13,7 @@
 #include "train/engine/trainer.h"
 #include "train/engine/loaders.h"
 #include "train/engine/device.h"
+#include "train/methods/factory.h"
 #include "train/pipeline/noise_labels.h"
 #include "train/pretrain/knn_forget_rate.h"
 

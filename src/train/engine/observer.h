@@ -14,7 +14,7 @@
 #include "train/config.h"
 #include "train/engine/epoch_plan.h"
 #include "train/engine/process_context.h"
-#include "train/methods/method.h"
+#include "train/engine/method.h"
 
 namespace ne::train {
 

@@ -8,7 +8,7 @@
 #include "common/rng.h"
 #include "dist/world.h"
 #include "train/engine/train_state.h"
-#include "train/methods/method.h"
+#include "train/engine/method.h"
 
 namespace ne::train {
 namespace {

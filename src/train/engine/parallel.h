@@ -10,7 +10,7 @@
 
 namespace ne::train {
 
-class Method;     // engine's strategy of the loop (methods/method.h)
+class Method;     // the strategy of the loop (method.h)
 struct EpochSums; // engine/train_state.h
 
 class Parallel {

@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "train/config.h"
-#include "train/methods/method.h"
+#include "train/engine/method.h"
 
 namespace ne::train {
 

@@ -17,11 +17,9 @@
 #include "train/engine/evaluator.h"
 #include "train/engine/loaders.h"
 #include "train/engine/observers.h"
-#include "train/engine/noise_rate_observer.h"
 #include "train/engine/run_lock.h"
 #include "train/engine/train_state.h"
 #include "train/engine/val_split.h"
-#include "train/methods/factory.h"
 
 namespace ne::train {
 
@@ -143,7 +141,8 @@ void Trainer::open_run_dir(Run& r) {
 
 void Trainer::build_method(Run& r) {
   const auto& cfg = cfg_;
-  r.method = (setup_.factory ? setup_.factory : MethodFactory(make_method))(cfg, *r.ds, r.device);
+  NE_CHECK(setup_.factory, Error, "Trainer: no method factory (methods/factory.h's make_method makes the config's)");
+  r.method = setup_.factory(cfg, *r.ds, r.device);
   r.method->set_skip_non_finite(cfg.nan_policy == NanPolicy::skip_batch);
   if (use_parallel_nets(cfg, r.device, *r.par) && r.method->set_parallel_nets(true))
     NE_LOG_INFO("[train] {}: the networks run side by side on two threads, {} intra-op thread(s) each "
@@ -175,9 +174,7 @@ void Trainer::make_loaders(Run& r) {
 
 void Trainer::add_observers(Run& r) {
   if (setup_.default_outputs) r.observers = r.method->label_free() ? label_free_observers() : default_observers();
-  // method.forget_rate "auto": the noise rate estimated after the warm-up, for methods that use one
-  if (cfg_.method.forget_rate.is_auto() && r.method->uses_noise_rate())
-    r.observers.push_back(std::make_shared<NoiseRateObserver>());
+  for (auto& o : r.method->observers()) r.observers.push_back(o);  // what the method needs (a noise-rate estimate)
   r.observers.insert(r.observers.end(), extra_.begin(), extra_.end());
   r.observers.insert(r.observers.end(), ro_.observers.begin(), ro_.observers.end());
 }
@@ -363,7 +360,5 @@ void Trainer::checkpoint(Run& r) {
   });
   save_state(r.dir, *r.method, r.st, cfg_, r.par->world_size());
 }
-
-TrainOutcome run_training(const TrainConfig& cfg, const RunOptions& ro) { return Trainer(cfg, ro).run(); }
 
 }  // namespace ne::train

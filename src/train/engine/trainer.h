@@ -1,6 +1,6 @@
 #pragma once
 // The Trainer: the one epoch loop of every training method (ce, coteach, sop, the CM-MoE
-// fine-tuner, NPC's generative model). It names no method: a Method (methods/method.h) owns its
+// fine-tuner, NPC's generative model). It names no method: a Method (method.h) owns its
 // networks and optimisers and answers the hooks the loop calls; TrainObservers (observer.h) turn
 // steps and epochs into outputs. The Trainer owns data, schedule, per-epoch validation, the
 // resumable train state (train_state.h) and interruption.
@@ -28,7 +28,7 @@
 #include "train/config.h"
 #include "train/engine/observer.h"
 #include "train/engine/process_context.h"
-#include "train/methods/method.h"
+#include "train/engine/method.h"
 
 namespace ne::train {
 
@@ -45,7 +45,8 @@ struct RunOptions {
 
 using MethodFactory = std::function<std::unique_ptr<Method>(const TrainConfig&, const data::Dataset&, torch::Device)>;
 
-// What to train beyond the config: the method (default: by the config's method name), the
+// What to train beyond the config: the method (required: methods/factory.h's make_method makes
+// the config's; run_training there trains it), the
 // modalities each batch carries (default: the config's), a training subset (e.g. MoE's clean
 // set) and the labels the method learns from (default: the config's label file, else the truth).
 struct TrainSetup {
@@ -90,8 +91,5 @@ class Trainer {
   TrainSetup setup_;
   std::vector<std::shared_ptr<TrainObserver>> extra_;
 };
-
-// Trains cfg's method on cfg's modality with the default outputs.
-TrainOutcome run_training(const TrainConfig& cfg, const RunOptions& ro);
 
 }  // namespace ne::train

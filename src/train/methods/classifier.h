@@ -5,7 +5,7 @@
 
 #include "models/factory.h"
 #include "train/config.h"
-#include "train/methods/method.h"
+#include "train/engine/method.h"
 
 namespace ne::train {
 

@@ -5,6 +5,7 @@
 #include "common/error.h"
 #include "common/npy.h"
 #include "dist/world.h"
+#include "train/select/noise_rate_observer.h"
 
 namespace ne::train {
 
@@ -71,7 +72,8 @@ torch::Tensor knn_label_nll(const std::filesystem::path& file, std::int64_t rows
 
 CoTeachMethod::CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& cfg, torch::Device d,
                              std::int64_t train_rows)
-    : ClassifierMethod(spec, cfg, 2, d), groups_(cfg.method.small_loss_groups), debias_(cfg.method.small_loss_debias) {
+    : ClassifierMethod(spec, cfg, 2, d), estimate_tau_(cfg.method.forget_rate.is_auto()),
+      groups_(cfg.method.small_loss_groups), debias_(cfg.method.small_loss_debias) {
   if (!cfg.method.small_loss_knn.empty()) {
     knn_nll_ = knn_label_nll(cfg.method.small_loss_knn, train_rows, cfg.method.knn_k, spec.num_classes).to(d);
     knn_weight_ = cfg.method.knn_weight;
@@ -81,6 +83,11 @@ CoTeachMethod::CoTeachMethod(const models::ModelSpec& spec, const TrainConfig& c
 bool CoTeachMethod::set_parallel_nets(bool on) {
   if (on != pair_->parallel()) pair_ = std::make_unique<PairExecutor>(on);
   return true;
+}
+
+std::vector<std::shared_ptr<TrainObserver>> CoTeachMethod::observers() const {
+  if (!estimate_tau_) return {};
+  return {std::make_shared<NoiseRateObserver>()};
 }
 
 void CoTeachMethod::begin_epoch(const EpochPlan& plan) {

@@ -56,11 +56,14 @@ class CoTeachMethod : public ClassifierMethod {
   // the true labels (a diagnostic: the selection itself never sees them)
   nlohmann::json epoch_info(int epoch) const override;
   bool uses_noise_rate() const override { return true; }
+  // method.forget_rate "auto": the noise-rate observer, which estimates tau after the warm-up
+  std::vector<std::shared_ptr<TrainObserver>> observers() const override;
   // the two networks' forwards, then backwards, side by side on two threads (same numbers)
   bool set_parallel_nets(bool on) override;
 
  private:
   EpochPlan plan_;  // this epoch's
+  bool estimate_tau_;
   int groups_;
   bool debias_;
   torch::Tensor knn_nll_;  // (train rows,) the kNN term, undefined without method.small_loss_knn

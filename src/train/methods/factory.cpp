@@ -8,22 +8,9 @@
 #include "train/methods/coteach.h"
 #include "train/methods/moco.h"
 #include "train/methods/sop.h"
+#include "train/engine/trainer.h"
 
 namespace ne::train {
-
-models::ModelSpec model_spec(const TrainConfig& cfg, const data::DatasetMeta& meta, int in_channels) {
-  models::ModelSpec s;
-  s.backbone = cfg.model.backbone;
-  s.in_channels = in_channels;
-  s.num_classes = meta.num_classes;
-  s.persons = meta.persons;
-  s.base_channels = cfg.model.base_channels;
-  s.dropout = cfg.model.dropout;
-  s.layout = meta.layout;
-  s.hdgcn_com = cfg.model.hdgcn_com;
-  s.validate();
-  return s;
-}
 
 std::unique_ptr<Method> make_method(const TrainConfig& cfg, const data::Dataset& ds, torch::Device device) {
   auto spec = model_spec(cfg, ds.meta(), ds.meta().channels);
@@ -56,6 +43,12 @@ std::unique_ptr<Method> make_method(const TrainConfig& cfg, const data::Dataset&
     }
   }
   throw ConfigError("unknown method");
+}
+
+TrainOutcome run_training(const TrainConfig& cfg, const RunOptions& ro) {
+  TrainSetup setup;
+  setup.factory = make_method;
+  return Trainer(cfg, ro, std::move(setup)).run();
 }
 
 }  // namespace ne::train

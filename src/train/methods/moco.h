@@ -17,7 +17,7 @@
 
 #include "models/factory.h"
 #include "train/config.h"
-#include "train/methods/method.h"
+#include "train/engine/method.h"
 #include "train/pretrain/moco.h"
 
 namespace ne::train {

@@ -11,7 +11,7 @@
 #include "models/moe.h"
 #include "train/config.h"
 #include "train/engine/pair_exec.h"
-#include "train/methods/method.h"
+#include "train/engine/method.h"
 
 namespace ne::train {
 

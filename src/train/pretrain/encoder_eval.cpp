@@ -9,8 +9,8 @@
 #include "data/loader.h"
 #include "train/engine/device.h"
 #include "train/engine/loaders.h"
-#include "train/methods/factory.h"
-#include "train/pretrain/knn.h"
+#include "train/engine/model_spec.h"
+#include "train/select/knn.h"
 #include "train/select/knn_agreement.h"
 
 namespace ne::train {

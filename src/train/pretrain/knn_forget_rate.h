@@ -5,7 +5,7 @@
 // embedding of the whole training split; select/knn_agreement.h) before the first step, so
 // co-teaching's tau comes from a space that never saw a label instead of networks that are still
 // weak after the warm-up. "auto" without an encoder and "confident" keep the confident-learning
-// estimate after the warm-up (engine/noise_rate_observer.h). In `run` the pipeline's knn node does
+// estimate after the warm-up (select/noise_rate_observer.h). In `run` the pipeline's knn node does
 // the same for every co-teaching stage (pretrain.forget_rate_from_knn).
 #include <filesystem>
 

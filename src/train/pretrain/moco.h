@@ -11,7 +11,7 @@
 
 #include "models/classifier.h"
 #include "models/factory.h"
-#include "train/pretrain/pretrain_config.h"
+#include "train/pretrain_config.h"
 
 namespace ne::train {
 

@@ -8,7 +8,7 @@
 //   window 50 frames (SkeletonCLR's 50), data.repeat 1, val_fraction 0 (no label-stratified hold-out)
 //   epochs 50: a CPU budget (the references train 300 epochs on NTU); pretrain.knn_every shows
 //     when the kNN readout stops improving
-//   the pretrain section: pretrain/pretrain_config.h's defaults (queue 512, momentum 0.99,
+//   the pretrain section: train/pretrain_config.h's defaults (queue 512, momentum 0.99,
 //     temperature 0.07, head 256 -> 128, shear 0.5, temporal padding ratio 6, rotation 0.3,
 //     joint mask 0.1)
 #include "train/config.h"

@@ -23,7 +23,7 @@
 #include <vector>
 
 #include "common/rng.h"
-#include "train/pretrain/pretrain_config.h"
+#include "train/pretrain_config.h"
 
 namespace ne::train {
 

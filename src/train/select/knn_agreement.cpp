@@ -9,7 +9,7 @@
 
 #include "common/error.h"
 #include "common/npy.h"
-#include "train/pretrain/knn.h"
+#include "train/select/knn.h"
 
 namespace ne::train {
 

@@ -18,7 +18,7 @@
 #include "train/engine/loaders.h"
 #include "models/autocast.h"
 #include "train/engine/device.h"
-#include "train/methods/method.h"
+#include "train/engine/method.h"
 #include "train/engine/progress.h"
 
 namespace ne::train {

@@ -12,7 +12,7 @@
 #include "common/error.h"
 #include "common/rng.h"
 #include "models/encoder_io.h"
-#include "train/pretrain/knn.h"
+#include "train/select/knn.h"
 #include "train/pretrain/moco.h"
 #include "train/pretrain/views.h"
 #include "train/select/knn_agreement.h"

@@ -8,7 +8,7 @@
 #include "models/classifier.h"
 #include "train/baselines/npc/npc_model.h"
 #include "train/config.h"
-#include "train/methods/method.h"
+#include "train/engine/method.h"
 
 namespace ne::train {
 

@@ -11,6 +11,7 @@
 #include "train/baselines/npc/npc_run.h"
 #include "train/engine/run_lock.h"
 #include "train/engine/trainer.h"
+#include "train/methods/factory.h"
 #include "train/pipeline/stage_nodes.h"
 
 namespace ne::train {

@@ -1,4 +1,4 @@
-#include "train/pretrain/pretrain_config.h"
+#include "train/pretrain_config.h"
 
 #include "common/error.h"
 

@@ -21,6 +21,7 @@ namespace ne::train {
 
 class PairExecutor;  // engine/pair_exec.h
 struct TrainContext;  // engine/observer.h
+class TrainObserver;  // engine/observer.h
 
 // What one optimisation step reports (summed over the batch; the loop averages). Anything
 // method-specific (co-teaching's kept samples, SOP's u and v) the method keeps itself and
@@ -58,8 +59,11 @@ class Method {
   virtual void load(torch::serialize::InputArchive& ar) = 0;
   // Whether the method needs the training labels' noise rate (co-teaching's tau): the Trainer then
   // plans its forget rate from it (EpochPlan; method.forget_rate "auto": the estimate of
-  // engine/noise_rate_observer.h from the epoch after the warm-up).
+  // select/noise_rate_observer.h from the epoch after the warm-up).
   virtual bool uses_noise_rate() const { return false; }
+  // Observers the method needs beside the run's outputs (co-teaching with method.forget_rate
+  // "auto": select/noise_rate_observer.h's estimate); the Trainer adds them after the defaults.
+  virtual std::vector<std::shared_ptr<TrainObserver>> observers() const { return {}; }
   // Multi-process jobs: sums the epoch's statistics over processes (dist::allreduce_sum) before
   // epoch_info() reports them, so the metrics describe the global batch.
   virtual void reduce_epoch_stats() {}

@@ -1,6 +1,6 @@
 #include <torch/torch.h>
 
-#include "train/pretrain/knn.h"
+#include "train/select/knn.h"
 
 #include <limits>
 

@@ -1,6 +1,6 @@
 #include <torch/torch.h>
 
-#include "train/engine/noise_rate_observer.h"
+#include "train/select/noise_rate_observer.h"
 
 #include "common/error.h"
 #include "common/log.h"

@@ -1,6 +1,6 @@
 #include <torch/torch.h>
 
-#include "train/methods/method.h"
+#include "train/engine/method.h"
 
 #include "dist/world.h"
 #include "train/config.h"

@@ -1,0 +1,26 @@
+# ctest "layers: ...": cmake/train_layers.cmake passes on src/train, and refuses a tree where a
+# lower layer includes a higher one, naming the file and the line.
+#   cmake -DNE_SOURCE_DIR=<repo> -DWORK=<scratch dir> -P tests/train/check_train_layers.cmake
+set(check ${NE_SOURCE_DIR}/cmake/train_layers.cmake)
+execute_process(COMMAND ${CMAKE_COMMAND} -DNE_TRAIN_DIR=${NE_SOURCE_DIR}/src/train -P ${check}
+                RESULT_VARIABLE rc ERROR_VARIABLE err)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "src/train breaks its layer order:\n${err}")
+endif()
+file(REMOVE_RECURSE ${WORK})
+file(WRITE ${WORK}/engine/trainer.cpp "#include \"train/engine/trainer.h\"\n#include \"train/methods/factory.h\"\n")
+file(WRITE ${WORK}/methods/factory.h "#include \"train/engine/trainer.h\"\n#include \"train/pipeline/stage_node.h\"\n")
+file(WRITE ${WORK}/config.h "#include \"train/pretrain_config.h\"\n")
+execute_process(COMMAND ${CMAKE_COMMAND} -DNE_TRAIN_DIR=${WORK} -P ${check} RESULT_VARIABLE rc ERROR_VARIABLE err)
+foreach(want "engine/trainer.cpp: #include \"train/methods/factory.h\"" "methods/factory.h: #include \"train/pipeline/stage_node.h\"")
+  string(FIND "${err}" "${want}" at)
+  if(rc EQUAL 0 OR at EQUAL -1)
+    message(FATAL_ERROR "the layer check did not refuse '${want}' (exit ${rc}):\n${err}")
+  endif()
+endforeach()
+foreach(allowed "train/engine/trainer.h\" (" "config.h:")
+  string(FIND "${err}" "${allowed}" at)
+  if(NOT at EQUAL -1)
+    message(FATAL_ERROR "the layer check refused an allowed include ('${allowed}'):\n${err}")
+  endif()
+endforeach()
