@@ -4,6 +4,7 @@
 
 #include <filesystem>
 
+#include "common/config_root.h"
 #include "common/json_util.h"
 #include "train/pipeline/pipeline_config.h"
 
@@ -27,9 +28,16 @@ TEST_CASE("every shipped run config parses and round-trips", "[unit][config]") {
   int n = 0;
   for (const auto& e : std::filesystem::directory_iterator(kConfigs)) {
     if (e.path().extension() != ".json") continue;
-    const auto j = json::read_file(e.path());
+    auto j = json::read_file(e.path());
     if (!j.contains("modalities") && !j.contains("coteach") && !j.contains("moe")) continue;  // a TrainConfig file
     INFO(e.path().string());
+    // as `run` reads it: "root" taken out (the repository: paths written from it resolve there)
+    CHECK(j.value("root", std::string()) == "..");
+    const std::string written = j["dataset"].get<std::string>();
+    const auto root = ConfigRoot::take(j, e.path());
+    root.resolve_keys(j, run_config_path_keys());
+    CHECK(std::filesystem::weakly_canonical(std::filesystem::absolute(j["dataset"].get<std::string>())) ==
+          std::filesystem::weakly_canonical(kConfigs / ".." / written));
     auto pc = PipelineConfig::from_json(j, e.path().string());
     auto again = PipelineConfig::from_json(pc.to_json(), "round trip");
     CHECK(again.to_json() == pc.to_json());
