@@ -87,7 +87,7 @@ torch::Tensor seeded_input(int64_t c, int64_t seed) {
 
 }  // namespace
 
-TEST_CASE("--recompute: a training step of each backbone gives the same loss, gradients and BatchNorm statistics",
+TEST_CASE("recompute: a training step of each backbone gives the same loss, gradients and BatchNorm statistics",
           "[unit][recompute]") {
   const auto x = seeded_input(3, 7);
   const auto y = torch::tensor({0, 1, 2, 3}, torch::kLong);
@@ -119,7 +119,7 @@ TEST_CASE("--recompute: a training step of each backbone gives the same loss, gr
   }
 }
 
-TEST_CASE("--recompute: the MoE gate's step is the same, and evaluation and no-grad forwards ignore it",
+TEST_CASE("recompute: the MoE gate's step is the same, and evaluation ignores it",
           "[unit][recompute]") {
   const auto x = seeded_input(9, 3);
   Gate g{nullptr};

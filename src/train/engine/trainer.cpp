@@ -12,6 +12,7 @@
 #include "common/rng.h"
 #include "common/signal.h"
 #include "models/autocast.h"
+#include "models/recompute.h"
 #include "train/engine/device.h"
 #include "train/engine/epoch_plan.h"
 #include "train/engine/evaluator.h"
@@ -107,6 +108,9 @@ void Trainer::prepare(Run& r) {
   if (models::apply_precision(cfg.precision_value(), r.device) != Precision::fp32)
     NE_LOG_INFO("[train] {}: forward passes in {} (autocast; weights, losses and checkpoints fp32)", cfg.name,
                 precision_name(cfg.precision_value()));
+  models::set_recompute(cfg.recompute.value_or(false));  // --recompute (models/recompute.h)
+  if (cfg.recompute.value_or(false))
+    NE_LOG_INFO("[train] {}: activations recomputed per unit in the backward pass (--recompute)", cfg.name);
   r.ds = std::make_unique<data::Dataset>(cfg.dataset);
   r.labels = !setup_.train_labels.empty() ? setup_.train_labels : training_labels(*r.ds, cfg.labels);
   open_run_dir(r);
