@@ -20,7 +20,7 @@ add_library(ne_fuzz_support STATIC ${_ne_torch_free}
   ${S}/data/importers/pose_frames.cpp ${S}/data/importers/kinetics_skeleton.cpp ${S}/data/importers/openpose.cpp
   ${S}/data/importers/pyskl.cpp
   ${S}/data/importers/generic.cpp ${S}/data/importers/generic_skeleton.cpp ${S}/data/kinds.cpp
-  ${S}/models/torch_zip_reader.cpp ${S}/models/kinds.cpp ${S}/train/config.cpp ${S}/train/pretrain/pretrain_config.cpp
+  ${S}/models/torch_zip_reader.cpp ${S}/models/kinds.cpp ${S}/train/config.cpp ${S}/train/pretrain_config.cpp
   ${S}/stream/frame_parser.cpp ${S}/stream/window_buffer.cpp ${S}/stream/session.cpp)
 target_include_directories(ne_fuzz_support PUBLIC ${S})
 target_compile_options(ne_fuzz_support PUBLIC ${_ne_san} PRIVATE -fsanitize=fuzzer-no-link)
