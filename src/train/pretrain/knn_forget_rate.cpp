@@ -13,6 +13,8 @@
 
 namespace ne::train {
 
+double knn_tau(double estimate) { return std::clamp(estimate, 0.0, 0.95); }
+
 bool wants_knn_forget_rate(const TrainConfig& cfg) {
   const auto kind = cfg.method.forget_rate.kind;
   if (kind == ForgetRate::Kind::knn) {
@@ -41,8 +43,8 @@ nlohmann::json resolve_knn_forget_rate(TrainConfig& cfg, bool resume, bool write
   NE_CHECK(cfg.method.knn_k >= 1, ConfigError, "method.knn_k must be >= 1, got {}", cfg.method.knn_k);
   const auto file = std::filesystem::path(cfg.out) / cfg.name / "noise_rate_knn.json";
   nlohmann::json report;
-  if (resume && std::filesystem::exists(file) && reusable(json::read_file(file), cfg)) {
-    report = json::read_file(file);
+  if (resume && std::filesystem::exists(file)) report = json::read_file(file);
+  if (reusable(report, cfg)) {
     NE_LOG_INFO("[noise-rate] resumed: the kNN estimate {:.3f} of the first sitting ({})", report["value"].get<double>(),
                 file.string());
   } else {
@@ -64,8 +66,7 @@ nlohmann::json resolve_knn_forget_rate(TrainConfig& cfg, bool resume, bool write
       json::write_file(file, report);
     }
   }
-  // the pipeline's clamp (pipeline/nodes/pretrain_nodes.cpp): co-teaching keeps at least 5% of a batch
-  const double tau = std::clamp(report.at("value").get<double>(), 0.0, 0.95);
+  const double tau = knn_tau(report.at("value").get<double>());
   cfg.method.forget_rate = ForgetRate{ForgetRate::Kind::given, tau};
   NE_LOG_INFO("[noise-rate] kNN estimate {:.3f} (95% interval {:.3f}-{:.3f}; deconvolution {:.3f}, reported only): "
               "tau = {:.3f}",

@@ -15,6 +15,10 @@
 
 namespace ne::train {
 
+// Co-teaching's tau from a kNN estimate: clamped to [0, 0.95], so a batch keeps at least 5%
+// (train here and run's knn node alike).
+double knn_tau(double estimate);
+
 // Whether cfg asks for the kNN estimate (ConfigError: "knn" without train.init_from, or for a
 // method without a forget rate).
 bool wants_knn_forget_rate(const TrainConfig& cfg);

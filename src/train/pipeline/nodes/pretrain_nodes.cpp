@@ -10,6 +10,7 @@
 #include "common/json_util.h"
 #include "common/log.h"
 #include "train/pretrain/encoder_eval.h"
+#include "train/pretrain/knn_forget_rate.h"
 #include "train/pretrain/recipe.h"
 #include "train/pipeline/pretrain_folder.h"
 #include "train/pipeline/stage_nodes.h"
@@ -87,7 +88,7 @@ std::filesystem::path knn_agreement_file(const RunContext& ctx, data::Modality m
 std::optional<double> knn_forget_rate(const RunContext& ctx) {
   const auto p = ctx.root / "knn" / "report.json";
   if (!std::filesystem::exists(p)) return std::nullopt;
-  return std::clamp(json::read_file(p).at("estimate").at("value").get<double>(), 0.0, 0.95);
+  return knn_tau(json::read_file(p).at("estimate").at("value").get<double>());
 }
 
 bool forget_rate_from_knn(const RunContext& ctx, const ForgetRate& coteach_rate) {
