@@ -45,20 +45,21 @@ int run_eval(int argc, char** argv) {
   const int K = ds.meta().num_classes;
   NE_CHECK(!r.count("each-expert") || r.count("moe"), ConfigError, "--each-expert needs --moe");
   train::EvalResult res;
+  train::SingleProcess one;  // eval runs in one process
   std::vector<std::pair<std::string, train::EvalResult>> each;  // --each-expert
   if (r.count("moe")) {
     auto moe = train::load_moe(r["ckpt"].as<std::string>(), device);
     std::vector<data::Modality> mods;  // the experts', in the gate's order
     for (const auto& name : moe->names) mods.push_back(data::parse_modality(name));
     data::Loader l(sp, ds.meta().layout, train::loader_options(cfg, false, mods));
-    res = train::evaluate(l, [&](const data::Batch& b) {
+    res = train::evaluate(one, l, [&](const data::Batch& b) {
       std::vector<torch::Tensor> xs;
       for (const auto& x : b.x) xs.push_back(x.to(device));
       return moe->forward(xs).logits;
     }, K, true);
     if (r.count("each-expert"))
       for (std::size_t k = 0; k < mods.size(); ++k)
-        each.emplace_back(moe->names[k], train::evaluate(l, [&](const data::Batch& b) {
+        each.emplace_back(moe->names[k], train::evaluate(one, l, [&](const data::Batch& b) {
           return moe->experts[k]->forward(b.x[k].to(device));
         }, K, true));
   } else {
@@ -67,7 +68,7 @@ int run_eval(int argc, char** argv) {
              spec.num_classes, K);
     net->train(false);
     data::Loader l(sp, ds.meta().layout, train::loader_options(cfg, false, {cfg.modality}));
-    res = train::evaluate(l, [&](const data::Batch& b) { return net->forward(b.x[0].to(device)); }, K, true);
+    res = train::evaluate(one, l, [&](const data::Batch& b) { return net->forward(b.x[0].to(device)); }, K, true);
   }
   std::cout << fmt::format("{} on {} ({} samples): top-1 {:.2f}%  top-5 {:.2f}%\n", r["ckpt"].as<std::string>(),
                            sp.name(), sp.size(), 100 * res.top1, 100 * res.top5);

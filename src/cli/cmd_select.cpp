@@ -34,8 +34,7 @@ int run_select(int argc, char** argv) {
   data::PerModality<std::string> experts;  // the flags given
   for (const auto m : data::kStreams)
     if (r.count(data::modality_name(m))) experts.set(m, r[data::modality_name(m)].as<std::string>());
-  sc.modalities = experts.modalities();
-  for (const auto& path : experts.values()) sc.experts.push_back(path);
+  for (const auto& [m, path] : experts) sc.experts.set(m, {path, {}});
   NE_CHECK(!sc.experts.empty(), ConfigError, "give at least one expert (--joint, --bone, --motion)");
   if (r.count("keep")) sc.keep = r["keep"].as<double>();
   sc.per_class = r.count("per-class") > 0;

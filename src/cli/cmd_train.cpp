@@ -41,7 +41,7 @@ int run_train(int argc, char** argv) {
     o.ratio = r["noise"].as<double>();
     o.seed = r["noise-seed"].as<std::uint64_t>();
     data::Dataset ds(cfg.dataset);
-    cfg.labels = train::ensure_noisy_labels(ds, o);
+    cfg.labels = dist::is_writer() ? train::ensure_noisy_labels(ds, o) : train::noise_label_name(o);
     dist::barrier();  // rank 0 wrote the label file
   }
   if (!r.count("name") && cfg.name == "train")

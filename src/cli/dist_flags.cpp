@@ -32,10 +32,8 @@ void init_distributed(const cxxopts::ParseResult& r, const std::string& device) 
   o.bucket_cap_mb = r["bucket-cap-mb"].as<double>();
   dist::init(env, o, device.rfind("cuda", 0) == 0);
   if (!dist::active()) return;
-  if (!dist::is_writer()) {
-    fs::set_output_suppressed(true);
-    if (log::level() == log::Level::info) log::set_level(log::Level::quiet);
-  }
+  // who writes is the run's ProcessContext (train/engine/process_context.h): its writes() is rank 0
+  if (!dist::is_writer() && log::level() == log::Level::info) log::set_level(log::Level::quiet);
   log::set_prefix(fmt::format("[rank {}] ", dist::rank()));
   if (o.sync_bn)
     models::set_norm_reducer([](torch::Tensor& t) { dist::allreduce_sum(t); });

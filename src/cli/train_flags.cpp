@@ -1,5 +1,7 @@
 #include "cli/train_flags.h"
 
+#include "common/config_root.h"
+
 #include <filesystem>
 #include <iostream>
 
@@ -94,6 +96,7 @@ train::TrainConfig train_config_from_flags(const cxxopts::ParseResult& r, train:
   if (r.count("config")) {
     const auto path = r["config"].as<std::string>();
     auto j = json::read_file(path);
+    ConfigRoot::take(j, path).resolve_keys(j, train_config_path_keys());  // its "root" (docs/configs.md)
     cfg.merge_json(j, path);
   }
   if (r.count("set"))

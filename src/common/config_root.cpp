@@ -83,10 +83,17 @@ std::string ConfigRoot::explain(const std::string& p) const {
   return base + "; tried " + (root_ / p).lexically_normal().string();
 }
 
+const std::vector<std::string>& train_config_path_keys() {
+  static const std::vector<std::string> keys = {"dataset", "out", "init_from", "method/small_loss_knn"};
+  return keys;
+}
+
 const std::vector<std::string>& run_config_path_keys() {
-  static const std::vector<std::string> keys = {"dataset",       "out",           "train/dataset",
-                                                "train/out",     "train/init_from", "train/small_loss_knn",
-                                                "pretrain/out",  "pretrain/train/dataset"};
+  static const std::vector<std::string> keys = [] {
+    std::vector<std::string> k = {"dataset", "out", "pretrain/out", "pretrain/train/dataset"};
+    for (const auto& t : train_config_path_keys()) k.push_back("train/" + t);  // its training recipe
+    return k;
+  }();
   return keys;
 }
 

@@ -36,6 +36,9 @@ class ConfigRoot {
   bool is_cwd_ = true;                          // root_ is the working directory
 };
 
+// The keys of a training config (`train --config`, and of `select`, `moe`, `eval`: TrainConfig)
+// that hold paths.
+const std::vector<std::string>& train_config_path_keys();
 // The keys of a run config (`run --config`, a grid's base and its patches) that hold paths.
 const std::vector<std::string>& run_config_path_keys();
 

@@ -15,16 +15,8 @@
 
 namespace ne::fs {
 
-namespace {
-bool g_suppressed = false;
-}
-
-void set_output_suppressed(bool on) { g_suppressed = on; }
-bool output_suppressed() { return g_suppressed; }
-
-AtomicFile::AtomicFile(stdfs::path path) : path_(std::move(path)), discard_(g_suppressed) {
+AtomicFile::AtomicFile(stdfs::path path) : path_(std::move(path)) {
   if (path_.has_parent_path()) ensure_dir(path_.parent_path());
-  if (discard_) return;
   tmp_ = unique_temp_path(path_);
   f_ = std::fopen(tmp_.c_str(), "wb");
   NE_CHECK(f_ != nullptr, Error, "cannot create {}: {}", tmp_.string(), std::strerror(errno));
@@ -39,7 +31,6 @@ AtomicFile::~AtomicFile() {
 }
 
 void AtomicFile::write(const void* data, std::size_t bytes) {
-  if (discard_) return;
   NE_CHECK(f_ != nullptr, Error, "write to {} after commit", path_.string());
   if (bytes == 0) return;
   std::size_t n = std::fwrite(data, 1, bytes, f_);
@@ -47,17 +38,11 @@ void AtomicFile::write(const void* data, std::size_t bytes) {
 }
 
 void AtomicFile::seek(std::uint64_t offset) {
-  if (discard_) return;
   NE_CHECK(std::fseek(f_, static_cast<long>(offset), SEEK_SET) == 0, Error, "seek in {} failed: {}",
            path_.string(), std::strerror(errno));
 }
 
 void AtomicFile::commit() {
-  if (discard_) {
-    NE_CHECK(!committed_, Error, "{} committed twice", path_.string());
-    committed_ = true;
-    return;
-  }
   NE_CHECK(f_ != nullptr, Error, "{} committed twice", path_.string());
   bool ok = std::fflush(f_) == 0 && ::fsync(::fileno(f_)) == 0;
   int err = errno;
@@ -86,7 +71,6 @@ stdfs::path unique_temp_path(const stdfs::path& path) {
 
 void write_atomic_with(const stdfs::path& path, const std::function<void(const stdfs::path& tmp)>& write) {
   if (path.has_parent_path()) ensure_dir(path.parent_path());
-  if (g_suppressed) return;
   const auto tmp = unique_temp_path(path);
   auto drop = [&] {
     std::error_code ec;

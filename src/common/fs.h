@@ -29,8 +29,6 @@ class AtomicFile {
  private:
   stdfs::path path_, tmp_;
   std::FILE* f_ = nullptr;
-  bool discard_ = false;  // output_suppressed() at construction
-  bool committed_ = false;
 };
 
 // A temporary name beside `path` unique to this writer: "<path>.tmp-<pid>-<random>" (two
@@ -40,11 +38,6 @@ stdfs::path unique_temp_path(const stdfs::path& path);
 // temporary, which is then fsynced and renamed over `path`; on any failure the temporary is
 // removed, the old `path` is untouched and the error names `path`.
 void write_atomic_with(const stdfs::path& path, const std::function<void(const stdfs::path& tmp)>& write);
-// A process that must not write outputs (rank > 0 of a multi-process job: rank 0 writes every
-// checkpoint, metric and report): every AtomicFile, write_atomic_with and copy_atomic of this
-// process then discards its data and leaves the target untouched. Directories are still made.
-void set_output_suppressed(bool on);
-bool output_suppressed();
 // Copies src over dst atomically.
 void copy_atomic(const stdfs::path& src, const stdfs::path& dst);
 void write_text_atomic(const stdfs::path& path, const std::string& text);

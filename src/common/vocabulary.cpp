@@ -24,4 +24,9 @@ std::string noise_label(const std::string& type, double ratio) {
   return fmt::format("{} {}%", type, static_cast<int>(std::lround(100 * ratio)));
 }
 
+const std::vector<std::string>& stream_names() {
+  static const std::vector<std::string> names = {"joint", "bone", "motion"};
+  return names;
+}
+
 }  // namespace ne::vocab

@@ -14,6 +14,7 @@
 #include "common/json_util.h"
 #include "common/npy.h"
 #include "common/text_escape.h"
+#include "common/vocabulary.h"
 
 namespace ne::experiments {
 namespace {
@@ -76,7 +77,7 @@ std::string selection_csv(const std::vector<RunInfo>& runs, int& count) {
     if (!sfs::exists(p)) continue;
     const auto j = ne::json::read_file(p);
     if (!j.contains("per_modality") || !j.contains("union")) continue;
-    for (const char* m : {"joint", "bone", "motion"})
+    for (const auto& m : vocab::stream_names())
       if (j["per_modality"].contains(m))
         s += fmt::format("{},{},{:.6f},{:.6f}\n", text::csv_field(r.rel), m, j["per_modality"][m]["precision"].get<double>(),
                          j["per_modality"][m]["recall"].get<double>());

@@ -54,3 +54,42 @@ TEST_CASE("config paths: run names a missing dataset with the path tried and bot
                            Catch::Contains("not its folder " + (base / "proj/configs").string()) &&
                            Catch::Contains("tried " + (base / "cwd/data/missing").string()));
 }
+
+TEST_CASE("config paths: a train --config file's paths resolve against its \"root\" (dataset, out, init_from, "
+          "method.small_loss_knn)", "[smoke][config]") {
+  test::TempDir tmp("ne-config-paths");
+  const auto base = sfs::canonical(tmp.path);
+  sfs::create_directories(base / "proj" / "configs");
+  sfs::create_directories(base / "cwd");
+  const auto cfg = base / "proj" / "configs" / "t.json";
+  const nlohmann::json body = {{"name", "t"},
+                               {"dataset", "data/d"},
+                               {"out", "runs"},
+                               {"init_from", "enc/encoder.pt"},
+                               {"method", {{"name", "coteach"}, {"small_loss_knn", "knn/a.npy"}}}};
+  auto with_root = body;
+  with_root["root"] = "..";
+  ne::json::write_file(cfg, with_root);
+  auto dump = [&](const sfs::path& cwd) {
+    const auto r = test::run_shell("cd " + quoted(cwd) + " && " + NE_BINARY + " train --config " + quoted(cfg) +
+                                   " --dump-config");
+    INFO(r.output);
+    REQUIRE(r.code == 0);
+    return nlohmann::json::parse(r.output);
+  };
+  auto j = dump(base / "cwd");
+  CHECK(j["dataset"] == (base / "proj/data/d").string());
+  CHECK(j["out"] == (base / "proj/runs").string());
+  CHECK(j["init_from"] == (base / "proj/enc/encoder.pt").string());
+  CHECK(j["method"]["small_loss_knn"] == (base / "proj/knn/a.npy").string());
+  CHECK_FALSE(j.contains("root"));
+  // from the root itself the paths stay as written (the same run directories and identities as before)
+  j = dump(base / "proj");
+  CHECK(j["dataset"] == "data/d");
+  CHECK(j["method"]["small_loss_knn"] == "knn/a.npy");
+  // without "root": the working directory, as before the key existed
+  ne::json::write_file(cfg, body);
+  j = dump(base / "cwd");
+  CHECK(j["dataset"] == "data/d");
+  CHECK(j["init_from"] == "enc/encoder.pt");
+}

@@ -6,6 +6,7 @@
 #include <string>
 
 #include "common/error.h"
+#include "common/vocabulary.h"
 #include "data/per_modality.h"
 
 using namespace ne;
@@ -65,4 +66,10 @@ TEST_CASE("a run's streams: one or more of joint, bone, motion, each once, in th
   CHECK(check({Modality::motion, Modality::joint}) == rule + "[motion, joint]");
   CHECK(check({Modality::bone, Modality::bone}) == rule + "[bone, bone]");
   CHECK(check({Modality::bone_motion}) == rule + "[bone_motion]");
+}
+
+TEST_CASE("the torch-free stream names (common/vocabulary.h) are data::kStreams' names, in order", "[unit][modality]") {
+  std::vector<std::string> names;
+  for (const auto m : data::kStreams) names.emplace_back(data::modality_name(m));
+  CHECK(names == vocab::stream_names());
 }

@@ -39,9 +39,9 @@ EvalResult score_tensor_metrics(const torch::Tensor& scores, const torch::Tensor
   return r;
 }
 
-EvalResult evaluate(data::Loader& loader, const PredictFn& predict, int K, bool against_true) {
+EvalResult evaluate(Parallel& par, data::Loader& loader, const PredictFn& predict, int K, bool against_true) {
   // rows: K scores, the split position, the label evaluated against
-  const auto rows = score_all(loader, [&](const data::Batch& b) {
+  const auto rows = score_all(par, loader, [&](const data::Batch& b) {
     return torch::cat({predict(b).to(torch::kCPU).to(torch::kDouble), b.index.to(torch::kDouble).unsqueeze(1),
                        (against_true ? b.y_true : b.y).to(torch::kDouble).unsqueeze(1)}, 1);
   }, K + 2);

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include "data/loader.h"
+#include "train/engine/parallel.h"
 
 namespace ne::train {
 
@@ -27,7 +28,9 @@ using PredictFn = std::function<torch::Tensor(const data::Batch&)>;
 
 // Runs predict over one pass of the loader (no grad, inference mode). `against_true` picks the
 // dataset's true labels, otherwise the loader's labels (e.g. noisy validation labels).
-EvalResult evaluate(data::Loader& loader, const PredictFn& predict, int num_classes, bool against_true);
+// A multi-process job (par) shares the batches and every process gets every score; cmd_eval and
+// the other single-process callers pass a SingleProcess.
+EvalResult evaluate(Parallel& par, data::Loader& loader, const PredictFn& predict, int num_classes, bool against_true);
 EvalResult score_tensor_metrics(const torch::Tensor& scores, const torch::Tensor& labels, int num_classes);
 
 // Writes scores.npy (N x K float32), and optionally confusion.csv.

@@ -14,7 +14,7 @@ struct FaultPlan {
   std::int64_t abort_after_steps = 0;  // SIGKILL this process after this many steps (0: never)
   std::int64_t nan_at_step = -1;       // one NaN in the input of this step (epoch * batches + batch; -1: none)
   // every process writes its final networks' parameters and buffers to <dir>/rank<R>.pt (a
-  // torch::save'd tensor list), rank 0 included, past the write suppression of ranks > 0
+  // torch::save'd tensor list), rank 0 included (the one test output every process writes)
   std::filesystem::path rank_weights_dir;
   bool any() const { return abort_after_steps > 0 || nan_at_step >= 0 || !rank_weights_dir.empty(); }
 };

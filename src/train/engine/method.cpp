@@ -2,7 +2,6 @@
 
 #include "train/engine/method.h"
 
-#include "dist/world.h"
 #include "train/config.h"
 #include "train/engine/pair_exec.h"
 
@@ -14,15 +13,16 @@ bool Method::backward_and_step(const torch::Tensor& loss, std::initializer_list<
   const bool finite = torch::isfinite(loss.detach()).all().item<bool>();
   // every process of a multi-process job steps or skips together (a non-finite loss anywhere
   // skips the step everywhere; with --nan-policy stop every process then stops)
-  if (dist::active() ? dist::any(!finite) : !finite) return false;
-  if (dist::active()) {
+  Parallel& par = parallel();
+  if (par.any(!finite)) return false;
+  if (par.multi()) {
     std::vector<torch::Tensor> params;
     for (auto* o : opts)
       for (auto& g : o->param_groups())
         for (auto& p : g.params()) params.push_back(p);
     // gradients averaged over the job while backward runs: identical everywhere, so the checks
     // below agree
-    dist::backward_and_average(loss, params);
+    par.backward_and_average(loss, params);
   } else if (local_backward) {
     local_backward();
   } else {

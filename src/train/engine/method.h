@@ -16,6 +16,7 @@
 #include "data/loader.h"
 #include "models/classifier.h"
 #include "train/engine/epoch_plan.h"
+#include "train/engine/parallel.h"
 
 namespace ne::train {
 
@@ -64,9 +65,9 @@ class Method {
   // Observers the method needs beside the run's outputs (co-teaching with method.forget_rate
   // "auto": select/noise_rate_observer.h's estimate); the Trainer adds them after the defaults.
   virtual std::vector<std::shared_ptr<TrainObserver>> observers() const { return {}; }
-  // Multi-process jobs: sums the epoch's statistics over processes (dist::allreduce_sum) before
+  // Multi-process jobs: sums the epoch's statistics over the processes (p.allreduce_sum) before
   // epoch_info() reports them, so the metrics describe the global batch.
-  virtual void reduce_epoch_stats() {}
+  virtual void reduce_epoch_stats(Parallel& /*p*/) {}
   // Extra per-epoch metrics (e.g. co-teaching's forget rate and kept-set precision).
   virtual nlohmann::json epoch_info(int /*epoch*/) const { return nlohmann::json::object(); }
   // Writes network k as a deployable checkpoint / restores it in place from one.
@@ -75,6 +76,10 @@ class Method {
   // --nan-policy skip-batch: backward_and_step() also leaves everything untouched when a gradient
   // is not finite (with stop, the loop ends the run at the first non-finite loss).
   void set_skip_non_finite(bool on) { skip_non_finite_ = on; }
+  // The processes the method's steps work with (the Trainer sets its run's ProcessContext; unset:
+  // one process).
+  void set_parallel(std::shared_ptr<Parallel> p) { parallel_ = std::move(p); }
+  Parallel& parallel() const { return *parallel_; }
   // Methods that train a pair of networks (co-teaching) may run the two side by side on two
   // threads (engine/pair_exec.h: the numbers stay bit-identical). Returns whether this method has
   // such a pair; the others ignore the call.
@@ -91,7 +96,7 @@ class Method {
  protected:
   // The end of every train_step: clears the optimisers' gradients, then, when the loss is finite,
   // back-propagates it, averages the gradients over the processes of a multi-process job
-  // (dist/world.h; every process's loss is its local batch's mean) and steps every optimiser. A non-finite loss (or, with skipping on, a
+  // (parallel(); every process's loss is its local batch's mean) and steps every optimiser. A non-finite loss (or, with skipping on, a
   // non-finite gradient) changes no weight and no optimiser state. Returns false then.
   // local_backward, when given, replaces loss.backward() in a single process (e.g. back-propagating
   // parts of the graph on two threads); multi-process jobs always take loss's one backward.
@@ -107,6 +112,7 @@ class Method {
   // with skipping on: false (and every gradient cleared) when a gradient is not finite
   bool gradients_finite(std::initializer_list<torch::optim::Optimizer*> opts);
   bool skip_non_finite_ = false;
+  std::shared_ptr<Parallel> parallel_ = std::make_shared<SingleProcess>();
 };
 
 // The networks' parameters and/or buffers, in a fixed order (the same on every process).

@@ -24,7 +24,7 @@ void BestCheckpoints::on_epoch_end(const TrainContext& ctx, const EpochReport& r
     if (r.val_acc[k] > best_val[k] || !ctx.val_loader) {  // without a validation split: the latest epoch
       best_val[k] = r.val_acc[k];
       best_epoch[k] = r.epoch;
-      ctx.method.export_net(k, ctx.run_dir / fmt::format("net{}_best.pt", k));
+      if (ctx.process.writes()) ctx.method.export_net(k, ctx.run_dir / fmt::format("net{}_best.pt", k));
     }
   }
   if (!r.test_acc.empty()) {
@@ -65,7 +65,7 @@ void MetricsFile::on_epoch_end(const TrainContext& ctx, const EpochReport& r) {
   lines_.push_back(r.line);
   std::string s;
   for (auto& l : lines_) s += l.dump() + "\n";
-  fs::write_text_atomic(ctx.run_dir / "metrics.jsonl", s);
+  if (ctx.process.writes()) fs::write_text_atomic(ctx.run_dir / "metrics.jsonl", s);
 }
 
 // ---- EpochLog
@@ -97,6 +97,7 @@ void EpochLog::on_epoch_end(const TrainContext& ctx, const EpochReport& r) {
   }
   msg += fmt::format(" lr {:.2e} {:.1f} samples/s", line["lr"].get<double>(), line["samples_per_s"].get<double>());
   if (prog_) prog_->finish(msg);
+  if (!ctx.process.writes()) return;
   const auto log = ctx.run_dir / "log.txt";
   std::string text = std::filesystem::exists(log) ? fs::read_text(log) : std::string();
   fs::write_text_atomic(log, text + fmt::format("epoch {}/{} {}\n", r.epoch + 1, ctx.cfg.epochs, msg));
@@ -108,6 +109,7 @@ void ExpertExport::on_finish(const TrainContext& ctx, nlohmann::json& result) {
   auto& m = ctx.method;
   const int K = ctx.num_classes;
   const bool use_last = ctx.cfg.expert_checkpoint == ExpertCheckpoint::last || !ctx.val_loader;
+  const bool writes = ctx.process.writes();  // the other processes of a job evaluate beside it
   auto score = [&](int k) { return use_last ? best_->final_val.at(k) : best_->best_val.at(k); };
   int expert = 0;
   for (int k = 1; k < m.num_nets(); ++k)
@@ -115,11 +117,11 @@ void ExpertExport::on_finish(const TrainContext& ctx, nlohmann::json& result) {
   result["nets"] = nlohmann::json::array();
   EvalResult expert_eval;
   for (int k = 0; k < m.num_nets(); ++k) {
-    m.export_net(k, ctx.run_dir / fmt::format("net{}_last.pt", k));
+    if (writes) m.export_net(k, ctx.run_dir / fmt::format("net{}_last.pt", k));
     auto predict = [&](const data::Batch& b) { return m.predict(b, k); };
-    auto last = evaluate(ctx.test_loader, predict, K, true);
+    auto last = evaluate(*ctx.process.parallel, ctx.test_loader, predict, K, true);
     m.restore_net(k, ctx.run_dir / fmt::format("net{}_best.pt", k));
-    auto best = evaluate(ctx.test_loader, predict, K, true);
+    auto best = evaluate(*ctx.process.parallel, ctx.test_loader, predict, K, true);
     result["nets"].push_back({{"net", k}, {"best_val", best_->best_val[k]}, {"best_epoch", best_->best_epoch[k]},
                               {"final_val", best_->final_val.at(k)}, {"test_last", last.to_json()},
                               {"test_best_val", best.to_json()}});
@@ -130,19 +132,23 @@ void ExpertExport::on_finish(const TrainContext& ctx, nlohmann::json& result) {
     }
   }
   const auto chosen = ctx.run_dir / fmt::format(use_last ? "net{}_last.pt" : "net{}_best.pt", expert);
-  fs::copy_atomic(chosen, ctx.run_dir / "expert.pt");
-  write_scores(ctx.run_dir / "test_scores.npy", expert_eval.scores);
-  // what the networks learned from: training-split rows, ascending (no validation row, no repeat)
-  npy::save(ctx.run_dir / "train_index.npy", ctx.train_positions);
-  write_confusion_csv(ctx.run_dir / "confusion.csv", expert_eval, ctx.ds.meta().class_names);
+  if (writes) {
+    fs::copy_atomic(chosen, ctx.run_dir / "expert.pt");
+    write_scores(ctx.run_dir / "test_scores.npy", expert_eval.scores);
+    // what the networks learned from: training-split rows, ascending (no validation row, no repeat)
+    npy::save(ctx.run_dir / "train_index.npy", ctx.train_positions);
+    write_confusion_csv(ctx.run_dir / "confusion.csv", expert_eval, ctx.ds.meta().class_names);
+  }
   if (ctx.val_loader) {
     // the expert's logits on the (noisy) validation split, for choices made on validation data
     // (e.g. the ensemble weights): rows in val_index.npy order, labels = the noisy labels
     m.restore_net(expert, chosen);
-    auto v = evaluate(*ctx.val_loader, [&](const data::Batch& b) { return m.predict(b, expert); }, K, false);
-    write_scores(ctx.run_dir / "val_scores.npy", v.scores);
+    auto v = evaluate(*ctx.process.parallel, *ctx.val_loader, [&](const data::Batch& b) { return m.predict(b, expert); }, K, false);
     std::vector<std::int64_t> vi(v.index.data_ptr<std::int64_t>(), v.index.data_ptr<std::int64_t>() + v.index.numel());
-    npy::save(ctx.run_dir / "val_index.npy", vi);
+    if (writes) {
+      write_scores(ctx.run_dir / "val_scores.npy", v.scores);
+      npy::save(ctx.run_dir / "val_index.npy", vi);
+    }
   }
   result["expert_net"] = expert;
   result["expert"] = expert_eval.to_json();
@@ -162,7 +168,7 @@ void ExpertExport::on_finish(const TrainContext& ctx, nlohmann::json& result) {
 void EncoderExport::on_epoch_end(const TrainContext&, const EpochReport& r) { last_ = r.line; }
 
 void EncoderExport::on_finish(const TrainContext& ctx, nlohmann::json& result) {
-  ctx.method.export_net(0, ctx.run_dir / "encoder.pt");
+  if (ctx.process.writes()) ctx.method.export_net(0, ctx.run_dir / "encoder.pt");
   result["encoder"] = "encoder.pt";
   result["last_epoch"] = last_;
   NE_LOG_INFO("[train] {} done: encoder.pt in {}{}", ctx.cfg.name, ctx.run_dir.string(),

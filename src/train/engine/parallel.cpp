@@ -33,7 +33,7 @@ class C10dGroup final : public Parallel {
     sm.correct = static_cast<std::int64_t>(t[2].item<double>());
     sm.steps = static_cast<std::int64_t>(t[3].item<double>());
     sm.skipped = static_cast<std::int64_t>(t[4].item<double>());
-    m.reduce_epoch_stats();
+    m.reduce_epoch_stats(*this);
   }
 
   void keep_on_writer(EpochSums& sm, Method& m) override {
@@ -54,9 +54,16 @@ class C10dGroup final : public Parallel {
   std::uint64_t step_seed(std::uint64_t seed) const override {
     return rank() == 0 ? seed : derive_seed(seed, static_cast<std::uint64_t>(rank()));
   }
+  void backward_and_average(const at::Tensor& loss, const std::vector<at::Tensor>& params) override {
+    dist::backward_and_average(loss, params);
+  }
+  void allreduce_sum(at::Tensor& t) override { dist::allreduce_sum(t); }
+  std::vector<at::Tensor> all_gather_rows(const at::Tensor& mine) override { return dist::all_gather_rows(mine); }
 };
 
 }  // namespace
+
+void SingleProcess::backward_and_average(const at::Tensor& loss, const std::vector<at::Tensor>&) { loss.backward(); }
 
 std::shared_ptr<Parallel> c10d_group() {
   NE_CHECK(dist::active(), Error, "no multi-process job to work in (dist::init joined none)");

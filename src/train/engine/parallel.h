@@ -7,6 +7,9 @@
 #include <cstdint>
 #include <memory>
 #include <string>
+#include <vector>
+
+#include <ATen/core/Tensor.h>
 
 namespace ne::train {
 
@@ -38,9 +41,17 @@ class Parallel {
   virtual void end_epoch(EpochSums& sums, Method& m) = 0;
   // The seed of a step on this process: rank 0 (and a single process) keeps the plain stream.
   virtual std::uint64_t step_seed(std::uint64_t seed) const = 0;
+  // Back-propagates `loss` (this process's local-batch mean) with the gradients of `params`
+  // averaged over the processes while backward runs, as DDP (one process: loss.backward()).
+  virtual void backward_and_average(const at::Tensor& loss, const std::vector<at::Tensor>& params) = 0;
+  // In place: t summed over every process (a method's epoch statistics).
+  virtual void allreduce_sum(at::Tensor& t) = 0;
+  // Scoring a loader's samples (shard_scoring.h): this process's share of its batches (rank,
+  // world_size) and every process's rows, in rank order.
+  virtual std::vector<at::Tensor> all_gather_rows(const at::Tensor& mine) = 0;
 };
 
-class SingleProcess final : public Parallel {
+class SingleProcess : public Parallel {
  public:
   int rank() const override { return 0; }
   int world_size() const override { return 1; }
@@ -54,6 +65,9 @@ class SingleProcess final : public Parallel {
   void keep_on_writer(EpochSums&, Method&) override {}
   void end_epoch(EpochSums&, Method&) override {}
   std::uint64_t step_seed(std::uint64_t seed) const override { return seed; }
+  void backward_and_average(const at::Tensor& loss, const std::vector<at::Tensor>& params) override;
+  void allreduce_sum(at::Tensor&) override {}
+  std::vector<at::Tensor> all_gather_rows(const at::Tensor& mine) override { return {mine}; }
 };
 
 // The job this process joined with dist::init (ne::Error when it joined none).

@@ -3,14 +3,13 @@
 #include "train/engine/shard_scoring.h"
 
 #include "common/error.h"
-#include "dist/world.h"
 
 namespace ne::train {
 
-torch::Tensor score_all(data::Loader& loader, const std::function<torch::Tensor(const data::Batch&)>& score,
+torch::Tensor score_all(Parallel& par, data::Loader& loader, const std::function<torch::Tensor(const data::Batch&)>& score,
                         std::int64_t columns) {
-  const bool sharded = dist::active();
-  if (sharded) loader.set_batch_shard(dist::rank(), dist::world_size());
+  const bool sharded = par.multi();
+  if (sharded) loader.set_batch_shard(par.rank(), par.world_size());
   std::vector<torch::Tensor> rows;
   try {
     torch::NoGradGuard ng;
@@ -31,7 +30,7 @@ torch::Tensor score_all(data::Loader& loader, const std::function<torch::Tensor(
   if (!sharded) return mine.narrow(1, 0, columns).contiguous();
   loader.set_batch_shard(0, 1);
   // each batch lies wholly in one process and keeps its rows' order: a stable sort by batch
-  auto all = torch::cat(dist::all_gather_rows(mine));
+  auto all = torch::cat(par.all_gather_rows(mine));
   auto order = std::get<1>(all.select(1, columns).sort(/*stable=*/true, 0, false));
   return all.index_select(0, order).narrow(1, 0, columns).contiguous();
 }

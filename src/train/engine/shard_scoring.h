@@ -8,12 +8,13 @@
 #include <functional>
 
 #include "data/loader.h"
+#include "train/engine/parallel.h"
 
 namespace ne::train {
 
 // score(batch) gives (n, columns) rows for the batch's n samples, any dtype; the result is (N,
-// columns) float64 over one pass of `loader` (no grad), equal on every process.
-torch::Tensor score_all(data::Loader& loader, const std::function<torch::Tensor(const data::Batch&)>& score,
+// columns) float64 over one pass of `loader` (no grad), equal on every process of `par`.
+torch::Tensor score_all(Parallel& par, data::Loader& loader, const std::function<torch::Tensor(const data::Batch&)>& score,
                         std::int64_t columns);
 
 }  // namespace ne::train

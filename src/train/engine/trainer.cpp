@@ -137,9 +137,10 @@ void Trainer::open_run_dir(Run& r) {
                                   "to start over",
                                   r.dir.string()));
   fs::ensure_dir(r.dir);
-  // multi-process jobs: rank 0 holds the lock and writes every output (fs::output_suppressed on
-  // the others); every rank reads the same state.pt on resume
-  if (r.proc.writes()) r.lock = std::make_unique<RunLock>(r.dir);  // before anything in the directory is written
+  // multi-process jobs: rank 0 holds the lock and writes every output (ProcessContext::writes());
+  // every rank reads the same state.pt on resume
+  if (!r.proc.writes()) return;
+  r.lock = std::make_unique<RunLock>(r.dir);  // before anything in the directory is written
   json::write_file(r.dir / "config.json", cfg_.to_json());
 }
 
@@ -148,6 +149,7 @@ void Trainer::build_method(Run& r) {
   NE_CHECK(setup_.factory, Error, "Trainer: no method factory (methods/factory.h's make_method makes the config's)");
   r.method = setup_.factory(cfg, *r.ds, r.device);
   r.method->set_skip_non_finite(cfg.nan_policy == NanPolicy::skip_batch);
+  r.method->set_parallel(r.proc.parallel);
   if (use_parallel_nets(cfg, r.device, *r.par) && r.method->set_parallel_nets(true))
     NE_LOG_INFO("[train] {}: the networks run side by side on two threads, {} intra-op thread(s) each "
                 "(--parallel-nets; the same numbers as one after the other)", cfg.name, torch::get_num_threads());
@@ -241,7 +243,7 @@ TrainOutcome Trainer::run() {
   nlohmann::json result = {{"name", cfg.name}, {"method", r.method->name()}, {"modality", cfg.modality},
                            {"backbone", cfg.model.backbone}, {"epochs", cfg.epochs}};
   r.notify([&](TrainObserver& o) { o.on_finish(*r.ctx, result); });
-  json::write_file(r.dir / "result.json", result);
+  if (r.proc.writes()) json::write_file(r.dir / "result.json", result);
   r.par->barrier();
   outcome.result = result;
   return outcome;
@@ -343,14 +345,14 @@ EpochReport Trainer::evaluate_epoch(Run& r, int e) {
   for (int k = 0; k < nets; ++k) {
     auto predict = [&](const data::Batch& b) { return r.method->predict(b, k); };
     if (r.val_loader) {
-      auto v = evaluate(*r.val_loader, predict, r.ctx->num_classes, false);
+      auto v = evaluate(*r.proc.parallel, *r.val_loader, predict, r.ctx->num_classes, false);
       rep.val_acc[k] = v.top1;
       std::vector<std::int64_t> t;
       auto idx = v.index.accessor<std::int64_t, 1>();
       for (std::int64_t i = 0; i < v.index.size(0); ++i) t.push_back(truth[idx[i]]);
       val_true[k] = score_tensor_metrics(v.scores, torch::tensor(t, torch::kLong), r.ctx->num_classes).top1;
     }
-    if (cfg.report_test_best) rep.test_acc.push_back(evaluate(*r.test_loader, predict, r.ctx->num_classes, true).top1);
+    if (cfg.report_test_best) rep.test_acc.push_back(evaluate(*r.proc.parallel, *r.test_loader, predict, r.ctx->num_classes, true).top1);
   }
   rep.line["val_acc"] = rep.val_acc;
   rep.line["val_acc_true_labels"] = val_true;
@@ -362,7 +364,7 @@ void Trainer::checkpoint(Run& r) {
   r.notify([&](TrainObserver& o) {
     if (!o.name().empty()) r.st.observers[o.name()] = o.save();
   });
-  save_state(r.dir, *r.method, r.st, cfg_, r.par->world_size());
+  if (r.proc.writes()) save_state(r.dir, *r.method, r.st, cfg_, r.par->world_size());
 }
 
 }  // namespace ne::train

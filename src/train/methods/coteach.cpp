@@ -130,7 +130,7 @@ StepStats CoTeachMethod::train_step(const data::Batch& b, int) {
 
 void CoTeachMethod::reset_epoch_stats() { stats_.zero_(); }
 
-void CoTeachMethod::reduce_epoch_stats() { dist::allreduce_sum(stats_); }
+void CoTeachMethod::reduce_epoch_stats(Parallel& p) { p.allreduce_sum(stats_); }
 
 void CoTeachMethod::save(torch::serialize::OutputArchive& ar) {
   ClassifierMethod::save(ar);

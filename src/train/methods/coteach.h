@@ -49,7 +49,7 @@ class CoTeachMethod : public ClassifierMethod {
   void begin_epoch(const EpochPlan& plan) override;
   StepStats train_step(const data::Batch& b, int epoch) override;
   void reset_epoch_stats() override;
-  void reduce_epoch_stats() override;
+  void reduce_epoch_stats(Parallel& p) override;
   void save(torch::serialize::OutputArchive& ar) override;
   void load(torch::serialize::InputArchive& ar) override;
   // the plan's forget_rate and tau, and per network the kept fraction and the kept samples' precision against

@@ -61,7 +61,7 @@ void MoeMethod::build_cache(data::Loader& loader) {
   moe_->train(false);
   // rows: the split position, then the experts' logits (a multi-process job shares the work)
   const auto E = static_cast<std::int64_t>(moe_->experts.size());
-  const auto rows = score_all(loader, [&](const data::Batch& b) {
+  const auto rows = score_all(parallel(), loader, [&](const data::Batch& b) {
     std::vector<torch::Tensor> logits;
     for (std::int64_t k = 0; k < E; ++k) logits.push_back(moe_->experts[k]->forward(b.x[k].to(device_)));
     return torch::cat({b.index.to(torch::kDouble).unsqueeze(1), torch::stack(logits, 1).reshape({logits[0].size(0), -1})
@@ -97,9 +97,9 @@ void MoeMethod::reset_epoch_stats() {
   weight_count_ = 0;
 }
 
-void MoeMethod::reduce_epoch_stats() {
+void MoeMethod::reduce_epoch_stats(Parallel& p) {
   auto t = torch::cat({weight_sum_.to(torch::kDouble), torch::tensor({double(weight_count_)}, torch::kDouble)});
-  dist::allreduce_sum(t);
+  p.allreduce_sum(t);
   const auto E = weight_sum_.size(0);
   weight_sum_ = t.narrow(0, 0, E).to(torch::kFloat);
   weight_count_ = static_cast<std::int64_t>(t[E].item<double>());

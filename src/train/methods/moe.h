@@ -39,7 +39,7 @@ class MoeMethod : public Method {
   torch::Tensor predict(const data::Batch& b, int k) override;
   void begin_epoch(const EpochPlan& plan) override;
   void reset_epoch_stats() override;
-  void reduce_epoch_stats() override;
+  void reduce_epoch_stats(Parallel& p) override;
   void set_lr(double lr) override;
   StepStats train_step(const data::Batch& b, int epoch) override;
   void set_train(bool train) override { moe_->train(train); }

@@ -35,6 +35,7 @@ std::string seeded_name(std::string name, std::uint64_t seed) {
 
 Pipeline::Pipeline(PipelineOptions po) : po_(std::move(po)) {
   ctx_.what = po_.config.string();
+  ctx_.process = ProcessContext::of_process();
   auto j = json::read_file(po_.config);
   root_ = ConfigRoot::take(j, po_.config);  // its relative paths resolve against its "root" (docs/configs.md)
   root_.resolve_keys(j, run_config_path_keys());
@@ -58,13 +59,16 @@ void Pipeline::prepare(bool write) {
              "{}: dataset {} does not exist (add a \"synth\" section to generate one); {}", ctx_.what, dataset,
              root_.explain(dataset));
     NE_CHECK(write, DataError, "{}: dataset {} does not exist yet (the first run generates it)", ctx_.what, dataset);
-    NE_LOG_INFO("[run] generating the synthetic dataset in {}", dataset);
-    data::write_synth_dataset(*pc.synth, dataset);
+    if (ctx_.process.writes()) {  // a multi-process job's others wait for it below
+      NE_LOG_INFO("[run] generating the synthetic dataset in {}", dataset);
+      data::write_synth_dataset(*pc.synth, dataset);
+    }
   }
-  dist::barrier();  // multi-process jobs: rank 0 wrote it (the others' writes are suppressed)
+  ctx_.process.parallel->barrier();  // multi-process jobs: rank 0 wrote it
   ctx_.ds = std::make_shared<data::Dataset>(dataset);
-  if (pc.noise) ctx_.labels = write ? ensure_noisy_labels(*ctx_.ds, *pc.noise) : noise_label_name(*pc.noise);
-  dist::barrier();
+  if (pc.noise)
+    ctx_.labels = write && ctx_.process.writes() ? ensure_noisy_labels(*ctx_.ds, *pc.noise) : noise_label_name(*pc.noise);
+  ctx_.process.parallel->barrier();
   // the stages' base config: the pipeline's, then the train section (each node adds its own)
   ctx_.base = TrainConfig{};
   ctx_.base.dataset = dataset;
@@ -100,12 +104,14 @@ nlohmann::json Pipeline::run() {
   auto graph = build_stage_graph(ctx_);
   if (!po_.only_stage.empty())
     return {{"only_stage", po_.only_stage}, {"result", graph.run_one(ctx_, po_.only_stage).result}};
-  if (po_.jobs > 1 && !dist::active())
+  if (po_.jobs > 1 && !ctx_.process.parallel->multi())
     graph.run_in_children(ctx_, po_.jobs, po_.threads, [&](const std::string& s, int t) { return child_job(s, t); });
   const auto results = graph.run_all(ctx_);
   auto s = summary(graph.names(), results);
-  json::write_file(ctx_.root / "summary.json", s);
-  fs::write_text_atomic(ctx_.root / "summary.md", format_summary_md(s));
+  if (ctx_.process.writes()) {
+    json::write_file(ctx_.root / "summary.json", s);
+    fs::write_text_atomic(ctx_.root / "summary.md", format_summary_md(s));
+  }
   NE_LOG_INFO("[run] done: {}/summary.md", ctx_.root.string());
   return s;
 }

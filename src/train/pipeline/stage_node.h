@@ -17,6 +17,7 @@
 #include "data/dataset.h"
 #include "train/config.h"
 #include "train/pipeline/pipeline_config.h"
+#include "train/engine/process_context.h"
 #include "train/pipeline/stage_runner.h"
 
 namespace ne::train {
@@ -29,6 +30,7 @@ struct RunContext {
   std::shared_ptr<data::Dataset> ds;   // the dataset (made by the pipeline's first step)
   std::string labels;                  // the noisy label file ("" = clean labels)
   TrainConfig base;                    // dataset, labels, out = root, the config's train section
+  ProcessContext process;              // the processes of the run (Pipeline: ProcessContext::of_process())
   bool fresh = false;                  // --fresh
   std::set<std::string> ran;           // nodes already run (fresh if asked) in this invocation
   // --fresh applies to a node only until it has run once in this invocation (e.g. in a child)

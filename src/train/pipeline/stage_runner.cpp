@@ -53,21 +53,23 @@ StageStatus stage_status(const Stage& s, bool fresh) {
   return {StageStatus::done, ""};
 }
 
-nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOutcome(const RunOptions&)>& run) {
-  dist::barrier();  // multi-process jobs: every rank sees rank 0's finished files before deciding
+nlohmann::json run_stage(const Stage& s, bool fresh, const ProcessContext& proc,
+                         const std::function<TrainOutcome(const RunOptions&)>& run) {
+  proc.parallel->barrier();  // multi-process jobs: every rank sees rank 0's finished files before deciding
   const auto st = stage_status(s, fresh);
   if (st.kind == StageStatus::done) {
     NE_LOG_INFO("[run] stage {}: done already, skipped ({}/result.json)", s.name, s.dir.string());
     return json::read_file(s.dir / "result.json");
   }
   RunOptions ro;
+  ro.context = proc;
   ro.resume = st.kind == StageStatus::resume;
   ro.overwrite = !ro.resume;
   NE_LOG_INFO("[run] stage {}: {}", s.name, ro.resume ? "resuming" : "starting");
   // starting over: an earlier run's outputs and resume state go first, so that this run, if it is
   // interrupted, is never taken for done (its identity is written at its start) and never
   // resumed from another run's state
-  if (ro.overwrite && dist::is_writer()) {
+  if (ro.overwrite && proc.writes()) {
     std::error_code ec;
     std::filesystem::remove(s.dir / "result.json", ec);
     std::filesystem::remove(s.dir / "state.pt", ec);
@@ -78,7 +80,7 @@ nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOu
   NE_CHECK(!out.interrupted, Error, "interrupted during stage {}: rerun the same command to continue", s.name);
   // this sitting's wall time of the stage (a resumed stage: the time since the resume)
   out.result["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  json::write_file(s.dir / "result.json", out.result);
+  if (proc.writes()) json::write_file(s.dir / "result.json", out.result);
   return out.result;
 }
 
@@ -99,7 +101,7 @@ Stage train_stage(const TrainConfig& cfg) {
 
 nlohmann::json run_train_stage(const TrainConfig& cfg, bool fresh,
                                const std::function<TrainOutcome(const RunOptions&)>& run) {
-  return run_stage(train_stage(cfg), fresh, run);
+  return run_stage(train_stage(cfg), fresh, ProcessContext::of_process(), run);
 }
 
 }  // namespace ne::train

@@ -38,13 +38,15 @@ struct StageStatus {
   bool stale = false;  // it ran before, but its configuration or an input changed, or an output is gone
 };
 StageStatus stage_status(const Stage& s, bool fresh);
-// Returns result.json's content (read back when skipped).
-nlohmann::json run_stage(const Stage& s, bool fresh, const std::function<TrainOutcome(const RunOptions&)>& run);
+// Returns result.json's content (read back when skipped). The run gets proc (RunOptions::context);
+// only its writing process clears an old run's files and writes result.json.
+nlohmann::json run_stage(const Stage& s, bool fresh, const ProcessContext& proc,
+                         const std::function<TrainOutcome(const RunOptions&)>& run);
 // A TrainConfig's JSON with every key it lacks set to its default.
 nlohmann::json complete_train_config(const nlohmann::json& stored);
 // The Stage of a training config (identity: its config.json, completed by complete_train_config).
 Stage train_stage(const TrainConfig& cfg);
-// A training stage of `cfg`.
+// A training stage of `cfg` in the processes this one joined (ProcessContext::of_process()).
 nlohmann::json run_train_stage(const TrainConfig& cfg, bool fresh,
                                const std::function<TrainOutcome(const RunOptions&)>& run);
 

@@ -24,7 +24,7 @@ TrainingPredictions training_predictions(const TrainContext& ctx, const std::vec
   const int nets = ctx.method.num_nets();
   ctx.method.set_train(false);
   // rows: the nets' mean class probabilities, their mean loss against the given label
-  const auto rows = score_all(loader, [&](const data::Batch& b) {
+  const auto rows = score_all(*ctx.process.parallel, loader, [&](const data::Batch& b) {
     torch::Tensor p, l;
     for (int k = 0; k < nets; ++k) {
       auto logits = ctx.method.predict(b, k).to(torch::kCPU).to(torch::kFloat);
@@ -54,7 +54,7 @@ void NoiseRateObserver::on_epoch_start(const TrainContext& ctx, int epoch) {
   NE_LOG_INFO("[noise-rate] scoring {} training samples after {} warm-up epoch(s)", ctx.train_positions.size(),
               ctx.cfg.method.warmup_epochs);
   const auto tp = training_predictions(ctx, ctx.train_positions);
-  {  // the losses behind the estimate, for a reader who wants to see the two groups
+  if (ctx.process.writes()) {  // the losses behind the estimate, for a reader who wants to see the two groups
     std::vector<float> lf(tp.losses.begin(), tp.losses.end());
     npy::save(ctx.run_dir / "noise_rate_losses.npy", lf);
     npy::save(ctx.run_dir / "noise_rate_index.npy", ctx.train_positions);

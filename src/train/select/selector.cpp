@@ -7,7 +7,6 @@
 #include <numeric>
 
 #include "common/error.h"
-#include "dist/world.h"
 #include "train/engine/shard_scoring.h"
 #include "common/json_util.h"
 #include "common/log.h"
@@ -106,10 +105,11 @@ bool selection_is_current(const SelectConfig& sc, nlohmann::json* report_out) {
   const auto report = sc.out_dir / "select_report.json", clean = sc.out_dir / "clean_indices.npy";
   if (!std::filesystem::exists(report) || !std::filesystem::exists(clean)) return false;
   const auto t = std::filesystem::last_write_time(clean);
-  for (const auto& e : sc.experts)
-    if (!std::filesystem::exists(e) || std::filesystem::last_write_time(e) > t) return false;
-  for (const auto& a : sc.knn_agreement)
-    if (!std::filesystem::exists(a) || std::filesystem::last_write_time(a) > t) return false;
+  auto newer = [&](const std::filesystem::path& f) {
+    return !std::filesystem::exists(f) || std::filesystem::last_write_time(f) > t;
+  };
+  for (const auto& [m, e] : sc.experts)
+    if (newer(e.checkpoint) || (sc.criterion != SelectCriterion::loss && newer(e.knn_agreement))) return false;
   auto old = json::read_file(report);
   const bool same = old.value("keep", -1.0) == sc.keep && old.value("per_class", false) == sc.per_class &&
                     old.value("criterion", std::string("loss")) == to_string(sc.criterion);
@@ -122,15 +122,15 @@ namespace {
 // Each expert's per-sample cross-entropy on every training sample, losses[m][split position]. A
 // multi-process job scores disjoint batches per process and gathers the rows (score_all), so every
 // process selects from every sample's loss, as one process does.
-std::vector<std::vector<float>> score_experts(std::vector<models::Classifier>& nets, data::Loader& loader,
+std::vector<std::vector<float>> score_experts(Parallel& par, std::vector<models::Classifier>& nets, data::Loader& loader,
                                               std::int64_t N, const torch::Device& device) {
   const std::size_t M = nets.size();
   std::vector<std::vector<float>> losses(M, std::vector<float>(N, 0.f));
-  const int W = dist::world_size();
-  Progress prog("[select] scoring", (loader.batches_per_epoch() + W - 1 - dist::rank()) / W);
+  const int W = par.world_size();
+  Progress prog("[select] scoring", (loader.batches_per_epoch() + W - 1 - par.rank()) / W);
   std::int64_t done = 0, seen = 0;
   // rows: the split position, then each expert's loss
-  const auto all = score_all(loader, [&](const data::Batch& b) {
+  const auto all = score_all(par, loader, [&](const data::Batch& b) {
     auto y = b.y.to(device);
     std::vector<torch::Tensor> cols{b.index.to(torch::kDouble).unsqueeze(1)};
     for (std::size_t m = 0; m < M; ++m)
@@ -151,13 +151,15 @@ std::vector<std::vector<float>> score_experts(std::vector<models::Classifier>& n
 // Criterion knn / loss+knn: each modality's losses become the scores that rank it (selection_scores).
 void rank_with_knn(const SelectConfig& sc, std::vector<std::vector<float>>& losses, std::int64_t N) {
   if (sc.criterion == SelectCriterion::loss) return;
-  NE_CHECK(sc.knn_agreement.size() == losses.size(), ConfigError, "select criterion {} needs one kNN agreement file per "
-           "modality, got {}", to_string(sc.criterion), sc.knn_agreement.size());
-  for (std::size_t m = 0; m < losses.size(); ++m) {
-    const auto agreement = npy::load<float>(sc.knn_agreement[m]);
+  std::size_t row = 0;
+  for (const auto& [m, e] : sc.experts) {
+    NE_CHECK(!e.knn_agreement.empty(), ConfigError, "select criterion {} needs a kNN agreement file for {}",
+             to_string(sc.criterion), data::modality_name(m));
+    const auto agreement = npy::load<float>(e.knn_agreement);
     NE_CHECK(static_cast<std::int64_t>(agreement.size()) == N, DataError, "{}: {} rows for a training split of {}",
-             sc.knn_agreement[m].string(), agreement.size(), N);
-    losses[m] = selection_scores(losses[m], &agreement, sc.criterion);
+             e.knn_agreement.string(), agreement.size(), N);
+    losses[row] = selection_scores(losses[row], &agreement, sc.criterion);
+    ++row;
   }
 }
 
@@ -168,7 +170,7 @@ nlohmann::json selection_report(const SelectConfig& sc, const TrainConfig& cfg, 
                                 const std::vector<std::int64_t>& clean,
                                 const std::vector<std::vector<std::int64_t>>& per) {
   const auto N = static_cast<std::int64_t>(truth.size());  // the training split's size
-  const std::vector<data::Modality>& mods = sc.modalities;
+  const auto mods = sc.experts.modalities();
   auto stats = [&](const std::vector<std::int64_t>& idx) {
     std::int64_t ok = 0, total_clean = 0;
     for (auto i : idx) ok += noisy[i] == truth[i];
@@ -188,7 +190,7 @@ nlohmann::json selection_report(const SelectConfig& sc, const TrainConfig& cfg, 
                             }()}};
   for (std::size_t m = 0; m < mods.size(); ++m) {
     auto s = stats(per[m]);
-    s["expert"] = sc.experts[m].string();
+    s["expert"] = sc.experts.at(mods[m]).checkpoint.string();
     report["per_modality"][data::modality_name(mods[m])] = s;
   }
   nlohmann::json overlap = nlohmann::json::object();
@@ -207,8 +209,7 @@ nlohmann::json selection_report(const SelectConfig& sc, const TrainConfig& cfg, 
 nlohmann::json Selector::run() {
   const auto& cfg = cfg_;
   const auto& sc = sc_;
-  NE_CHECK(sc.experts.size() == sc.modalities.size(), ConfigError, "{} experts for {} modalities", sc.experts.size(),
-           sc.modalities.size());
+  NE_CHECK(!sc.experts.empty(), ConfigError, "selection needs at least one expert");
   const auto device = parse_device(cfg.device);
   models::apply_precision(cfg.precision_value(), device);  // the experts score in the run's precision
   data::Dataset ds(cfg.dataset);
@@ -216,25 +217,27 @@ nlohmann::json Selector::run() {
   const auto noisy = cfg.labels.empty() ? split.labels() : ds.noisy_labels(cfg.labels, "train");
   const double keep = sc.keep >= 0 ? sc.keep : 1.0 - label_noise_ratio(ds, cfg.labels);
   NE_CHECK(keep > 0 && keep <= 1, ConfigError, "keep fraction must be in (0, 1], got {}", keep);
-  const std::vector<data::Modality>& mods = sc.modalities;
+  const auto mods = sc.experts.modalities();
   std::vector<models::Classifier> nets;
-  for (auto& p : sc.experts) {
-    auto net = models::load_classifier(p, device).second;
+  for (const auto& [m, e] : sc.experts) {
+    auto net = models::load_classifier(e.checkpoint, device).second;
     net->train(false);
     nets.push_back(net);
   }
   auto lo = loader_options(cfg, false, mods);  // eval: no augmentation, centre crop, every sample
   data::Loader loader(split, ds.meta().layout, lo, noisy);
   const auto N = split.size();
-  auto losses = score_experts(nets, loader, N, device);
+  auto losses = score_experts(*proc_.parallel, nets, loader, N, device);
   rank_with_knn(sc, losses, N);
   std::vector<std::vector<std::int64_t>> per;
   auto clean = union_of_smallest(losses, keep, &per, sc.per_class ? &noisy : nullptr);
   const auto report = selection_report(sc, cfg, ds, keep, noisy, split.labels(), clean, per);
-  fs::ensure_dir(sc.out_dir);
-  npy::save(sc.out_dir / "clean_indices.npy", clean);
-  json::write_file(sc.out_dir / "select_report.json", report);
-  dist::barrier();  // rank 0's clean set is on disk before any rank reads it
+  if (proc_.writes()) {
+    fs::ensure_dir(sc.out_dir);
+    npy::save(sc.out_dir / "clean_indices.npy", clean);
+    json::write_file(sc.out_dir / "select_report.json", report);
+  }
+  proc_.parallel->barrier();  // rank 0's clean set is on disk before any rank reads it
   NE_LOG_INFO("[select] kept {} of {} samples ({:.1f}%), precision {:.3f}, recall {:.3f} -> {}", clean.size(), N,
               100.0 * clean.size() / N, report["union"]["precision"].get<double>(),
               report["union"]["recall"].get<double>(), (sc.out_dir / "clean_indices.npy").string());

@@ -9,7 +9,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "data/per_modality.h"
 #include "train/config.h"
+#include "train/engine/process_context.h"
 
 namespace ne::train {
 
@@ -24,16 +26,20 @@ std::string to_string(SelectCriterion c);
 // is needed unless c is loss.
 std::vector<float> selection_scores(const std::vector<float>& loss, const std::vector<float>* agreement, SelectCriterion c);
 
+// One modality's inputs to the selection.
+struct SelectExpert {
+  std::filesystem::path checkpoint;     // the modality's expert
+  std::filesystem::path knn_agreement;  // unless the criterion is loss: (N,) float32 .npy
+};
+
 struct SelectConfig {
-  std::vector<data::Modality> modalities = {data::Modality::joint, data::Modality::bone, data::Modality::motion};
-  std::vector<std::filesystem::path> experts;  // one checkpoint per modality
-  double keep = -1;                            // fraction per modality; < 0 = 1 - noise ratio
+  data::PerModality<SelectExpert> experts;  // one per modality, the selection's rows in modality order
+  double keep = -1;                         // fraction per modality; < 0 = 1 - noise ratio
   // keep int(keep * N_c) of each noisy label c's N_c samples (per modality) instead of int(keep * N)
   // of all: the clean set's labels then follow the noisy labels' class counts, so experts that
   // favour a few classes cannot fill it with those classes' samples (default false: the reference)
   bool per_class = false;
   SelectCriterion criterion = SelectCriterion::loss;
-  std::vector<std::filesystem::path> knn_agreement;  // per modality, unless criterion is loss: (N,) float32 .npy
   std::filesystem::path out_dir;
 };
 
@@ -50,16 +56,19 @@ bool selection_is_current(const SelectConfig& sc, nlohmann::json* report = nullp
 
 // The Selector of the design card: runs the experts over the training split and writes the union
 // clean index set. `cfg` supplies dataset, labels, device, batch size and the data options
-// (window, test crop).
+// (window, test crop). In a multi-process job (proc) the processes share the scoring, every one
+// selects from every sample's loss, and the writing process writes.
 class Selector {
  public:
-  Selector(TrainConfig cfg, SelectConfig sc) : cfg_(std::move(cfg)), sc_(std::move(sc)) {}
+  Selector(TrainConfig cfg, SelectConfig sc, ProcessContext proc = ProcessContext::of_process())
+      : cfg_(std::move(cfg)), sc_(std::move(sc)), proc_(std::move(proc)) {}
   // Writes clean_indices.npy and select_report.json into sc.out_dir; returns the report.
   nlohmann::json run();
 
  private:
   TrainConfig cfg_;
   SelectConfig sc_;
+  ProcessContext proc_;
 };
 
 }  // namespace ne::train

@@ -111,6 +111,7 @@ std::vector<float> score_training_set(const std::vector<Expert>& experts, const 
   const auto device = parse_device(o.device);
   torch::Tensor mean_p = torch::zeros({N, K}, torch::kFloat);
   used = nlohmann::json::array();
+  SingleProcess one;  // the suspects command runs in one process
   for (const auto& e : experts) {
     auto [spec, net] = models::load_classifier(e.ckpt, device);
     NE_CHECK(spec.num_classes == K, ConfigError, "{} has {} classes, the dataset {}", e.ckpt.string(), spec.num_classes, K);
@@ -119,7 +120,7 @@ std::vector<float> score_training_set(const std::vector<Expert>& experts, const 
     c.test_batch_size = o.batch_size;
     data::Loader l(sp, ds.meta().layout, loader_options(c, false, {c.modality}), given);
     NE_LOG_INFO("[suspects] scoring {} training samples with {} ({})", N, e.ckpt.string(), data::modality_name(c.modality));
-    auto res = evaluate(l, [&](const data::Batch& b) { return net->forward(b.x[0].to(device)); }, K, false);
+    auto res = evaluate(one, l, [&](const data::Batch& b) { return net->forward(b.x[0].to(device)); }, K, false);
     auto p = torch::softmax(res.scores.to(torch::kFloat), 1);
     mean_p.index_add_(0, res.index, p / static_cast<double>(experts.size()));
     used.push_back({{"expert", e.ckpt.string()}, {"modality", data::modality_name(c.modality)}});

@@ -6,8 +6,10 @@
 #include <torch/torch.h>
 
 #include <cmath>
+#include <map>
 
 #include "common/error.h"
+#include "common/fs.h"
 
 #include "train/config.h"
 #include "test_util.h"
@@ -20,6 +22,7 @@
 #include "train/engine/trainer.h"
 #include "train/methods/ce.h"
 #include "train/methods/factory.h"
+#include "train/select/selector.h"
 
 using namespace ne;
 using namespace ne::train;
@@ -120,4 +123,67 @@ TEST_CASE("faults: a default Trainer has no fault hook, FaultInjection alone put
       CHECK(torch::isfinite(input).all().item<bool>());  // the loader's tensor itself stays untouched
       if (poisoned) CHECK(std::isnan(b.x[0].view(-1)[0].item<float>()));
     }
+}
+
+namespace {
+// Rank 1 of a job of two whose collectives (SingleProcess's) see this process alone: what a
+// process that does not write does (its shard of every scoring pass, no file).
+class SecondRank final : public SingleProcess {
+ public:
+  int rank() const override { return 1; }
+  int world_size() const override { return 2; }
+  std::string describe() const override { return "rank 1/2 (test)"; }
+  std::uint64_t step_seed(std::uint64_t seed) const override { return seed + 1; }
+};
+
+// every regular file under dir: relative name -> contents
+std::map<std::string, std::string> snapshot(const std::filesystem::path& dir) {
+  std::map<std::string, std::string> out;
+  if (!std::filesystem::exists(dir)) return out;
+  for (const auto& e : std::filesystem::recursive_directory_iterator(dir))
+    if (e.is_regular_file()) out[std::filesystem::relative(e.path(), dir).string()] = fs::read_text(e.path());
+  return out;
+}
+}  // namespace
+
+TEST_CASE("who writes is the run's ProcessContext: a process that does not write trains, scores and selects but "
+          "changes no file", "[unit][dist]") {
+  data::Dataset ds(test::synth_dataset(kSynth));
+  test::TempDir tmp("ne-writes");
+  TrainConfig cfg;
+  cfg.dataset = ds.dir().string();
+  cfg.out = tmp.path.string();
+  cfg.name = "run";
+  cfg.epochs = 1;
+  cfg.batch_size = 8;
+  cfg.test_batch_size = 4;  // every process's shard of the scoring passes gets batches
+  cfg.val_fraction = 0.25;
+  cfg.model.base_channels = 8;
+  cfg.data.window = 16;
+  RunOptions ro;
+  ro.context = ProcessContext::single_process();  // the writer (rank 0 of a job)
+  const auto first = run_training(cfg, ro);
+  const auto written = snapshot(tmp.path);
+  for (const char* f : {"run/config.json", "run/result.json", "run/metrics.jsonl", "run/log.txt", "run/expert.pt",
+                        "run/net0_best.pt", "run/net0_last.pt", "run/test_scores.npy", "run/train_index.npy",
+                        "run/confusion.csv"})
+    CHECK(written.count(f) == 1);
+  // the job's second process, over the writer's directory: the same loop, nothing written
+  ro.context = ProcessContext{std::make_shared<SecondRank>()};
+  ro.overwrite = true;
+  const auto second = run_training(cfg, ro);
+  CHECK_FALSE(second.interrupted);
+  CHECK(second.result.contains("expert"));  // it evaluated its share as the writer did
+  CHECK(snapshot(tmp.path) == written);
+
+  // the Selector: the second process scores its share and writes no clean set; the writer does
+  SelectConfig sc;
+  sc.experts.set(data::Modality::joint, {tmp / "run" / "expert.pt", {}});
+  sc.keep = 0.5;
+  sc.out_dir = tmp / "select";
+  Selector(cfg, sc, ProcessContext{std::make_shared<SecondRank>()}).run();
+  CHECK_FALSE(std::filesystem::exists(sc.out_dir));
+  const auto report = Selector(cfg, sc, ProcessContext::single_process()).run();
+  CHECK(std::filesystem::exists(sc.out_dir / "clean_indices.npy"));
+  CHECK(report["scored"].get<std::int64_t>() == ds.split("train").size());
 }

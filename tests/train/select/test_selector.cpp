@@ -55,15 +55,15 @@ TEST_CASE("a pipeline re-run reuses a selection only with the same experts, keep
   test::TempDir d("select-current");
   SelectConfig sc;
   sc.out_dir = d.path / "select";
-  sc.experts = {d.path / "j.pt", d.path / "b.pt"};
+  sc.experts = {{data::Modality::joint, {d.path / "j.pt", {}}}, {data::Modality::bone, {d.path / "b.pt", {}}}};
   sc.keep = 1.0 - 0.8;
   REQUIRE_FALSE(selection_is_current(sc));  // nothing there
   std::filesystem::create_directories(sc.out_dir);
-  for (const auto& e : sc.experts) json::write_file(e, nlohmann::json::object());
+  for (const auto& [m, e] : sc.experts) json::write_file(e.checkpoint, nlohmann::json::object());
   json::write_file(sc.out_dir / "select_report.json", nlohmann::json{{"keep", sc.keep}});  // written before per_class existed
   json::write_file(sc.out_dir / "clean_indices.npy", nlohmann::json::object());  // only its time counts here
   const auto t = std::filesystem::last_write_time(sc.out_dir / "clean_indices.npy");
-  for (const auto& e : sc.experts) std::filesystem::last_write_time(e, t - std::chrono::seconds(10));
+  for (const auto& [m, e] : sc.experts) std::filesystem::last_write_time(e.checkpoint, t - std::chrono::seconds(10));
   nlohmann::json report;
   REQUIRE(selection_is_current(sc, &report));
   REQUIRE(report["keep"].get<double>() == sc.keep);  // the reused report, read once
@@ -75,6 +75,22 @@ TEST_CASE("a pipeline re-run reuses a selection only with the same experts, keep
   other = sc;
   other.per_class = true;
   REQUIRE_FALSE(selection_is_current(other));
-  std::filesystem::last_write_time(sc.experts[0], t + std::chrono::seconds(10));  // a retrained expert
+  // criterion knn: each modality's agreement file counts as well (missing or newer: stale)
+  auto knn = sc;
+  knn.criterion = SelectCriterion::knn;
+  json::write_file(sc.out_dir / "select_report.json", nlohmann::json{{"keep", sc.keep}, {"criterion", "knn"}});
+  REQUIRE_FALSE(selection_is_current(knn));  // no agreement files named
+  for (auto& [m, e] : knn.experts) {
+    e.knn_agreement = d.path / (std::string(data::modality_name(m)) + "-agreement.npy");
+    json::write_file(e.knn_agreement, nlohmann::json::object());
+    std::filesystem::last_write_time(e.knn_agreement, t - std::chrono::seconds(10));
+  }
+  REQUIRE(selection_is_current(knn));
+  REQUIRE_FALSE(selection_is_current(sc));  // the report's criterion is knn now
+  std::filesystem::last_write_time(knn.experts.at(data::Modality::bone).knn_agreement, t + std::chrono::seconds(10));
+  REQUIRE_FALSE(selection_is_current(knn));
+  json::write_file(sc.out_dir / "select_report.json", nlohmann::json{{"keep", sc.keep}});
+  REQUIRE(selection_is_current(sc));
+  std::filesystem::last_write_time(sc.experts.at(data::Modality::joint).checkpoint, t + std::chrono::seconds(10));  // a retrained expert
   REQUIRE_FALSE(selection_is_current(sc));
 }

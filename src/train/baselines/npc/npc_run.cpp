@@ -101,6 +101,7 @@ TrainPass classifier_pass(models::ClassifierImpl& net, const data::Split& sp, co
 
 nlohmann::json run_npc(const NpcConfig& cfg, const RunOptions& ro) {
   cfg.validate();
+  const auto proc = ro.context.parallel ? ro.context : ProcessContext::of_process();
   const auto dev = parse_device(cfg.base.device);
   data::Dataset ds(cfg.base.dataset);
   const int K = ds.meta().num_classes;
@@ -110,7 +111,7 @@ nlohmann::json run_npc(const NpcConfig& cfg, const RunOptions& ro) {
   const auto mod = cfg.base.modality;
   const auto& train_split = ds.split("train");
   fs::ensure_dir(cfg.out);
-  json::write_file(cfg.out / "npc_config.json", cfg.to_json());
+  if (proc.writes()) json::write_file(cfg.out / "npc_config.json", cfg.to_json());
 
   auto tp = classifier_pass(*net, train_split, ds, cfg, dev);
   NE_LOG_INFO("[npc] {} train samples: classifier accuracy {:.2f}% (vs true labels), KNN prior {:.2f}% from {} "
@@ -154,12 +155,12 @@ nlohmann::json run_npc(const NpcConfig& cfg, const RunOptions& ro) {
   };
   auto out = Trainer(tc, ro, setup).run();
   NE_CHECK(!out.interrupted, Error, "npc: interrupted; rerun with --resume to continue");
-  fs::copy_atomic(cfg.out / "expert.pt", cfg.out / "npc_model.pt");
+  if (proc.writes()) fs::copy_atomic(cfg.out / "expert.pt", cfg.out / "npc_model.pt");
 
   // the classifier's own test accuracy beside the calibrated one
   net->train(false);
   data::Loader test_loader(ds.split("test"), ds.meta().layout, loader_options(cfg.base, false, {mod}));
-  auto cls_eval = evaluate(test_loader, [&](const data::Batch& b) { return net->forward(b.x.at(0).to(dev)); }, K, true);
+  auto cls_eval = evaluate(*proc.parallel, test_loader, [&](const data::Batch& b) { return net->forward(b.x.at(0).to(dev)); }, K, true);
   auto result = out.result;
   result["method"] = "npc";
   result["ckpt"] = cfg.ckpt;
@@ -172,7 +173,7 @@ nlohmann::json run_npc(const NpcConfig& cfg, const RunOptions& ro) {
   result["train_prior_acc"] = tp.prior_acc;
   result["representatives"] = tp.representatives;
   result["test_scores"] = "test_scores.npy (rows = test split order, log of the calibrated p(y|x))";
-  json::write_file(cfg.out / "result.json", result);
+  if (proc.writes()) json::write_file(cfg.out / "result.json", result);
   NE_LOG_INFO("[npc] test: calibrated top-1 {:.2f}% top-5 {:.2f}% (classifier {:.2f}% / {:.2f}%) -> {}",
               100 * result["top1"].get<double>(), 100 * result["top5"].get<double>(), 100 * cls_eval.top1,
               100 * cls_eval.top5, cfg.out.string());

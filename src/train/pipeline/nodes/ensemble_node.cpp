@@ -33,7 +33,7 @@ class EnsembleNode : public StageNode {
     for (const auto& [method, w] : ensembles) {
       auto fused = ensemble_scores(scores, w);
       auto m = score_tensor_metrics(fused, torch::tensor(test.labels(), torch::kLong), ds.meta().num_classes);
-      write_scores(ctx.root / (method == "ensemble" ? "ensemble_scores.npy" : "ensemble_val_scores.npy"), fused);
+      if (ctx.process.writes()) write_scores(ctx.root / (method == "ensemble" ? "ensemble_scores.npy" : "ensemble_val_scores.npy"), fused);
       auto row = summary_row(method, mods, m.to_json(), to_string(ctx.base.expert_checkpoint));
       row["weights"] = w;
       if (method != "ensemble") row["weights_choice"] = choice;

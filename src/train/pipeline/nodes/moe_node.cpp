@@ -38,7 +38,7 @@ class MoeNode : public StageNode {
   StageResult run(RunContext& ctx, const StageResults& in) override {
     const auto& clean = in.at("select").clean;
     StageResult r;
-    r.result = run_stage(stage_, ctx.fresh_for(name()), [&](const RunOptions& ro) { return MoeFineTuner(cfg_, mc_, clean).run(ro); });
+    r.result = run_stage(stage_, ctx.fresh_for(name()), ctx.process, [&](const RunOptions& ro) { return MoeFineTuner(cfg_, mc_, clean).run(ro); });
     r.wall_s["moe"] = r.result.value("wall_s", 0.0);
     r.rows.push_back(summary_row("noiseerasar", mc_.experts.names(), r.result["best_val"], "best-val"));
     r.rows.push_back(summary_row("noiseerasar", mc_.experts.names(), r.result["last"], "last"));

@@ -124,7 +124,7 @@ class KnnNode : public StageNode {
       models::Classifier net{nullptr};
       auto features = encoder_features(pretrained_encoder(ctx, m), ds, cfg, false, net);
       const auto a = encoder_knn_agreement(features, ds, cfg, given, k);
-      write_knn_agreement(knn_agreement_file(ctx, m), a.agreement);
+      if (ctx.process.writes()) write_knn_agreement(knn_agreement_file(ctx, m), a.agreement);
       auto e = a.noise_rate.to_json();
       e["agreement_auc"] = separation_auc(a.agreement, given, truth);
       e["deconvolution"] = a.deconvolution;
@@ -137,7 +137,8 @@ class KnnNode : public StageNode {
     }
     report["estimate"] = {{"value", mean}, {"low", low}, {"high", high},
                           {"method", "mean over the modalities of the Dawid-Skene kNN estimate"}};
-    json::write_file(ctx.root / "knn" / "report.json", report);
+    if (ctx.process.writes()) json::write_file(ctx.root / "knn" / "report.json", report);
+    ctx.process.parallel->barrier();  // the others read rank 0's agreement files
     StageResult r;
     r.result = report;
     r.summary["noise_rate_knn"] = report;

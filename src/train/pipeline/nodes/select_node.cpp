@@ -46,9 +46,9 @@ class SelectNode : public StageNode {
       NE_LOG_INFO("[run] stage select: done already, skipped");
     } else {
       const auto t0 = std::chrono::steady_clock::now();
-      report = Selector(coteach_config(ctx), sc).run();
+      report = Selector(coteach_config(ctx), sc, ctx.process).run();
       report["wall_s"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      json::write_file(sc.out_dir / "select_report.json", report);
+      if (ctx.process.writes()) json::write_file(sc.out_dir / "select_report.json", report);
     }
     StageResult r;
     r.result = report;
@@ -86,15 +86,18 @@ class SelectNode : public StageNode {
     else
       f = {{"value", label_noise_ratio(*ctx.ds, ctx.labels)}, {"source", "the label file's true noise ratio (as the official code)"}};
     SelectConfig sc;
-    sc.modalities = ctx.pc.modalities;
-    for (const auto& name : inputs())
-      if (name.rfind("coteach-", 0) == 0) sc.experts.push_back(ctx.root / name / "expert.pt");
+    std::size_t stream = 0;  // the co-teaching inputs come in the run's modality order
+    for (const auto& name : inputs()) {
+      if (name.rfind("coteach-", 0) != 0) continue;
+      const auto m = ctx.pc.modalities.at(stream++);
+      SelectExpert e{ctx.root / name / "expert.pt", {}};
+      if (ctx.pc.select.criterion != SelectCriterion::loss) e.knn_agreement = knn_agreement_file(ctx, m);
+      sc.experts.set(m, e);
+    }
     sc.out_dir = ctx.root / "select";
     sc.keep = ctx.pc.select.keep >= 0 ? ctx.pc.select.keep : 1.0 - f["value"].get<double>();
     sc.per_class = ctx.pc.select.per_class;
     sc.criterion = ctx.pc.select.criterion;
-    if (sc.criterion != SelectCriterion::loss)
-      for (const auto m : ctx.pc.modalities) sc.knn_agreement.push_back(knn_agreement_file(ctx, m));
     if (forget_rate) *forget_rate = f;
     return sc;
   }
