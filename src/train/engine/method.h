@@ -78,7 +78,7 @@ class Method {
   void set_skip_non_finite(bool on) { skip_non_finite_ = on; }
   // The processes the method's steps work with (the Trainer sets its run's ProcessContext; unset:
   // one process).
-  void set_parallel(std::shared_ptr<Parallel> p) { parallel_ = std::move(p); }
+  virtual void set_parallel(std::shared_ptr<Parallel> p) { parallel_ = std::move(p); }
   Parallel& parallel() const { return *parallel_; }
   // Methods that train a pair of networks (co-teaching) may run the two side by side on two
   // threads (engine/pair_exec.h: the numbers stay bit-identical). Returns whether this method has

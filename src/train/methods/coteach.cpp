@@ -4,7 +4,6 @@
 
 #include "common/error.h"
 #include "common/npy.h"
-#include "dist/world.h"
 #include "train/select/noise_rate_observer.h"
 
 namespace ne::train {

@@ -5,7 +5,6 @@
 #include "common/config_fields.h"
 #include "common/error.h"
 #include "common/seed_streams.h"
-#include "dist/world.h"
 #include "models/encoder_io.h"
 #include "train/engine/observer.h"
 #include "train/pretrain/encoder_eval.h"
@@ -15,10 +14,14 @@ namespace ne::train {
 
 MocoMethod::MocoMethod(const models::ModelSpec& spec, const TrainConfig& cfg, torch::Device d)
     : spec_(spec), cfg_(cfg), p_(cfg.pretrain.value_or(PretrainConfig{})), device_(d), beta1_(cfg.optim.beta1) {
-  NE_CHECK(!dist::active(), ConfigError, "method moco (pretrain) does not run in a multi-process job yet: run one process");
   net_ = MocoNet(spec, p_, cfg.seed);
   net_->to(device_);
   opt_ = make_optimizer(net_->query_parameters(), cfg.optim);
+}
+
+void MocoMethod::set_parallel(std::shared_ptr<Parallel> p) {
+  NE_CHECK(!p->multi(), ConfigError, "method moco (pretrain) does not run in a multi-process job yet: run one process");
+  Method::set_parallel(std::move(p));
 }
 
 torch::Tensor MocoMethod::predict(const data::Batch& b, int) { return net_->embed(b.x.at(0).to(device_)); }

@@ -31,6 +31,7 @@ class MocoMethod : public Method {
   torch::Tensor predict(const data::Batch& b, int k) override;  // the embedding (N, F)
   void adjust_train_loader(data::LoaderOptions& o) const override;
   void begin_epoch(const EpochPlan& plan) override;
+  void set_parallel(std::shared_ptr<Parallel> p) override;  // refuses a multi-process job
   void set_lr(double lr) override;
   StepStats train_step(const data::Batch& b, int epoch) override;
   void set_train(bool train) override { net_->train(train); }

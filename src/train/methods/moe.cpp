@@ -6,7 +6,6 @@
 #include "common/fs.h"
 #include "common/log.h"
 #include "common/seed_streams.h"
-#include "dist/world.h"
 #include "models/checkpoint_io.h"
 #include "train/engine/shard_scoring.h"
 

@@ -13,7 +13,6 @@
 #include "common/log.h"
 #include "common/npy.h"
 #include "data/synth.h"
-#include "dist/world.h"
 #include "models/kinds.h"
 #include "train/pipeline/noise_labels.h"
 #include "train/pipeline/stage_nodes.h"

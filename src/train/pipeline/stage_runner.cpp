@@ -4,7 +4,6 @@
 
 #include <chrono>
 
-#include "dist/world.h"
 #include "common/error.h"
 #include "common/json_util.h"
 #include "common/log.h"

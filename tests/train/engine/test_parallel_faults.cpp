@@ -22,6 +22,7 @@
 #include "train/engine/trainer.h"
 #include "train/methods/ce.h"
 #include "train/methods/factory.h"
+#include "train/methods/moco.h"
 #include "train/select/selector.h"
 
 using namespace ne;
@@ -186,4 +187,12 @@ TEST_CASE("who writes is the run's ProcessContext: a process that does not write
   const auto report = Selector(cfg, sc, ProcessContext::single_process()).run();
   CHECK(std::filesystem::exists(sc.out_dir / "clean_indices.npy"));
   CHECK(report["scored"].get<std::int64_t>() == ds.split("train").size());
+}
+
+TEST_CASE("pretraining (method moco) refuses the Parallel of a multi-process job, naming why", "[unit][dist]") {
+  TrainConfig cfg;
+  cfg.method.name = MethodKind::moco;
+  MocoMethod m(tiny_spec(), cfg, torch::kCPU);
+  CHECK_NOTHROW(m.set_parallel(std::make_shared<SingleProcess>()));
+  CHECK_THROWS_WITH(m.set_parallel(std::make_shared<SecondRank>()), Catch::Contains("multi-process job"));
 }
