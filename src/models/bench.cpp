@@ -61,7 +61,8 @@ BenchReport run_bench(const BenchOptions& o) {
   NE_CHECK(!device.is_cuda() || torch::cuda::is_available(), ConfigError, "--device cuda: no CUDA device in this build");
   const Precision precision = apply_precision(o.precision, device);
   NE_CHECK(precision != Precision::fp16 || o.mode == "infer", ConfigError,
-           "bench --precision fp16: training needs a loss scaler (not implemented); use --mode infer or bf16");
+           "bench --precision fp16: bench's training loop has no loss scaler (train, moe and run train fp16 with "
+           "one); use --mode infer, or bf16");
   auto model = models::make_classifier(spec);
   const double macs = static_cast<double>(models::macs_per_sample(*model, spec, frames));
   model->to(device);

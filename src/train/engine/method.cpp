@@ -15,6 +15,8 @@ bool Method::backward_and_step(const torch::Tensor& loss, std::initializer_list<
   // skips the step everywhere; with --nan-policy stop every process then stops)
   Parallel& par = parallel();
   if (par.any(!finite)) return false;
+  // fp16: the scaled loss goes backward (a power of two: exact), step_scaled unscales
+  const torch::Tensor back = scaler_ ? loss * scaler_->scale() : loss;
   if (par.multi()) {
     std::vector<torch::Tensor> params;
     for (auto* o : opts)
@@ -22,11 +24,15 @@ bool Method::backward_and_step(const torch::Tensor& loss, std::initializer_list<
         for (auto& p : g.params()) params.push_back(p);
     // gradients averaged over the job while backward runs: identical everywhere, so the checks
     // below agree
-    par.backward_and_average(loss, params);
-  } else if (local_backward) {
+    par.backward_and_average(back, params);
+  } else if (local_backward && !scaler_) {
     local_backward();
   } else {
-    loss.backward();
+    back.backward();
+  }
+  if (scaler_) {
+    step_scaled(opts);
+    return true;
   }
   if (!gradients_finite(opts)) return false;
   for (auto* o : opts) o->step();
@@ -38,6 +44,27 @@ bool Method::backward_and_step_pair(const torch::Tensor& loss0, torch::optim::Op
   std::function<void()> each;
   if (exec.parallel()) each = [&] { exec.run([&] { loss0.backward(); }, [&] { loss1.backward(); }); };
   return backward_and_step(loss0 + loss1, {&opt0, &opt1}, each);
+}
+
+void Method::step_scaled(std::initializer_list<torch::optim::Optimizer*> opts) {
+  torch::NoGradGuard ng;
+  const double inv = 1.0 / scaler_->scale();
+  std::vector<torch::Tensor> finite;
+  for (auto* o : opts)
+    for (auto& g : o->param_groups())
+      for (auto& p : g.params())
+        if (p.grad().defined()) {
+          p.grad().mul_(inv);
+          finite.push_back(torch::isfinite(p.grad()).all());
+        }
+  // the gradients are averaged over the processes already: every process finds the same
+  const bool overflow = !finite.empty() && !torch::stack(finite).all().item<bool>();
+  scaler_->update(overflow);
+  if (overflow) {
+    for (auto* o : opts) o->zero_grad();
+    return;
+  }
+  for (auto* o : opts) o->step();
 }
 
 bool Method::gradients_finite(std::initializer_list<torch::optim::Optimizer*> opts) {

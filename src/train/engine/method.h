@@ -16,6 +16,7 @@
 #include "data/loader.h"
 #include "models/classifier.h"
 #include "train/engine/epoch_plan.h"
+#include "train/engine/loss_scaler.h"
 #include "train/engine/parallel.h"
 
 namespace ne::train {
@@ -80,6 +81,11 @@ class Method {
   // one process).
   virtual void set_parallel(std::shared_ptr<Parallel> p) { parallel_ = std::move(p); }
   Parallel& parallel() const { return *parallel_; }
+  // fp16 training (the Trainer sets one for precision fp16; null: none): backward_and_step then
+  // back-propagates the scaled loss, unscales the gradients, and on an overflow skips the step
+  // (no weight, no optimiser state changes) and backs the scale off, which is fp16's normal
+  // course, not a non-finite batch of --nan-policy.
+  void set_loss_scaler(std::shared_ptr<LossScaler> s) { scaler_ = std::move(s); }
   // Methods that train a pair of networks (co-teaching) may run the two side by side on two
   // threads (engine/pair_exec.h: the numbers stay bit-identical). Returns whether this method has
   // such a pair; the others ignore the call.
@@ -99,7 +105,8 @@ class Method {
   // (parallel(); every process's loss is its local batch's mean) and steps every optimiser. A non-finite loss (or, with skipping on, a
   // non-finite gradient) changes no weight and no optimiser state. Returns false then.
   // local_backward, when given, replaces loss.backward() in a single process (e.g. back-propagating
-  // parts of the graph on two threads); multi-process jobs always take loss's one backward.
+  // parts of the graph on two threads); multi-process jobs and a loss scaler always take loss's
+  // one backward.
   bool backward_and_step(const torch::Tensor& loss, std::initializer_list<torch::optim::Optimizer*> opts,
                          const std::function<void()>& local_backward = {});
   // The same for two networks whose losses share no graph: loss0 + loss1 as above, but with a
@@ -111,8 +118,11 @@ class Method {
  private:
   // with skipping on: false (and every gradient cleared) when a gradient is not finite
   bool gradients_finite(std::initializer_list<torch::optim::Optimizer*> opts);
+  // with a loss scaler, after the scaled backward: unscales, then steps or (an overflow) skips
+  void step_scaled(std::initializer_list<torch::optim::Optimizer*> opts);
   bool skip_non_finite_ = false;
   std::shared_ptr<Parallel> parallel_ = std::make_shared<SingleProcess>();
+  std::shared_ptr<LossScaler> scaler_;
 };
 
 // The networks' parameters and/or buffers, in a fixed order (the same on every process).

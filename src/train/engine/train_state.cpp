@@ -71,6 +71,7 @@ void save_state(const std::filesystem::path& dir, Method& m, const LoopState& st
   nlohmann::json j = {{"format_version", kStateVersion}, {"epoch", st.epoch},    {"next_batch", st.next_batch},
                       {"sums", st.sums.to_json()},       {"observers", st.observers}, {"config", resumable_config(cfg)},
                       {"processes", processes}};
+  if (!st.loss_scaler.is_null()) j["loss_scaler"] = st.loss_scaler;
   ar.write("state", c10::IValue(j.dump()));
   const auto path = dir / "state.pt";
   models::save_archive_atomic(ar, path);
@@ -112,6 +113,7 @@ LoopState load_state(const std::filesystem::path& dir, Method& m, const TrainCon
            processes);
   st.sums = EpochSums::from_json(j.at("sums"));
   st.observers = j.at("observers");
+  st.loss_scaler = j.value("loss_scaler", nlohmann::json());
   return st;
 }
 

@@ -28,6 +28,7 @@ struct LoopState {
   std::int64_t next_batch = 0;  // first batch of `epoch` still to run
   EpochSums sums;
   nlohmann::json observers = nlohmann::json::object();  // observer name -> its state
+  nlohmann::json loss_scaler;                           // fp16: LossScaler::state(); null: none
 };
 
 // The configuration without the keys that do not change the numbers (paths, threads, logging).

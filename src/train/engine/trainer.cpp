@@ -35,6 +35,7 @@ struct Trainer::Run {
   std::vector<std::int64_t> labels, train_idx;
   std::vector<data::Modality> modalities;
   std::unique_ptr<Method> method;
+  std::shared_ptr<LossScaler> scaler;  // precision fp16: the dynamic loss scale (loss_scaler.h)
   std::unique_ptr<EpochPlanner> planner;
   std::unique_ptr<data::Loader> train_loader, val_loader, test_loader;
   std::unique_ptr<TrainContext> ctx;
@@ -102,9 +103,6 @@ void Trainer::prepare(Run& r) {
   if (cfg.threads > 0) torch::set_num_threads(cfg.threads);  // the config's "threads" (0: the CLI's choice)
   warn_unused_steps(cfg);
   r.device = parse_device(cfg.device);
-  NE_CHECK(cfg.precision_value() != Precision::fp16, ConfigError,
-           "precision fp16: training needs a loss scaler, which is not implemented; use bf16 (inference: eval, predict, "
-           "bench --mode infer take fp16 on CUDA)");
   if (models::apply_precision(cfg.precision_value(), r.device) != Precision::fp32)
     NE_LOG_INFO("[train] {}: forward passes in {} (autocast; weights, losses and checkpoints fp32)", cfg.name,
                 precision_name(cfg.precision_value()));
@@ -150,6 +148,12 @@ void Trainer::build_method(Run& r) {
   r.method = setup_.factory(cfg, *r.ds, r.device);
   r.method->set_skip_non_finite(cfg.nan_policy == NanPolicy::skip_batch);
   r.method->set_parallel(r.proc.parallel);
+  if (cfg.precision_value() == Precision::fp16) {  // CUDA only (TrainConfig's check)
+    r.scaler = std::make_shared<LossScaler>();
+    r.method->set_loss_scaler(r.scaler);
+    NE_LOG_INFO("[train] {}: fp16 with a dynamic loss scale (initial {}, x0.5 on an overflow, x2 after {} good steps)",
+                cfg.name, r.scaler->scale(), LossScaler::Options{}.growth_interval);
+  }
   if (use_parallel_nets(cfg, r.device, *r.par) && r.method->set_parallel_nets(true))
     NE_LOG_INFO("[train] {}: the networks run side by side on two threads, {} intra-op thread(s) each "
                 "(--parallel-nets; the same numbers as one after the other)", cfg.name, torch::get_num_threads());
@@ -188,6 +192,7 @@ void Trainer::add_observers(Run& r) {
 void Trainer::resume(Run& r) {
   if (!ro_.resume || !std::filesystem::exists(r.dir / "state.pt")) return;
   r.st = load_state(r.dir, *r.method, cfg_, r.par->world_size());
+  if (r.scaler && !r.st.loss_scaler.is_null()) r.scaler->load(r.st.loss_scaler);
   r.notify([&](TrainObserver& o) {
     if (!o.name().empty() && r.st.observers.contains(o.name())) o.load(r.st.observers.at(o.name()));
   });
@@ -253,6 +258,7 @@ bool Trainer::train_epoch(Run& r, int e) {
   const auto nb = r.ctx->batches_per_epoch;
   if (r.st.next_batch == 0) r.method->reset_epoch_stats();
   r.method->set_train(true);
+  if (r.scaler && r.st.next_batch == 0) r.scaler->begin_epoch();  // mid-epoch: the count resumed
   r.train_loader->start_epoch(e, r.st.next_batch);
   r.notify([&](TrainObserver& o) { o.on_epoch_start(*r.ctx, e); });
   // after on_epoch_start: a noise-rate estimate made there is this epoch's tau
@@ -330,6 +336,7 @@ EpochReport Trainer::evaluate_epoch(Run& r, int e) {
               {"train_acc", double(sm.correct) / std::max<std::int64_t>(1, sm.samples)},
               {"samples_per_s", sm.samples / std::max(1e-9, sm.seconds)}, {"epoch_s", sm.seconds}};
   if (sm.skipped > 0) rep.line["skipped_batches"] = sm.skipped;
+  if (r.scaler) rep.line.update({{"loss_scale", r.scaler->scale()}, {"overflow_steps", r.scaler->overflow_steps()}});
   const auto info = r.method->epoch_info(e);
   for (auto it = info.begin(); it != info.end(); ++it) rep.line[it.key()] = it.value();
   const int nets = r.method->num_nets();
@@ -364,6 +371,7 @@ void Trainer::checkpoint(Run& r) {
   r.notify([&](TrainObserver& o) {
     if (!o.name().empty()) r.st.observers[o.name()] = o.save();
   });
+  if (r.scaler) r.st.loss_scaler = r.scaler->state();
   if (r.proc.writes()) save_state(r.dir, *r.method, r.st, cfg_, r.par->world_size());
 }
 

@@ -12,28 +12,18 @@
 #include "data/dataset.h"
 #include "train/engine/loaders.h"
 #include "train/methods/factory.h"
+#include "method_test_util.h"
 #include "test_util.h"
 
 using namespace ne;
 using namespace ne::train;
+using test::bit_equal;
+using test::weights;
 
 namespace {
 // the SOP tests' dataset (tests/train/test_sop.cpp): made once per process
 const char* kSynth = "--classes 4 --subjects 4 --views 2 --reps 4 --frames 48 --min-length 32 --max-length 48";
 
-std::vector<torch::Tensor> weights(Method& m) {
-  std::vector<torch::Tensor> w;
-  for (int k = 0; k < m.num_nets(); ++k)
-    for (const auto& p : m.net_module(k).parameters()) w.push_back(p.detach().clone());
-  return w;
-}
-
-bool bit_equal(const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
-  if (a.size() != b.size()) return false;
-  for (std::size_t i = 0; i < a.size(); ++i)
-    if (!torch::equal(a[i], b[i])) return false;
-  return true;
-}
 }  // namespace
 
 TEST_CASE("nan policy: a non-finite batch updates nothing, the next step equals a run without it", "[unit][nan]") {

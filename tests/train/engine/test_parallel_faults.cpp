@@ -12,6 +12,7 @@
 #include "common/fs.h"
 
 #include "train/config.h"
+#include "method_test_util.h"
 #include "test_util.h"
 #include "train/engine/fault_injection.h"
 #include "train/engine/loaders.h"
@@ -27,18 +28,10 @@
 
 using namespace ne;
 using namespace ne::train;
+using test::tiny_spec;
 
 namespace {
 const char* kSynth = "--classes 4 --subjects 4 --views 2 --reps 4 --frames 48 --min-length 32 --max-length 48";
-
-models::ModelSpec tiny_spec() {
-  models::ModelSpec s;
-  s.in_channels = 3;
-  s.num_classes = 4;
-  s.persons = 1;
-  s.base_channels = 8;
-  return s;
-}
 
 bool same(const EpochSums& a, const EpochSums& b) {
   return a.loss == b.loss && a.samples == b.samples && a.correct == b.correct && a.steps == b.steps &&
