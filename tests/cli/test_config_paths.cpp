@@ -93,3 +93,23 @@ TEST_CASE("config paths: a train --config file's paths resolve against its \"roo
   CHECK(j["dataset"] == "data/d");
   CHECK(j["init_from"] == "enc/encoder.pt");
 }
+
+TEST_CASE("run --list-stages before the first run (a fresh clone: the synthetic dataset not made yet) lists every "
+          "stage as to run and makes nothing", "[smoke][config]") {
+  test::TempDir tmp("ne-config-paths");
+  auto j = ne::json::read_file(kRepo / "configs" / "demo.json");
+  j.erase("root");
+  j["dataset"] = (tmp / "data" / "synth-new").string();
+  j["out"] = (tmp / "runs").string();
+  const auto cfg = tmp / "demo-copy.json";
+  ne::json::write_file(cfg, j);
+  const auto r = test::run_shell(std::string(NE_BINARY) + " run --config " + quoted(cfg) + " --list-stages");
+  INFO(r.output);
+  REQUIRE(r.code == 0);
+  for (const char* stage : {"ce-joint", "coteach-joint", "coteach-bone", "coteach-motion", "select", "moe"})
+    CHECK_THAT(test::stage_line(r.output, stage),
+               Catch::Contains("to run: not run yet (the first run generates the dataset " +
+                               (tmp / "data" / "synth-new").string()));
+  CHECK_FALSE(sfs::exists(tmp / "data"));
+  CHECK_FALSE(sfs::exists(tmp / "runs"));
+}

@@ -57,7 +57,10 @@ void Pipeline::prepare(bool write) {
     NE_CHECK(pc.synth.has_value(), DataError,
              "{}: dataset {} does not exist (add a \"synth\" section to generate one); {}", ctx_.what, dataset,
              root_.explain(dataset));
-    NE_CHECK(write, DataError, "{}: dataset {} does not exist yet (the first run generates it)", ctx_.what, dataset);
+    if (!write) {  // --list-stages before the first run: nothing is made, every stage is to run
+      if (pc.noise) ctx_.labels = noise_label_name(*pc.noise);
+      return set_base();
+    }
     if (ctx_.process.writes()) {  // a multi-process job's others wait for it below
       NE_LOG_INFO("[run] generating the synthetic dataset in {}", dataset);
       data::write_synth_dataset(*pc.synth, dataset);
@@ -68,18 +71,25 @@ void Pipeline::prepare(bool write) {
   if (pc.noise)
     ctx_.labels = write && ctx_.process.writes() ? ensure_noisy_labels(*ctx_.ds, *pc.noise) : noise_label_name(*pc.noise);
   ctx_.process.parallel->barrier();
+  set_base();
+}
+
+void Pipeline::set_base() {
   // the stages' base config: the pipeline's, then the train section (each node adds its own)
+  const std::string& dataset = ctx_.pc.dataset;
   ctx_.base = TrainConfig{};
   ctx_.base.dataset = dataset;
   ctx_.base.labels = ctx_.labels;
   ctx_.base.out = ctx_.root.string();
-  ctx_.base.merge_json(pc.train, ctx_.what + ": train");
+  ctx_.base.merge_json(ctx_.pc.train, ctx_.what + ": train");
   if (po_.parallel_nets) ctx_.base.parallel_nets = *po_.parallel_nets;
 }
 
 std::string Pipeline::list_stages() {
   prepare(false);
-  return fmt::format("run {} ({}):\n", ctx_.root.string(), ctx_.what) + build_stage_graph(ctx_).describe(ctx_);
+  const std::string unrun =
+      ctx_.ds ? "" : fmt::format("not run yet (the first run generates the dataset {})", ctx_.pc.dataset);
+  return fmt::format("run {} ({}):\n", ctx_.root.string(), ctx_.what) + build_stage_graph(ctx_).describe(ctx_, unrun);
 }
 
 Job Pipeline::child_job(const std::string& stage, int threads) const {

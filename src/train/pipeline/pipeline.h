@@ -38,7 +38,9 @@ class Pipeline {
   nlohmann::json run();
 
  private:
-  void prepare(bool write);  // the dataset (generated when missing, if `write`), the noise, the context
+  // the dataset (generated when missing if `write`; else left absent, ctx_.ds null), the noise, the context
+  void prepare(bool write);
+  void set_base();  // ctx_.base: the stages' base config
   Job child_job(const std::string& stage, int threads) const;
   // summary.json from the nodes' results, their rows in graph order
   nlohmann::json summary(const std::vector<std::string>& order, const StageResults& results) const;

@@ -40,7 +40,7 @@ std::vector<std::string> StageGraph::names() const {
   return out;
 }
 
-std::string StageGraph::describe(const RunContext& ctx) const {
+std::string StageGraph::describe(const RunContext& ctx, const std::string& unrun) const {
   std::size_t wn = 5, wi = 6;  // column widths
   for (const auto& n : nodes_) {
     wn = std::max(wn, n->name().size());
@@ -48,7 +48,7 @@ std::string StageGraph::describe(const RunContext& ctx) const {
   }
   std::string s = fmt::format("{:<{}}  {:<{}}  {}\n", "stage", wn, "inputs", wi, "state");
   for (const auto& n : nodes_) {
-    const auto st = n->status(ctx);
+    const auto st = unrun.empty() ? n->status(ctx) : StageStatus{StageStatus::start, unrun};
     std::string state = st.kind == StageStatus::done     ? "done"
                         : st.kind == StageStatus::resume ? "to run: resumes (" + st.why + ")"
                         : st.stale                       ? "stale: " + st.why

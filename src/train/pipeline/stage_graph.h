@@ -20,7 +20,8 @@ class StageGraph {
   const StageNode* find(const std::string& name) const;
   std::vector<std::string> names() const;
   // Every node's state ("done", "stale: why", "to run: why"), its inputs, one line each.
-  std::string describe(const RunContext& ctx) const;
+  // `unrun`: every node "to run: <unrun>" without asking its status (a dataset not made yet)
+  std::string describe(const RunContext& ctx, const std::string& unrun = "") const;
   // Runs every node (or reads it back), in order; results by node name.
   StageResults run_all(RunContext& ctx);
   // Runs one node whose training inputs are done (reading its inputs back); ConfigError naming
