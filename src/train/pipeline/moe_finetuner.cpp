@@ -33,13 +33,14 @@ nlohmann::json complete_moe_identity(const nlohmann::json& stored) {
   return {{"train", complete_train_config(stored.at("train"))}, {"moe", config::section_to_json(m)}};
 }
 
-TrainSetup MoeFineTuner::setup() const {
+TrainSetup MoeFineTuner::setup(const ProcessContext& proc) const {
   TrainSetup setup;
   setup.modalities = mc_.experts.modalities();
   setup.subset = clean_;
-  setup.factory = [mc = mc_, clean = clean_](const TrainConfig& c, const data::Dataset& ds,
-                                             torch::Device d) -> std::unique_ptr<Method> {
+  setup.factory = [mc = mc_, clean = clean_, par = proc.parallel](const TrainConfig& c, const data::Dataset& ds,
+                                                                 torch::Device d) -> std::unique_ptr<Method> {
     auto m = std::make_unique<MoeMethod>(mc, c, ds.meta().layout, ds.meta().persons, d);
+    m->set_parallel(par);  // the cache's scoring is shared out over a job's processes (the Trainer's own, again)
     if (mc.cache_experts) {
       auto lo = loader_options(c, false, mc.experts.modalities());
       lo.subset = clean;
@@ -53,7 +54,9 @@ TrainSetup MoeFineTuner::setup() const {
 }
 
 TrainOutcome MoeFineTuner::run(const RunOptions& ro) {
-  Trainer t(cfg_, ro, setup());
+  auto with = ro;  // the Trainer and the factory's cache work in the same processes
+  if (!with.context.parallel) with.context = ProcessContext::of_process();
+  Trainer t(cfg_, with, setup(with.context));
   t.add_observer(std::make_shared<IdentityFileWriter>("moe_config.json", moe_identity(cfg_, mc_)));
   t.add_observer(std::make_shared<GateWeightsReport>(mc_, clean_.size()));
   return t.run();

@@ -27,8 +27,8 @@ class MoeFineTuner {
 
  private:
   // The MoE method over mc_'s experts (their logits cached on the clean set with cache_experts),
-  // batches of their modalities, the clean subset.
-  TrainSetup setup() const;
+  // batches of their modalities, the clean subset; the cache scored in proc's processes.
+  TrainSetup setup(const ProcessContext& proc) const;
   TrainConfig cfg_;
   MoeConfig mc_;
   std::vector<std::int64_t> clean_;
