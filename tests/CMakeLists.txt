@@ -90,7 +90,8 @@ foreach(src IN LISTS _ne_fuzz_srcs)
   set_tests_properties("fuzz-replay: ${corpus}" PROPERTIES LABELS fuzz-replay TIMEOUT 300)
 endforeach()
 
-# The example commands of README.md and docs/*.md: subcommands, options and config files exist.
+# The example commands of README.md and docs/*.md: subcommands, options and config files exist, and
+# the cheap ones (--list-stages, --list, --dump-config, --help) run as written in a fresh folder.
 if(Python3_FOUND)
   add_test(NAME "docs: the README's and docs' example commands name real subcommands, options and configs"
            COMMAND ${Python3_EXECUTABLE} ${PROJECT_SOURCE_DIR}/tools/check_doc_commands.py $<TARGET_FILE:noiseerasar>
