@@ -85,7 +85,7 @@ TEST_CASE("loss scaler: GradScaler's schedule (x0.5 on an overflow, x2 after the
   CHECK_THROWS_WITH(t.load(nlohmann::json{{"scale", 2.0}}), Catch::Contains("good_steps"));
 }
 
-TEST_CASE("loss scaler in a step: scaled fp32 steps equal plain ones bit for bit; an overflow changes no weight",
+TEST_CASE("loss scaler in a step: scaled fp32 steps equal plain ones bit for bit, an overflow changes no weight",
           "[unit][precision]") {
   auto plain = fresh_method();
   auto scaled = fresh_method();
@@ -132,7 +132,7 @@ TEST_CASE("loss scaler in a step: scaled fp32 steps equal plain ones bit for bit
   CHECK(bit_equal(weights(*plain), weights(*scaled)));
 }
 
-TEST_CASE("loss scaler: state.pt keeps its state for --resume; a state without one reads as none", "[unit][precision]") {
+TEST_CASE("loss scaler: state.pt keeps its state for --resume, a state without one reads as none", "[unit][precision]") {
   test::TempDir d("ne-loss-scaler");
   auto m = fresh_method();
   TrainConfig cfg;
