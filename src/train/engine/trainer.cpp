@@ -98,7 +98,7 @@ std::vector<std::int64_t> training_positions(const ValSplit& vs, const std::vect
 void Trainer::prepare(Run& r) {
   const auto& cfg = cfg_;
   cfg.validate();
-  r.proc = ro_.context.parallel ? ro_.context : ProcessContext::of_process();
+  r.proc = ro_.process();
   r.par = r.proc.parallel.get();
   if (cfg.threads > 0) torch::set_num_threads(cfg.threads);  // the config's "threads" (0: the CLI's choice)
   warn_unused_steps(cfg);

@@ -38,6 +38,8 @@ struct RunOptions {
   // the processes the run works with (parallel null: ProcessContext::of_process(), the job this
   // process joined, else one process)
   ProcessContext context;
+  // context, or (unset) the job this process joined
+  ProcessContext process() const { return context.parallel ? context : ProcessContext::of_process(); }
   // installed after the default observers and Trainer::add_observer's (e.g. tests' FaultInjection,
   // fault_injection.h)
   std::vector<std::shared_ptr<TrainObserver>> observers;

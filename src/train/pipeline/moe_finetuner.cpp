@@ -55,7 +55,7 @@ TrainSetup MoeFineTuner::setup(const ProcessContext& proc) const {
 
 TrainOutcome MoeFineTuner::run(const RunOptions& ro) {
   auto with = ro;  // the Trainer and the factory's cache work in the same processes
-  if (!with.context.parallel) with.context = ProcessContext::of_process();
+  with.context = ro.process();
   Trainer t(cfg_, with, setup(with.context));
   t.add_observer(std::make_shared<IdentityFileWriter>("moe_config.json", moe_identity(cfg_, mc_)));
   t.add_observer(std::make_shared<GateWeightsReport>(mc_, clean_.size()));

@@ -101,7 +101,7 @@ TrainPass classifier_pass(models::ClassifierImpl& net, const data::Split& sp, co
 
 nlohmann::json run_npc(const NpcConfig& cfg, const RunOptions& ro) {
   cfg.validate();
-  const auto proc = ro.context.parallel ? ro.context : ProcessContext::of_process();
+  const auto proc = ro.process();
   const auto dev = parse_device(cfg.base.device);
   data::Dataset ds(cfg.base.dataset);
   const int K = ds.meta().num_classes;
