@@ -59,6 +59,18 @@ std::vector<BaselineKind> PipelineConfig::baseline_methods() const {
   return out;
 }
 
+namespace {
+void check_relabel(const PretrainSection& p, const std::string& what) {
+  NE_CHECK(!p.relabel_k.empty() && !p.relabel_alpha.empty(), ConfigError,
+           "{}: pretrain.relabel_k and pretrain.relabel_alpha list the settings to try: neither may be empty", what);
+  for (int k : p.relabel_k) NE_CHECK(k >= 1, ConfigError, "{}: pretrain.relabel_k must be >= 1, got {}", what, k);
+  for (double a : p.relabel_alpha)
+    NE_CHECK(a > 0 && a < 1, ConfigError, "{}: pretrain.relabel_alpha must be in (0, 1), got {}", what, a);
+  NE_CHECK(std::isfinite(p.relabel_gamma) && p.relabel_gamma > 0, ConfigError,
+           "{}: pretrain.relabel_gamma must be > 0, got {}", what, p.relabel_gamma);
+}
+}  // namespace
+
 PipelineConfig PipelineConfig::from_json(const nlohmann::json& j, const std::string& what) {
   PipelineConfig c;
   config::merge_section(c, j, what);
@@ -84,6 +96,7 @@ PipelineConfig PipelineConfig::from_json(const nlohmann::json& j, const std::str
            c.pretrain->knn_k);
   NE_CHECK(!c.pretrain || (std::isfinite(c.pretrain->coteach_knn) && c.pretrain->coteach_knn >= 0), ConfigError,
            "{}: pretrain.coteach_knn must be >= 0 (0: the loss alone), got {}", what, c.pretrain->coteach_knn);
+  if (c.pretrain) check_relabel(*c.pretrain, what);
   NE_CHECK(c.ensemble.weights.size() == c.modalities.size(), ConfigError,
            "{}: ensemble.weights needs one weight per modality ({}), got {}", what, c.modalities.size(),
            c.ensemble.weights.size());

@@ -82,10 +82,20 @@ struct PretrainSection {
   // co-teaching's per-batch pick ranks by the loss + coteach_knn x the kNN label term of the
   // modality's agreement file (method.small_loss_knn); 0: the loss alone
   double coteach_knn = 0.0;
+  // the knn node also relabels the training split by leave-one-out label propagation in the
+  // encoders' embeddings (select/label_propagation.h: the modalities' shares averaged; k and alpha
+  // the pair of these lists with the largest leave-one-out agreement with the given labels) and
+  // the row ce+pretrain+relabel trains ce, warm-started from the joint encoder, on those labels
+  bool relabel = false;
+  std::vector<int> relabel_k = {10, 20, 50};  // the propagation graph's neighbours
+  std::vector<double> relabel_alpha = {0.5, 0.9, 0.99};
+  double relabel_gamma = 3.0;
   template <class S, class V>
   static void fields(S& s, V&& v) {
     v("train", s.train), v("out", s.out), v("seed", s.seed), v("coteach", s.coteach), v("baselines", s.baselines),
-        v("knn_k", s.knn_k), v("forget_rate_from_knn", s.forget_rate_from_knn), v("coteach_knn", s.coteach_knn);
+        v("knn_k", s.knn_k), v("forget_rate_from_knn", s.forget_rate_from_knn), v("coteach_knn", s.coteach_knn),
+        v("relabel", s.relabel), v("relabel_k", s.relabel_k), v("relabel_alpha", s.relabel_alpha),
+        v("relabel_gamma", s.relabel_gamma);
   }
 };
 

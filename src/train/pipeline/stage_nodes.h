@@ -26,6 +26,7 @@ struct TrainNodeSpec {
   std::function<bool(TrainConfig&, const RunContext&)> patch;
   bool wait_for_lock = false;  // a shared folder (pretrain): wait while another run writes it
   std::vector<std::string> outputs;  // the files that make it done; empty: result.json and expert.pt
+  bool candidate = true;  // rows best_and_last: a candidate of the summary's verdict
 };
 std::unique_ptr<StageNode> make_train_node(TrainConfig cfg, TrainNodeSpec spec);
 // ce-joint / sop-joint style: rows best-val and last as `method`
@@ -41,6 +42,11 @@ std::filesystem::path pretrained_encoder(const RunContext& ctx, data::Modality m
 // noise-rate estimate (knn/agreement_<modality>.npy, knn/report.json); recomputed every run.
 std::unique_ptr<StageNode> make_knn_node(const RunContext& ctx, std::vector<std::string> pretrain_nodes);
 std::filesystem::path knn_agreement_file(const RunContext& ctx, data::Modality m);
+// pretrain.relabel: the label file the knn node writes (in the dataset's labels/, named after the
+// run's labels and a hash of the encoders and the propagation's options) and trains
+// ce-pretrain-relabel-joint on.
+std::string relabel_label_name(const RunContext& ctx);
+std::filesystem::path relabel_label_file(const RunContext& ctx);
 // The forget rate from the kNN noise-rate estimate knn/report.json holds, clamped to [0, 0.95]
 // (nullopt: not there yet).
 std::optional<double> knn_forget_rate(const RunContext& ctx);

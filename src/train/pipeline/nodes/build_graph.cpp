@@ -24,6 +24,22 @@ void add_single_net_stages(StageGraph& g, const RunContext& ctx, TrainConfig c, 
   g.add(make_train_node(c, std::move(spec)));
 }
 
+// ce+pretrain+relabel: ce warm-started from the joint encoder, trained on the knn node's labels
+// corrected by label propagation. Not a verdict candidate: its validation split carries the
+// corrected labels, not the run's, so its accuracy there is not comparable with the others'.
+void add_relabel_stage(StageGraph& g, const RunContext& ctx, TrainConfig c) {
+  TrainNodeSpec spec;
+  spec.node = "ce-pretrain-relabel-joint";
+  spec.method = "ce+pretrain+relabel";
+  spec.inputs = {"pretrain-joint", "knn"};
+  spec.input_files = {pretrained_encoder(ctx, data::Modality::joint), relabel_label_file(ctx)};
+  spec.candidate = false;
+  c.name = spec.node;
+  c.init_from = spec.input_files[0].string();
+  c.labels = relabel_label_name(ctx);
+  g.add(make_train_node(c, std::move(spec)));
+}
+
 }  // namespace
 
 StageGraph build_stage_graph(const RunContext& ctx) {
@@ -41,6 +57,7 @@ StageGraph build_stage_graph(const RunContext& ctx) {
   ce.modality = data::Modality::joint;
   ce.merge_json(pc.baseline, ctx.what + ": baseline");
   if (pc.runs(RunMethod::ce)) add_single_net_stages(g, ctx, ce, "ce");
+  if (pc.runs(RunMethod::ce) && pc.pretrain && pc.pretrain->relabel) add_relabel_stage(g, ctx, ce);
 
   BaselinesSection bl = pc.baselines.value_or(BaselinesSection{});
   for (const auto m : pc.baseline_methods()) {

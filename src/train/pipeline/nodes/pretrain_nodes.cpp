@@ -9,12 +9,15 @@
 #include "common/fs.h"
 #include "common/json_util.h"
 #include "common/log.h"
+#include "common/npy.h"
+#include "data/meta.h"
 #include "train/pretrain/encoder_eval.h"
 #include "train/pretrain/knn_forget_rate.h"
 #include "train/pretrain/recipe.h"
 #include "train/pipeline/pretrain_folder.h"
 #include "train/pipeline/stage_nodes.h"
 #include "train/select/knn_agreement.h"
+#include "train/select/label_propagation.h"
 
 namespace ne::train {
 namespace {
@@ -101,7 +104,62 @@ bool forget_rate_from_knn(const RunContext& ctx, const ForgetRate& coteach_rate)
          (k == ForgetRate::Kind::estimate && ctx.pc.pretrain->coteach);
 }
 
+std::string relabel_label_name(const RunContext& ctx) {
+  const auto& sec = *ctx.pc.pretrain;
+  std::string id = fmt::format("{}|{}|{}|{}", ctx.labels, fmt::join(sec.relabel_k, ","), fmt::join(sec.relabel_alpha, ","),
+                               sec.relabel_gamma);
+  for (const auto m : ctx.pc.modalities) id += "|" + pretrain_stage_config(ctx, m).name;
+  return fmt::format("{}-lp-{:08x}", ctx.labels.empty() ? std::string("clean") : ctx.labels, fnv1a(id) & 0xffffffffu);
+}
+
+std::filesystem::path relabel_label_file(const RunContext& ctx) {
+  return data::noisy_label_path(std::filesystem::path(ctx.base.dataset), relabel_label_name(ctx));
+}
+
 namespace {
+
+// The corrected labels (the averaged shares' argmax) as a label file beside the run's labels,
+// rewritten only when they change (the ce+pretrain+relabel stage reruns when it is newer); the
+// report's accuracy fields read the true labels, for the report only.
+nlohmann::json write_relabelled(const RunContext& ctx, const std::vector<torch::Tensor>& embs,
+                                const std::vector<std::int64_t>& given, const std::vector<std::int64_t>& truth) {
+  const auto& sec = *ctx.pc.pretrain;
+  PropagationOptions base;
+  base.gamma = sec.relabel_gamma;
+  const auto choice = choose_propagation(embs, given, ctx.ds->meta().num_classes, sec.relabel_k, sec.relabel_alpha, base);
+  const auto fixed = propagated_labels(choice.shares);
+  std::int64_t changed = 0, wrong = 0, changed_right = 0, given_wrong = 0;
+  for (std::size_t i = 0; i < fixed.size(); ++i) {
+    changed += fixed[i] != given[i];
+    given_wrong += given[i] != truth[i];
+    wrong += fixed[i] != truth[i];
+    changed_right += fixed[i] != given[i] && fixed[i] == truth[i];
+  }
+  const double n = std::max<std::size_t>(1, fixed.size());
+  nlohmann::json rep = {{"name", relabel_label_name(ctx)}, {"source_labels", ctx.labels}, {"split", "train"},
+                        {"method", "label propagation on the kNN graph of the pretrained embeddings (Zhou et al. 2004), "
+                                   "the modalities' shares averaged"},
+                        {"k", choice.options.k}, {"alpha", choice.options.alpha}, {"gamma", sec.relabel_gamma},
+                        {"tried", choice.tried},
+                        {"chosen_by", "the largest leave-one-out agreement of the corrected with the given labels"},
+                        {"changed", changed / n}, {"realised_rate", wrong / n},
+                        {"changed_to_true", changed ? double(changed_right) / changed : 0.0},
+                        {"true_labels_fingerprint", data::labels_fingerprint(truth)}};
+  const auto path = relabel_label_file(ctx);
+  bool same = std::filesystem::exists(path);
+  if (same) {
+    std::vector<std::int64_t> shape;
+    same = npy::load<std::int64_t>(path, &shape) == fixed;
+  }
+  if (!same && ctx.process.writes()) {
+    npy::save(path, fixed);
+    json::write_file(path.parent_path() / (rep["name"].get<std::string>() + ".json"), rep);
+  }
+  NE_LOG_INFO("[knn] relabelled by label propagation (k {}, alpha {}): {} ({:.1f}% of the labels changed; {:.1f}% wrong "
+              "against the true labels, the given ones {:.1f}%)", choice.options.k, choice.options.alpha, path.string(),
+              100 * changed / n, 100 * wrong / n, 100 * given_wrong / n);
+  return rep;
+}
 
 class KnnNode : public StageNode {
  public:
@@ -112,7 +170,9 @@ class KnnNode : public StageNode {
     const auto& split = ds.split("train");
     const auto given = ctx.labels.empty() ? split.labels() : ds.noisy_labels(ctx.labels, "train");
     const auto& truth = split.labels();
-    const int k = ctx.pc.pretrain->knn_k;
+    const auto& sec = *ctx.pc.pretrain;
+    const int k = sec.knn_k;
+    std::vector<torch::Tensor> embs;  // relabel: the modalities' embeddings of the training split
     nlohmann::json report = {{"labels", ctx.labels}, {"k", k}, {"per_modality", nlohmann::json::object()}};
     std::int64_t wrong = 0;
     for (std::size_t i = 0; i < given.size(); ++i) wrong += given[i] != truth[i];
@@ -123,7 +183,9 @@ class KnnNode : public StageNode {
       TrainConfig cfg = pretrain_stage_config(ctx, m);
       models::Classifier net{nullptr};
       auto features = encoder_features(pretrained_encoder(ctx, m), ds, cfg, false, net);
-      const auto a = encoder_knn_agreement(features, ds, cfg, given, k);
+      const auto emb = split_embedding(features, ds, "train", cfg);
+      const auto a = knn_agreement_of(emb, ds, cfg, given, k);
+      if (sec.relabel) embs.push_back(emb);
       if (ctx.process.writes()) write_knn_agreement(knn_agreement_file(ctx, m), a.agreement);
       auto e = a.noise_rate.to_json();
       e["agreement_auc"] = separation_auc(a.agreement, given, truth);
@@ -137,6 +199,7 @@ class KnnNode : public StageNode {
     }
     report["estimate"] = {{"value", mean}, {"low", low}, {"high", high},
                           {"method", "mean over the modalities of the Dawid-Skene kNN estimate"}};
+    if (sec.relabel) report["relabel"] = write_relabelled(ctx, embs, given, truth);
     if (ctx.process.writes()) json::write_file(ctx.root / "knn" / "report.json", report);
     ctx.process.parallel->barrier();  // the others read rank 0's agreement files
     StageResult r;

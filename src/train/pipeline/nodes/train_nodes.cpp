@@ -68,9 +68,11 @@ class TrainNode : public StageNode {
     } else if (spec_.rows == TrainNodeSpec::Rows::best_and_last) {
       r.rows.push_back(summary_row(spec_.method, modality, r.result["best_val"], "best-val"));
       r.rows.push_back(summary_row(spec_.method, modality, r.result["last"], "last"));
-      r.candidate = spec_.method;
-      r.val_acc = chosen_val_acc(r.result);
-      set_last_epoch(r, r.result, dir);
+      if (spec_.candidate) {
+        r.candidate = spec_.method;
+        r.val_acc = chosen_val_acc(r.result);
+        set_last_epoch(r, r.result, dir);
+      }
     }
     return r;
   }
