@@ -128,9 +128,12 @@ PropagationChoice choose_propagation(const std::vector<torch::Tensor>& embs, con
            "label propagation: needs an embedding, a k and an alpha to try");
   const int kmax = *std::max_element(ks.begin(), ks.end());
   std::vector<Neighbours> nns;
+  for (double a : alphas)
+    NE_CHECK(a > 0 && a < 1, ConfigError, "label propagation: alpha {} must be in (0, 1)", a);
+  base.k = kmax;
+  base.alpha = alphas.front();
   for (const auto& e : embs) {
-    base.k = kmax;
-    for (double a : alphas) base.alpha = a, check_input(e, labels, num_classes, base);
+    check_input(e, labels, num_classes, base);  // once per embedding; every alpha checked above
     torch::NoGradGuard ng;
     nns.push_back(cosine_knn(e, e, kmax, true));
   }

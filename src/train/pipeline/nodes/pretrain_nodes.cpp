@@ -122,16 +122,16 @@ namespace {
 // rewritten only when they change (the ce+pretrain+relabel stage reruns when it is newer); the
 // report's accuracy fields read the true labels, for the report only.
 nlohmann::json write_relabelled(const RunContext& ctx, const std::vector<torch::Tensor>& embs,
-                                const std::vector<std::int64_t>& given, const std::vector<std::int64_t>& truth) {
+                                const std::vector<std::int64_t>& given, const std::vector<std::int64_t>& truth,
+                                double given_rate) {
   const auto& sec = *ctx.pc.pretrain;
   PropagationOptions base;
   base.gamma = sec.relabel_gamma;
   const auto choice = choose_propagation(embs, given, ctx.ds->meta().num_classes, sec.relabel_k, sec.relabel_alpha, base);
   const auto fixed = propagated_labels(choice.shares);
-  std::int64_t changed = 0, wrong = 0, changed_right = 0, given_wrong = 0;
+  std::int64_t changed = 0, wrong = 0, changed_right = 0;
   for (std::size_t i = 0; i < fixed.size(); ++i) {
     changed += fixed[i] != given[i];
-    given_wrong += given[i] != truth[i];
     wrong += fixed[i] != truth[i];
     changed_right += fixed[i] != given[i] && fixed[i] == truth[i];
   }
@@ -157,7 +157,7 @@ nlohmann::json write_relabelled(const RunContext& ctx, const std::vector<torch::
   }
   NE_LOG_INFO("[knn] relabelled by label propagation (k {}, alpha {}): {} ({:.1f}% of the labels changed; {:.1f}% wrong "
               "against the true labels, the given ones {:.1f}%)", choice.options.k, choice.options.alpha, path.string(),
-              100 * changed / n, 100 * wrong / n, 100 * given_wrong / n);
+              100 * changed / n, 100 * wrong / n, 100 * given_rate);
   return rep;
 }
 
@@ -199,7 +199,8 @@ class KnnNode : public StageNode {
     }
     report["estimate"] = {{"value", mean}, {"low", low}, {"high", high},
                           {"method", "mean over the modalities of the Dawid-Skene kNN estimate"}};
-    if (sec.relabel) report["relabel"] = write_relabelled(ctx, embs, given, truth);
+    if (sec.relabel)
+      report["relabel"] = write_relabelled(ctx, embs, given, truth, report["realised_noise_rate"].get<double>());
     if (ctx.process.writes()) json::write_file(ctx.root / "knn" / "report.json", report);
     ctx.process.parallel->barrier();  // the others read rank 0's agreement files
     StageResult r;
