@@ -55,9 +55,12 @@ int run_knn_eval(const cxxopts::ParseResult& r, train::TrainConfig cfg) {
     train::write_knn_agreement(out, a.agreement);
     std::cout << fmt::format("  kNN label agreement of the {} training samples -> {}\n", a.agreement.size(), out.string());
     std::cout << fmt::format("  noise-rate estimate of the given labels: {:.3f} [{:.3f}, {:.3f}] ({})\n",
-                             a.noise_rate.value, a.noise_rate.low, a.noise_rate.high, a.noise_rate.method);
-    std::cout << fmt::format("  deconvolution estimate (symmetric noise model, for comparison): {:.3f}\n", a.deconvolution);
-    j["agreement"] = {{"file", out.string()}, {"noise_rate", a.noise_rate.to_json()}, {"deconvolution", a.deconvolution}};
+                             a.cooccurrence.value, a.cooccurrence.low, a.cooccurrence.high, a.cooccurrence.method);
+    std::cout << fmt::format("  Dawid-Skene estimate (for comparison): {:.3f} [{:.3f}, {:.3f}]\n", a.noise_rate.value,
+                             a.noise_rate.low, a.noise_rate.high);
+    std::cout << fmt::format("  deconvolution median rule (for comparison): {:.3f}\n", a.deconvolution);
+    j["agreement"] = {{"file", out.string()}, {"noise_rate", a.noise_rate.to_json()},
+                      {"cooccurrence", a.cooccurrence.to_json()}, {"deconvolution", a.deconvolution}};
   }
   if (r.count("embedding-out")) {
     const std::filesystem::path out = r["embedding-out"].as<std::string>();

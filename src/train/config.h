@@ -161,13 +161,17 @@ struct MethodConfig {
   std::string small_loss_knn;
   double knn_weight = 1.0;
   int knn_k = 20;
+  // forget_rate "knn" / "auto" with an encoder: which kNN estimate becomes the rate
+  // ("cooccurrence" or "dawid-skene"; pretrain/encoder_eval.h)
+  std::string knn_estimator = "cooccurrence";
   double lr_u = 1.0, lr_v = 10.0, sop_balance = 0.0, sop_consistency = 0.0;  // SOP
   template <class S, class V>
   static void fields(S& s, V&& v) {
     v("name", s.name), v("forget_rate", s.forget_rate), v("num_gradual", s.num_gradual),
         v("warmup_epochs", s.warmup_epochs), v("exponent", s.exponent), v("small_loss_groups", s.small_loss_groups),
         v("small_loss_debias", s.small_loss_debias), v("small_loss_knn", s.small_loss_knn),
-        v("knn_weight", s.knn_weight), v("knn_k", s.knn_k), v("lr_u", s.lr_u), v("lr_v", s.lr_v),
+        v("knn_weight", s.knn_weight), v("knn_k", s.knn_k), v("knn_estimator", s.knn_estimator),
+        v("lr_u", s.lr_u), v("lr_v", s.lr_v),
         v("sop_balance", s.sop_balance), v("sop_consistency", s.sop_consistency);
   }
 };

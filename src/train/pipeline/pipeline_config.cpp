@@ -94,6 +94,9 @@ PipelineConfig PipelineConfig::from_json(const nlohmann::json& j, const std::str
            what, to_string(c.select.criterion));
   NE_CHECK(!c.pretrain || c.pretrain->knn_k >= 1, ConfigError, "{}: pretrain.knn_k must be >= 1, got {}", what,
            c.pretrain->knn_k);
+  NE_CHECK(!c.pretrain || c.pretrain->knn_estimator == "cooccurrence" || c.pretrain->knn_estimator == "dawid-skene",
+           ConfigError, "{}: pretrain.knn_estimator must be \"cooccurrence\" or \"dawid-skene\", got \"{}\"", what,
+           c.pretrain->knn_estimator);
   NE_CHECK(!c.pretrain || (std::isfinite(c.pretrain->coteach_knn) && c.pretrain->coteach_knn >= 0), ConfigError,
            "{}: pretrain.coteach_knn must be >= 0 (0: the loss alone), got {}", what, c.pretrain->coteach_knn);
   if (c.pretrain) check_relabel(*c.pretrain, what);

@@ -76,6 +76,9 @@ struct PretrainSection {
   bool coteach = true;             // the co-teaching pairs start from their modality's encoder
   bool baselines = true;           // ce+pretrain (and sop+pretrain when SOP runs): the same warm start, rows of their own
   int knn_k = 20;                  // neighbours of the kNN label agreement and noise-rate estimate
+  // which kNN estimate is the run's (forget_rate_from_knn): "cooccurrence" or "dawid-skene"
+  // (pretrain/encoder_eval.h); knn/report.json holds both
+  std::string knn_estimator = "cooccurrence";
   // co-teaching's forget rate and the selector's keep fraction = the kNN noise-rate estimate
   // (mean over the modalities) instead of method.forget_rate's source
   bool forget_rate_from_knn = false;
@@ -93,7 +96,8 @@ struct PretrainSection {
   template <class S, class V>
   static void fields(S& s, V&& v) {
     v("train", s.train), v("out", s.out), v("seed", s.seed), v("coteach", s.coteach), v("baselines", s.baselines),
-        v("knn_k", s.knn_k), v("forget_rate_from_knn", s.forget_rate_from_knn), v("coteach_knn", s.coteach_knn),
+        v("knn_k", s.knn_k), v("knn_estimator", s.knn_estimator), v("forget_rate_from_knn", s.forget_rate_from_knn),
+        v("coteach_knn", s.coteach_knn),
         v("relabel", s.relabel), v("relabel_k", s.relabel_k), v("relabel_alpha", s.relabel_alpha),
         v("relabel_gamma", s.relabel_gamma);
   }

@@ -11,6 +11,7 @@
 #include "train/engine/loaders.h"
 #include "train/engine/model_spec.h"
 #include "train/select/knn.h"
+#include "train/select/cooccurrence_rate.h"
 #include "train/select/knn_agreement.h"
 
 namespace ne::train {
@@ -96,7 +97,30 @@ KnnAgreement knn_agreement_of(const torch::Tensor& emb, const data::Dataset& ds,
   out.agreement.assign(share.data_ptr<float>(), share.data_ptr<float>() + share.numel());
   out.noise_rate = estimate_noise_rate_counts(counts, given, k, derive_seed(cfg.seed, seed_stream::kNoiseRate));
   out.deconvolution = deconvolution_noise_rate(counts, own);
+  const auto flat = counts.contiguous();
+  out.cooccurrence = estimate_noise_rate_cooccurrence({flat.data_ptr<float>(), flat.data_ptr<float>() + flat.numel()},
+                                                      given, ds.meta().num_classes, k,
+                                                      derive_seed(cfg.seed, seed_stream::kNoiseRate));
   return out;
+}
+
+void check_knn_estimator(const std::string& estimator, const std::string& what) {
+  NE_CHECK(estimator == "cooccurrence" || estimator == "dawid-skene", ConfigError,
+           "{} must be \"cooccurrence\" or \"dawid-skene\", got \"{}\"", what, estimator);
+}
+
+const NoiseRateEstimate& knn_estimate(const KnnAgreement& a, const std::string& estimator) {
+  check_knn_estimator(estimator, "the kNN noise-rate estimator");
+  return estimator == "dawid-skene" ? a.noise_rate : a.cooccurrence;
+}
+
+nlohmann::json knn_estimate_json(const KnnAgreement& a, const std::string& estimator) {
+  auto j = knn_estimate(a, estimator).to_json();
+  j["estimator"] = estimator;
+  j["dawid_skene"] = a.noise_rate.to_json();
+  j["cooccurrence"] = a.cooccurrence.to_json();
+  j["deconvolution"] = a.deconvolution;
+  return j;
 }
 
 }  // namespace ne::train

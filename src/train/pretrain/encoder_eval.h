@@ -55,9 +55,18 @@ FeatureFn encoder_features(const std::filesystem::path& encoder, const data::Dat
 // encoder's embedding of the whole training split (un-augmented).
 struct KnnAgreement {
   std::vector<float> agreement;
-  NoiseRateEstimate noise_rate;  // Dawid-Skene on the neighbours' labels (select/knn_agreement.h)
-  double deconvolution = 0;      // the deconvolution estimate (select/knn_agreement.h), for comparison
+  NoiseRateEstimate noise_rate;    // Dawid-Skene on the neighbours' labels (select/knn_agreement.h)
+  NoiseRateEstimate cooccurrence;  // the co-occurrence test (select/cooccurrence_rate.h)
+  double deconvolution = 0;        // the deconvolution median rule (select/knn_agreement.h), for comparison
 };
+// The kNN noise-rate estimators a config can name (method.knn_estimator, pretrain.knn_estimator):
+// "cooccurrence" (the default: select/cooccurrence_rate.h) or "dawid-skene" (select/knn_agreement.h).
+// ConfigError naming `what` and the value otherwise.
+void check_knn_estimator(const std::string& estimator, const std::string& what);
+const NoiseRateEstimate& knn_estimate(const KnnAgreement& a, const std::string& estimator);
+// {"value", "low", "high", "samples", "method", "estimator", "dawid_skene": {...}, "cooccurrence": {...},
+// "deconvolution"}: the named estimate with both beside it.
+nlohmann::json knn_estimate_json(const KnnAgreement& a, const std::string& estimator);
 // The same from an embedding of the whole training split already computed (split_embedding).
 KnnAgreement knn_agreement_of(const torch::Tensor& train_embedding, const data::Dataset& ds, const TrainConfig& cfg,
                               const std::vector<std::int64_t>& given, int k);

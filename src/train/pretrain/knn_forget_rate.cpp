@@ -33,7 +33,8 @@ namespace {
 // A report of an earlier sitting of the same run that still fits cfg (same encoder, labels, k).
 bool reusable(const nlohmann::json& old, const TrainConfig& cfg) {
   return old.is_object() && old.value("encoder", "") == cfg.init_from && old.value("labels", "") == cfg.labels &&
-         old.value("k", -1) == cfg.method.knn_k && old.contains("value");
+         old.value("k", -1) == cfg.method.knn_k && old.value("estimator", "") == cfg.method.knn_estimator &&
+         old.contains("value");
 }
 
 }  // namespace
@@ -41,6 +42,7 @@ bool reusable(const nlohmann::json& old, const TrainConfig& cfg) {
 nlohmann::json resolve_knn_forget_rate(TrainConfig& cfg, bool resume, bool writer) {
   if (!wants_knn_forget_rate(cfg)) return nullptr;
   NE_CHECK(cfg.method.knn_k >= 1, ConfigError, "method.knn_k must be >= 1, got {}", cfg.method.knn_k);
+  check_knn_estimator(cfg.method.knn_estimator, "method.knn_estimator");
   const auto file = std::filesystem::path(cfg.out) / cfg.name / "noise_rate_knn.json";
   nlohmann::json report;
   if (resume && std::filesystem::exists(file)) report = json::read_file(file);
@@ -56,9 +58,8 @@ nlohmann::json resolve_knn_forget_rate(TrainConfig& cfg, bool resume, bool write
     NE_LOG_INFO("[noise-rate] embedding {} training samples with {} for the kNN estimate (labels never trained on)",
                 given.size(), cfg.init_from);
     const auto a = encoder_knn_agreement(features, ds, ecfg, given, cfg.method.knn_k);
-    report = a.noise_rate.to_json();
+    report = knn_estimate_json(a, cfg.method.knn_estimator);
     report["k"] = cfg.method.knn_k;
-    report["deconvolution"] = a.deconvolution;
     report["encoder"] = cfg.init_from;
     report["labels"] = cfg.labels;
     if (writer) {
@@ -68,10 +69,11 @@ nlohmann::json resolve_knn_forget_rate(TrainConfig& cfg, bool resume, bool write
   }
   const double tau = knn_tau(report.at("value").get<double>());
   cfg.method.forget_rate = ForgetRate{ForgetRate::Kind::given, tau};
-  NE_LOG_INFO("[noise-rate] kNN estimate {:.3f} (95% interval {:.3f}-{:.3f}; deconvolution {:.3f}, reported only): "
-              "tau = {:.3f}",
-              report.at("value").get<double>(), report.at("low").get<double>(), report.at("high").get<double>(),
-              report.at("deconvolution").get<double>(), tau);
+  const bool ds = cfg.method.knn_estimator == "dawid-skene";
+  NE_LOG_INFO("[noise-rate] kNN estimate {:.3f} ({}, 95% interval {:.3f}-{:.3f}; {} {:.3f}, reported only): tau = {:.3f}",
+              report.at("value").get<double>(), cfg.method.knn_estimator, report.at("low").get<double>(),
+              report.at("high").get<double>(), ds ? "co-occurrence test" : "Dawid-Skene",
+              report.at(ds ? "cooccurrence" : "dawid_skene").at("value").get<double>(), tau);
   return report;
 }
 

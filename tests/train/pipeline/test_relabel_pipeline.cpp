@@ -66,7 +66,7 @@ TEST_CASE("run with pretrain.relabel: corrected labels as a label file, the ce+p
   CHECK_THAT(again.output, Catch::Contains("stage ce-pretrain-relabel-joint: done already"));
 }
 
-TEST_CASE("run config: pretrain.relabel settings out of range are refused naming the key", "[smoke][pretrain][config]") {
+TEST_CASE("run config: pretrain.relabel settings out of range and an unknown knn_estimator are refused naming the key", "[smoke][pretrain][config]") {
   test::TempDir d("ne-relabel-cfg");
   const auto ds = test::synth_dataset("--classes 4");
   auto list = [&](const std::string& name, const std::string& extra) {
@@ -86,4 +86,9 @@ TEST_CASE("run config: pretrain.relabel settings out of range are refused naming
   const auto k = list("k", R"(, "relabel_k": [])");
   CHECK(k.code != 0);
   CHECK_THAT(k.output, Catch::Contains("pretrain.relabel_k"));
+  // the kNN estimator: the two names pass, another is refused naming the key and the value
+  CHECK(list("ds", R"(, "knn_estimator": "dawid-skene")").code == 0);
+  const auto est = list("est", R"(, "knn_estimator": "median")");
+  CHECK(est.code != 0);
+  CHECK_THAT(est.output, Catch::Contains("pretrain.knn_estimator") && Catch::Contains("median"));
 }

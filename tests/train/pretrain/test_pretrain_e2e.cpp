@@ -201,7 +201,10 @@ TEST_CASE("train --forget-rate knn / auto with --init-from: tau is the encoder's
   // the estimate eval --knn reports for the same encoder, labels and k
   const auto kdir = workdir() / "knn-rate";
   eval_knn(enc, kdir);
-  const double want = json::read_file(kdir / "knn.json")["agreement"]["noise_rate"]["value"];
+  const auto knn = json::read_file(kdir / "knn.json");
+  // the default estimator is the co-occurrence test; Dawid-Skene is reported beside it
+  const double want = knn["agreement"]["cooccurrence"]["value"];
+  const double want_ds = knn["agreement"]["noise_rate"]["value"];
   const std::string base = "train --method coteach --dataset " + tiny_dataset() + " --labels n50 --init-from " +
                            enc.string() + " --base-channels 8 --window 16 --batch-size 16 --epochs 1 --set "
                            "method.knn_k=5 --out " + (workdir() / "runs").string();
@@ -209,6 +212,8 @@ TEST_CASE("train --forget-rate knn / auto with --init-from: tau is the encoder's
     const auto dir = run_dir(name);
     const auto rep = json::read_file(dir / "noise_rate_knn.json");
     CHECK(rep["value"].get<double>() == Approx(want).margin(1e-9));
+    CHECK(rep["estimator"] == "cooccurrence");
+    CHECK(rep["dawid_skene"]["value"].get<double>() == Approx(want_ds).margin(1e-9));
     CHECK(rep["k"] == 5);
     CHECK(rep["labels"] == "n50");
     CHECK(json::read_file(dir / "config.json")["method"]["forget_rate"].get<double>() ==
@@ -228,6 +233,15 @@ TEST_CASE("train --forget-rate knn / auto with --init-from: tau is the encoder's
   INFO(plain.output);
   REQUIRE(plain.code == 0);
   check_rate("rate-auto");
+  // method.knn_estimator=dawid-skene: tau is the Dawid-Skene estimate; an unknown estimator is refused
+  auto ds = test::run_cli(base + " --forget-rate knn --set method.knn_estimator=dawid-skene --name rate-ds");
+  INFO(ds.output);
+  REQUIRE(ds.code == 0);
+  CHECK(json::read_file(run_dir("rate-ds") / "noise_rate_knn.json")["value"].get<double>() ==
+        Approx(want_ds).margin(1e-9));
+  auto unknown = test::run_cli(base + " --forget-rate knn --set method.knn_estimator=median --name rate-unknown");
+  CHECK(unknown.code != 0);
+  CHECK_THAT(unknown.output, Catch::Contains("method.knn_estimator") && Catch::Contains("median"));
   // without an encoder "knn" is refused, naming what it needs
   auto bad = test::run_cli("train --method coteach --dataset " + tiny_dataset() + " --labels n50 --forget-rate knn "
                            "--base-channels 8 --window 16 --epochs 1 --out " + (workdir() / "runs").string() +

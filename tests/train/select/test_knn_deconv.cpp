@@ -2,12 +2,16 @@
 // known rate, neighbourhoods impure (30% of each sample's neighbours from one confusable class):
 // within 0.05 of the realised rate at 20% and 50%; at 80% T^-1 amplifies the sampling noise of
 // the co-occurrence ~80-fold and the estimate drifts up (measured 0.878 vs 0.810 here), so 0.1.
+// The co-occurrence test (select/cooccurrence_rate.h) on the same simulation: within 0.06 at 20%
+// and 50%, at 80% the cap (no power; it errs up).
 #include <catch2/catch.hpp>
 
 #include <torch/torch.h>
 
+#include <limits>
 #include <random>
 
+#include "train/select/cooccurrence_rate.h"
 #include "train/select/knn_agreement.h"
 
 using namespace ne::train;
@@ -66,4 +70,60 @@ TEST_CASE("separation AUC: clean above mislabelled, ties half, by hand", "[unit]
   CHECK(separation_auc({1.f, 1.f, 1.f, 0.f, 0.f}, given, truth) == Approx(1.0));
   CHECK(separation_auc({0.f, 0.f, 0.f, 1.f, 1.f}, given, truth) == Approx(0.0));
   CHECK(separation_auc({0.5f, 0.5f}, {0, 1}, {0, 1}) == Approx(0.5));  // no mislabelled sample
+}
+
+namespace {
+std::vector<float> flat(const torch::Tensor& t) {
+  const auto c = t.contiguous();
+  return {c.data_ptr<float>(), c.data_ptr<float>() + c.numel()};
+}
+std::vector<std::int64_t> labels_of(const torch::Tensor& t) {
+  const auto c = t.contiguous();
+  return {c.data_ptr<std::int64_t>(), c.data_ptr<std::int64_t>() + c.numel()};
+}
+}  // namespace
+
+TEST_CASE("co-occurrence test noise rate: right with impure neighbourhoods, 0 without noise", "[unit][knn]") {
+  // the same simulation as above: 30% of each sample's neighbours from one confusable class, so
+  // most class pairs are never neighbours (D's off-diagonal entries 0 but one per class). At 20%
+  // and 50% within 0.06 (measured +0.018 and +0.054); at 80% T^-1 amplifies the sampling noise
+  // ~80-fold, nothing is significant and the estimate is the cap 0.882 (measured): it errs up,
+  // never below the truth
+  for (double r : {0.2, 0.5, 0.8}) {
+    const auto s = simulate(2000, 10, 20, 0.7, r, 7);
+    const auto e = estimate_noise_rate_cooccurrence(flat(s.counts), labels_of(s.own), 10, 20, 3);
+    INFO("r " << r << " realised " << s.realised << " estimate " << e.value << " [" << e.low << ", " << e.high << "]");
+    if (r < 0.7)
+      CHECK(std::abs(e.value - s.realised) <= 0.06);
+    else
+      CHECK((e.value >= s.realised && e.value <= 0.98 * 0.9 + 1e-9));
+    CHECK(e.low <= e.value + 1e-12);
+    CHECK(e.high >= e.value - 1e-12);
+    CHECK(e.samples == 2000);
+  }
+  const auto clean = simulate(500, 10, 20, 0.7, 0.0, 9);
+  CHECK(estimate_noise_rate_cooccurrence(flat(clean.counts), labels_of(clean.own), 10, 20, 3).value <= 0.02);
+}
+
+TEST_CASE("co-occurrence test noise rate: seeded, Bonferroni threshold, refusals", "[unit][knn]") {
+  const auto s = simulate(600, 10, 10, 0.8, 0.5, 11);
+  const auto c = flat(s.counts);
+  const auto y = labels_of(s.own);
+  const auto a = estimate_noise_rate_cooccurrence(c, y, 10, 10, 5), b = estimate_noise_rate_cooccurrence(c, y, 10, 10, 5);
+  CHECK(a.value == b.value);
+  CHECK(a.low == b.low);
+  CHECK(a.high == b.high);
+  // another seed draws other resamples, so other sd: the point moves little
+  CHECK(std::abs(estimate_noise_rate_cooccurrence(c, y, 10, 10, 6).value - a.value) <= 0.03);
+  // Phi^-1(1 - 0.05 / 45) = 3.0588; C = 2: one pair, the plain one-sided 5% value 1.6449
+  CHECK(bonferroni_z(10, 0.05) == Approx(3.0588).margin(1e-3));
+  CHECK(bonferroni_z(2, 0.05) == Approx(1.6449).margin(1e-3));
+  auto bad = c;
+  bad[7] = std::numeric_limits<float>::quiet_NaN();
+  CHECK_THROWS_WITH(estimate_noise_rate_cooccurrence(bad, y, 10, 10, 5), Catch::Contains("count 7 of sample 0"));
+  auto wrong = y;
+  wrong[3] = 10;
+  CHECK_THROWS_WITH(estimate_noise_rate_cooccurrence(c, wrong, 10, 10, 5), Catch::Contains("label 10 outside 0..9"));
+  CHECK_THROWS_WITH(estimate_noise_rate_cooccurrence(std::vector<float>(c.begin(), c.end() - 1), y, 10, 10, 5),
+                    Catch::Contains("counts for 600 samples"));
 }

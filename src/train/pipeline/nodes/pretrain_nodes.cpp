@@ -62,7 +62,8 @@ std::string pretrain_folder_name(const TrainConfig& c) {
   // hold their defaults, so an encoder keeps its folder (and every run that shares it) across
   // versions; a new key that can change the weights belongs on this list
   const nlohmann::json defaults = TrainConfig{}.to_json();
-  for (const char* p : {"/method/small_loss_knn", "/method/knn_weight", "/method/knn_k", "/precision"}) {
+  for (const char* p : {"/method/small_loss_knn", "/method/knn_weight", "/method/knn_k", "/method/knn_estimator",
+                        "/precision"}) {
     const nlohmann::json::json_pointer ptr(p);
     if (id.contains(ptr) && defaults.contains(ptr) && id.at(ptr) == defaults.at(ptr)) id.at(ptr.parent_pointer()).erase(ptr.back());
   }
@@ -177,7 +178,7 @@ class KnnNode : public StageNode {
     std::int64_t wrong = 0;
     for (std::size_t i = 0; i < given.size(); ++i) wrong += given[i] != truth[i];
     report["realised_noise_rate"] = given.empty() ? 0.0 : double(wrong) / given.size();
-    double mean = 0, low = 0, high = 0;
+    double mean = 0, low = 0, high = 0, mean_ds = 0, mean_co = 0;
     fs::ensure_dir(ctx.root / "knn");
     for (const auto m : ctx.pc.modalities) {
       TrainConfig cfg = pretrain_stage_config(ctx, m);
@@ -187,18 +188,23 @@ class KnnNode : public StageNode {
       const auto a = knn_agreement_of(emb, ds, cfg, given, k);
       if (sec.relabel) embs.push_back(emb);
       if (ctx.process.writes()) write_knn_agreement(knn_agreement_file(ctx, m), a.agreement);
-      auto e = a.noise_rate.to_json();
+      const auto& chosen = knn_estimate(a, sec.knn_estimator);
+      auto e = knn_estimate_json(a, sec.knn_estimator);
       e["agreement_auc"] = separation_auc(a.agreement, given, truth);
-      e["deconvolution"] = a.deconvolution;
       report["per_modality"][data::modality_name(m)] = e;
       const double n = ctx.pc.modalities.size();
-      mean += a.noise_rate.value / n, low += a.noise_rate.low / n, high += a.noise_rate.high / n;
-      NE_LOG_INFO("[knn] {}: noise-rate estimate {:.3f} [{:.3f}, {:.3f}] (realised {:.3f}); agreement AUC clean vs "
-                  "mislabelled {:.3f}", data::modality_name(m), a.noise_rate.value, a.noise_rate.low, a.noise_rate.high,
+      mean += chosen.value / n, low += chosen.low / n, high += chosen.high / n;
+      mean_ds += a.noise_rate.value / n, mean_co += a.cooccurrence.value / n;
+      NE_LOG_INFO("[knn] {}: noise-rate estimate {:.3f} [{:.3f}, {:.3f}] ({}; {} {:.3f}; realised {:.3f}); agreement "
+                  "AUC clean vs mislabelled {:.3f}", data::modality_name(m), chosen.value, chosen.low, chosen.high,
+                  sec.knn_estimator, sec.knn_estimator == "dawid-skene" ? "co-occurrence test" : "Dawid-Skene",
+                  (sec.knn_estimator == "dawid-skene" ? a.cooccurrence : a.noise_rate).value,
                   report["realised_noise_rate"].get<double>(), e["agreement_auc"].get<double>());
     }
-    report["estimate"] = {{"value", mean}, {"low", low}, {"high", high},
-                          {"method", "mean over the modalities of the Dawid-Skene kNN estimate"}};
+    report["estimate"] = {{"value", mean}, {"low", low}, {"high", high}, {"estimator", sec.knn_estimator},
+                          {"method", fmt::format("mean over the modalities of the {} kNN estimate",
+                                                 sec.knn_estimator == "dawid-skene" ? "Dawid-Skene" : "co-occurrence test")},
+                          {"dawid_skene", mean_ds}, {"cooccurrence", mean_co}};
     if (sec.relabel)
       report["relabel"] = write_relabelled(ctx, embs, given, truth, report["realised_noise_rate"].get<double>());
     if (ctx.process.writes()) json::write_file(ctx.root / "knn" / "report.json", report);
