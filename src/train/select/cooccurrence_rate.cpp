@@ -156,8 +156,8 @@ NoiseRateEstimate estimate_noise_rate_cooccurrence(const std::vector<float>& cou
   est.method = fmt::format(
       "co-occurrence test: the largest symmetric noise rate at which no class pair's deconvolved co-occurrence of "
       "(sample, neighbour) labels over the k = {} nearest neighbours (cosine, label-free embedding) is significantly "
-      "negative (z < -{:.2f}: 5% Bonferroni over {} class pairs; sd from {} bootstrap resamples)",
-      k, zcrit, P, B);
+      "negative (z < -{:.2f}: {:g}% Bonferroni over {} class pairs; sd from {} bootstrap resamples)",
+      k, zcrit, 100 * opt.family_alpha, P, B);
   return est;
 }
 
