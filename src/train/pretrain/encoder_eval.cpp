@@ -114,6 +114,14 @@ const NoiseRateEstimate& knn_estimate(const KnnAgreement& a, const std::string& 
   return estimator == "dawid-skene" ? a.noise_rate : a.cooccurrence;
 }
 
+std::string other_knn_estimator(const std::string& estimator) {
+  return estimator == "dawid-skene" ? "cooccurrence" : "dawid-skene";
+}
+
+std::string knn_estimator_label(const std::string& estimator) {
+  return estimator == "dawid-skene" ? "Dawid-Skene" : "co-occurrence test";
+}
+
 nlohmann::json knn_estimate_json(const KnnAgreement& a, const std::string& estimator) {
   auto j = knn_estimate(a, estimator).to_json();
   j["estimator"] = estimator;

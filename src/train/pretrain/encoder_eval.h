@@ -64,6 +64,9 @@ struct KnnAgreement {
 // ConfigError naming `what` and the value otherwise.
 void check_knn_estimator(const std::string& estimator, const std::string& what);
 const NoiseRateEstimate& knn_estimate(const KnnAgreement& a, const std::string& estimator);
+// The other of the two estimators' names (for "reported beside it" lines), and a name for text.
+std::string other_knn_estimator(const std::string& estimator);
+std::string knn_estimator_label(const std::string& estimator);  // "co-occurrence test" / "Dawid-Skene"
 // {"value", "low", "high", "samples", "method", "estimator", "dawid_skene": {...}, "cooccurrence": {...},
 // "deconvolution"}: the named estimate with both beside it.
 nlohmann::json knn_estimate_json(const KnnAgreement& a, const std::string& estimator);

@@ -69,11 +69,11 @@ nlohmann::json resolve_knn_forget_rate(TrainConfig& cfg, bool resume, bool write
   }
   const double tau = knn_tau(report.at("value").get<double>());
   cfg.method.forget_rate = ForgetRate{ForgetRate::Kind::given, tau};
-  const bool ds = cfg.method.knn_estimator == "dawid-skene";
+  const auto other = other_knn_estimator(cfg.method.knn_estimator);
   NE_LOG_INFO("[noise-rate] kNN estimate {:.3f} ({}, 95% interval {:.3f}-{:.3f}; {} {:.3f}, reported only): tau = {:.3f}",
               report.at("value").get<double>(), cfg.method.knn_estimator, report.at("low").get<double>(),
-              report.at("high").get<double>(), ds ? "co-occurrence test" : "Dawid-Skene",
-              report.at(ds ? "cooccurrence" : "dawid_skene").at("value").get<double>(), tau);
+              report.at("high").get<double>(), knn_estimator_label(other),
+              report.at(other == "dawid-skene" ? "dawid_skene" : "cooccurrence").at("value").get<double>(), tau);
   return report;
 }
 

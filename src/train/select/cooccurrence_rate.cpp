@@ -34,14 +34,6 @@ void cooccurrence(const std::vector<float>& counts, const std::vector<std::int64
   out.insert(out.end(), M.begin(), M.end());
 }
 
-double quantile_of(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  const double pos = q * (v.size() - 1);
-  const auto lo = static_cast<std::size_t>(std::floor(pos));
-  const auto hi = std::min(lo + 1, v.size() - 1);
-  return v[lo] + (pos - lo) * (v[hi] - v[lo]);
-}
-
 // Replicate 0: the data's co-occurrence; 1..B: bootstrap resamples of the samples
 // (multiplicities as weights). Per replicate its upper-triangle entries and row sums.
 struct Replicates {
@@ -150,9 +142,9 @@ NoiseRateEstimate estimate_noise_rate_cooccurrence(const std::vector<float>& cou
   // each resample adds its own sampling noise, which makes the rule stop earlier, so the
   // resamples' estimates sit below the point: their 2.5-97.5% spread is placed around the point
   // (shifted by the point minus their median), clamped to [0, top]
-  const double shift = est.value - quantile_of(boot, 0.5);
-  est.low = std::clamp(quantile_of(boot, 0.025) + shift, 0.0, top);
-  est.high = std::clamp(quantile_of(boot, 0.975) + shift, 0.0, top);
+  const double shift = est.value - quantile(boot, 0.5);
+  est.low = std::clamp(quantile(boot, 0.025) + shift, 0.0, top);
+  est.high = std::clamp(quantile(boot, 0.975) + shift, 0.0, top);
   est.method = fmt::format(
       "co-occurrence test: the largest symmetric noise rate at which no class pair's deconvolved co-occurrence of "
       "(sample, neighbour) labels over the k = {} nearest neighbours (cosine, label-free embedding) is significantly "

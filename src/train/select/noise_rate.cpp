@@ -16,13 +16,6 @@ constexpr double kPi = 3.14159265358979323846;
 
 double log_normal(double x, double mean, double var) { return -0.5 * (std::log(2 * kPi * var) + (x - mean) * (x - mean) / var); }
 
-double quantile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  const double pos = q * (v.size() - 1);
-  const auto i = static_cast<std::size_t>(pos);
-  const double f = pos - i;
-  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
-}
 
 std::vector<double> normalised(const std::vector<double>& x) {
   const auto [lo, hi] = std::minmax_element(x.begin(), x.end());
@@ -139,6 +132,14 @@ double calibrated_off_diagonal(const std::vector<float>& probs, const std::vecto
   return noisy / std::max<std::size_t>(1, given.size());
 }
 }  // namespace
+
+double quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  const double pos = q * (v.size() - 1);
+  const auto i = static_cast<std::size_t>(pos);
+  const double f = pos - i;
+  return i + 1 < v.size() ? v[i] * (1 - f) + v[i + 1] * f : v[i];
+}
 
 std::pair<double, double> bootstrap_interval(std::size_t n, std::uint64_t seed, int bootstrap, double value,
                                              const std::function<double(const std::vector<std::size_t>&)>& stat) {

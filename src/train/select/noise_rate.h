@@ -58,6 +58,9 @@ ConfidentJoint confident_joint(const std::vector<float>& probs, const std::vecto
 NoiseRateEstimate estimate_noise_rate_confident(const std::vector<float>& probs, const std::vector<std::int64_t>& given,
                                                 int num_classes, std::uint64_t seed, int bootstrap = 200);
 
+// The q quantile of v (0 <= q <= 1), linear between order statistics.
+double quantile(std::vector<double> v, double q);
+
 // The 2.5-97.5% range of stat(rows) over `bootstrap` resamples of n rows drawn with replacement
 // (one seeded stream: the interval is a function of the seed); {value, value} without resamples.
 std::pair<double, double> bootstrap_interval(std::size_t n, std::uint64_t seed, int bootstrap, double value,

@@ -197,13 +197,12 @@ class KnnNode : public StageNode {
       mean_ds += a.noise_rate.value / n, mean_co += a.cooccurrence.value / n;
       NE_LOG_INFO("[knn] {}: noise-rate estimate {:.3f} [{:.3f}, {:.3f}] ({}; {} {:.3f}; realised {:.3f}); agreement "
                   "AUC clean vs mislabelled {:.3f}", data::modality_name(m), chosen.value, chosen.low, chosen.high,
-                  sec.knn_estimator, sec.knn_estimator == "dawid-skene" ? "co-occurrence test" : "Dawid-Skene",
-                  (sec.knn_estimator == "dawid-skene" ? a.cooccurrence : a.noise_rate).value,
+                  sec.knn_estimator, knn_estimator_label(other_knn_estimator(sec.knn_estimator)),
+                  knn_estimate(a, other_knn_estimator(sec.knn_estimator)).value,
                   report["realised_noise_rate"].get<double>(), e["agreement_auc"].get<double>());
     }
     report["estimate"] = {{"value", mean}, {"low", low}, {"high", high}, {"estimator", sec.knn_estimator},
-                          {"method", fmt::format("mean over the modalities of the {} kNN estimate",
-                                                 sec.knn_estimator == "dawid-skene" ? "Dawid-Skene" : "co-occurrence test")},
+                          {"method", fmt::format("mean over the modalities of the {} kNN estimate", knn_estimator_label(sec.knn_estimator))},
                           {"dawid_skene", mean_ds}, {"cooccurrence", mean_co}};
     if (sec.relabel)
       report["relabel"] = write_relabelled(ctx, embs, given, truth, report["realised_noise_rate"].get<double>());
