@@ -33,6 +33,7 @@ struct Trainer::Run {
   std::filesystem::path dir;
   ValSplit vs;
   std::vector<std::int64_t> labels, train_idx;
+  std::vector<std::int64_t> val_labels;  // the hold-out's: setup's split_labels, else labels
   std::vector<data::Modality> modalities;
   std::unique_ptr<Method> method;
   std::shared_ptr<LossScaler> scaler;  // precision fp16: the dynamic loss scale (loss_scaler.h)
@@ -113,7 +114,10 @@ void Trainer::prepare(Run& r) {
   r.labels = !setup_.train_labels.empty() ? setup_.train_labels : training_labels(*r.ds, cfg.labels);
   open_run_dir(r);
   r.modalities = setup_.modalities.empty() ? std::vector<data::Modality>{cfg.modality} : setup_.modalities;
-  r.vs = make_val_split(r.labels, r.ds->meta().num_classes, cfg.val_fraction, cfg.seed);
+  r.val_labels = !setup_.split_labels.empty() ? setup_.split_labels : r.labels;
+  NE_CHECK(r.val_labels.size() == r.labels.size(), ConfigError, "{}: {} split labels for {} training labels", cfg.name,
+           r.val_labels.size(), r.labels.size());
+  r.vs = make_val_split(r.val_labels, r.ds->meta().num_classes, cfg.val_fraction, cfg.seed);
   r.train_idx = training_positions(r.vs, setup_.subset, r.ds->split("train").size());
   NE_CHECK(static_cast<int>(r.train_idx.size()) >= cfg.batch_size, ConfigError,
            "only {} training samples for batch size {}", r.train_idx.size(), cfg.batch_size);
@@ -176,7 +180,7 @@ void Trainer::make_loaders(Run& r) {
   if (!r.vs.val.empty()) {
     auto vopt = loader_options(cfg, false, r.modalities);
     vopt.subset = r.vs.val;
-    r.val_loader = std::make_unique<data::Loader>(train_split, meta.layout, vopt, r.labels);
+    r.val_loader = std::make_unique<data::Loader>(train_split, meta.layout, vopt, r.val_labels);
   }
   r.test_loader =
       std::make_unique<data::Loader>(r.ds->split("test"), meta.layout, loader_options(cfg, false, r.modalities));

@@ -50,12 +50,17 @@ using MethodFactory = std::function<std::unique_ptr<Method>(const TrainConfig&, 
 // What to train beyond the config: the method (required: methods/factory.h's make_method makes
 // the config's; run_training there trains it), the
 // modalities each batch carries (default: the config's), a training subset (e.g. MoE's clean
-// set) and the labels the method learns from (default: the config's label file, else the truth).
+// set), the labels the method learns from (default: the config's label file, else the truth) and
+// those of the validation hold-out.
 struct TrainSetup {
   MethodFactory factory;
   std::vector<data::Modality> modalities;
   std::vector<std::int64_t> subset;
   std::vector<std::int64_t> train_labels;
+  // the labels the validation hold-out is drawn by (stratified) and scored against (default:
+  // train_labels): a stage that trains on corrected labels keeps the run's hold-out and its labels
+  // (the semi-supervised round, pipeline/pseudo_labels.h), so its accuracy there compares with the others'
+  std::vector<std::int64_t> split_labels;
   bool default_outputs = true;  // the observers of observers.h (metrics, log, checkpoints, expert)
 };
 

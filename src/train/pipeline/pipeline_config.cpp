@@ -100,6 +100,10 @@ PipelineConfig PipelineConfig::from_json(const nlohmann::json& j, const std::str
   NE_CHECK(!c.pretrain || (std::isfinite(c.pretrain->coteach_knn) && c.pretrain->coteach_knn >= 0), ConfigError,
            "{}: pretrain.coteach_knn must be >= 0 (0: the loss alone), got {}", what, c.pretrain->coteach_knn);
   if (c.pretrain) check_relabel(*c.pretrain, what);
+  NE_CHECK(!c.semi || (c.semi->threshold >= 0 && c.semi->threshold <= 1), ConfigError,
+           "{}: semi.threshold must be in [0, 1], got {}", what, c.semi->threshold);
+  NE_CHECK(!c.semi || c.runs(RunMethod::noiseerasar), ConfigError,
+           "{}: semi pseudo-labels the samples NoiseEraSAR's selection rejects: methods must include noiseerasar", what);
   NE_CHECK(c.ensemble.weights.size() == c.modalities.size(), ConfigError,
            "{}: ensemble.weights needs one weight per modality ({}), got {}", what, c.modalities.size(),
            c.ensemble.weights.size());

@@ -103,6 +103,23 @@ struct PretrainSection {
   }
 };
 
+// The semi-supervised round (issue 29: use the samples the selection rejected): after the CM-MoE,
+// the "pseudo" node labels each rejected training sample whose MoE softmax top probability is >=
+// threshold with the MoE's class (pipeline/pseudo_labels.h); per modality a ce network
+// ("semi-<modality>", the ce stage's config with `train` on top, warm-started from the modality's
+// encoder when pretraining runs) learns from the clean set's given labels plus those; a second
+// CM-MoE over them ("moe-semi", the moe section's recipe, on the clean set) is the row
+// noiseerasar+semi and a candidate of the verdict. The validation hold-out and its labels stay the
+// run's, so its accuracy there compares with the other methods'.
+struct SemiSection {
+  double threshold = 0.9;
+  nlohmann::json train = nlohmann::json::object();  // TrainConfig overrides of the semi-<modality> stages
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("threshold", s.threshold), v("train", s.train);
+  }
+};
+
 struct MoeSection {
   nlohmann::json train = nlohmann::json::object();  // TrainConfig overrides of the MoE stage
   MoeConfig options;                                // unfreeze_experts, cache_experts, fuse, gate_*
@@ -144,12 +161,13 @@ struct PipelineConfig {
   std::optional<PretrainSection> pretrain;  // absent: no pretraining
   MoeSection moe;
   EnsembleSection ensemble;
+  std::optional<SemiSection> semi;  // absent: no semi-supervised round
   template <class S, class V>
   static void fields(S& s, V&& v) {
     v("description", s.description), v("name", s.name), v("out", s.out), v("dataset", s.dataset), v("synth", s.synth),
         v("noise", s.noise), v("train", s.train), v("baseline", s.baseline), v("baselines", s.baselines),
         v("coteach", s.coteach), v("modalities", s.modalities), v("methods", s.methods), v("select", s.select), v("pretrain", s.pretrain), v("moe", s.moe),
-        v("ensemble", s.ensemble);
+        v("ensemble", s.ensemble), v("semi", s.semi);
   }
 
   // Strict parse of a run config file's content; `what` (the file) prefixes every error.

@@ -27,6 +27,9 @@ struct TrainNodeSpec {
   bool wait_for_lock = false;  // a shared folder (pretrain): wait while another run writes it
   std::vector<std::string> outputs;  // the files that make it done; empty: result.json and expert.pt
   bool candidate = true;  // rows best_and_last: a candidate of the summary's verdict
+  // what the Trainer gets beyond the config (given): e.g. the semi-supervised round's labels and
+  // subset, read from the run's files; absent: run_training's (the config's method and labels)
+  std::function<TrainSetup(const TrainConfig&, const RunContext&)> setup;
 };
 std::unique_ptr<StageNode> make_train_node(TrainConfig cfg, TrainNodeSpec spec);
 // ce-joint / sop-joint style: rows best-val and last as `method`
@@ -61,8 +64,14 @@ std::unique_ptr<StageNode> make_npc_node(const NpcSection& sec, const TrainConfi
 std::unique_ptr<StageNode> make_ensemble_node(std::vector<std::string> coteach_nodes);
 // The global selection over the co-teaching experts.
 std::unique_ptr<StageNode> make_select_node(std::vector<std::string> coteach_nodes);
-// The CM-MoE on the clean set, with the three experts.
-std::unique_ptr<StageNode> make_moe_node(const RunContext& ctx, std::vector<std::string> coteach_nodes);
+// The CM-MoE on the clean set, with the three experts: node `name`, rows `method` (a candidate of
+// the verdict); the semi-supervised round's second one is ("moe-semi", "noiseerasar+semi").
+std::unique_ptr<StageNode> make_moe_node(const RunContext& ctx, std::vector<std::string> expert_nodes,
+                                         std::string name = "moe", std::string method = "noiseerasar");
+// The semi-supervised round (PipelineConfig::semi, pipeline/pseudo_labels.h): the "pseudo" node
+// (the MoE's pseudo-labels for the rejected samples, pseudo/pseudo_labels.npy), one
+// "semi-<modality>" training stage per modality and the moe-semi CM-MoE over them.
+void add_semi_stages(StageGraph& g, const RunContext& ctx, const TrainConfig& ce);
 
 // The noisy-validation accuracy of the checkpoint a training stage's result.json reports as its
 // model (nets[expert_net]: best_val, or final_val when it selected the last epoch).

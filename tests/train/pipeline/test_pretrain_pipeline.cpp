@@ -11,6 +11,7 @@
 
 #include "common/json_util.h"
 #include "common/npy.h"
+#include "list_stages_util.h"
 #include "test_util.h"
 #include "train/config.h"
 #include "train/pipeline/pretrain_folder.h"
@@ -120,10 +121,7 @@ TEST_CASE("run config: pretrain.coteach_knn wires the kNN node into co-teaching,
   test::TempDir d("ne-pt-knnrank");
   const auto ds = test::synth_dataset("--classes 4");
   auto list = [&](const std::string& name, const std::string& extra) {
-    const auto cfg = d / (name + ".json");
-    std::ofstream(cfg) << R"({"name": ")" << name << R"(", "dataset": ")" << ds << R"(", "out": ")" << d.path.string()
-                       << R"(", "noise": {"type": "symmetric", "ratio": 0.5}, "pretrain": {)" << extra << "}}";
-    return test::run_cli("run --list-stages --config " + cfg.string());
+    return test::list_stages(d, name, ds, R"("noise": {"type": "symmetric", "ratio": 0.5}, "pretrain": {)" + extra + "}");
   };
   const auto plain = list("plain", "");
   INFO(plain.output);

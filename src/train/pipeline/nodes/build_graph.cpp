@@ -118,6 +118,7 @@ StageGraph build_stage_graph(const RunContext& ctx) {
   if (pc.pretrain && (pc.select.criterion != SelectCriterion::loss || knn_rate)) select_inputs.push_back("knn");
   g.add(make_select_node(select_inputs));
   g.add(make_moe_node(ctx, coteach));
+  if (pc.semi) add_semi_stages(g, ctx, ce);
   return g;
 }
 

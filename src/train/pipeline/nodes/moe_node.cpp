@@ -13,9 +13,10 @@ namespace {
 
 class MoeNode : public StageNode {
  public:
-  MoeNode(const RunContext& ctx, std::vector<std::string> coteach) : StageNode("moe", with_select(coteach), true) {
+  MoeNode(const RunContext& ctx, std::vector<std::string> coteach, std::string name, std::string method)
+      : StageNode(name, with_select(coteach), true), method_(std::move(method)) {
     cfg_ = moe_defaults(ctx.base);
-    cfg_.name = "moe";
+    cfg_.name = name;
     cfg_.merge_json(ctx.pc.moe.train, ctx.what + ": moe.train");
     mc_ = ctx.pc.moe.options;
     NE_CHECK(coteach.size() == ctx.pc.modalities.size(), Error, "moe: {} expert stages for {} modalities",
@@ -39,15 +40,15 @@ class MoeNode : public StageNode {
     const auto& clean = in.at("select").clean;
     StageResult r;
     r.result = run_stage(stage_, ctx.fresh_for(name()), ctx.process, [&](const RunOptions& ro) { return MoeFineTuner(cfg_, mc_, clean).run(ro); });
-    r.wall_s["moe"] = r.result.value("wall_s", 0.0);
-    r.rows.push_back(summary_row("noiseerasar", mc_.experts.names(), r.result["best_val"], "best-val"));
-    r.rows.push_back(summary_row("noiseerasar", mc_.experts.names(), r.result["last"], "last"));
-    r.summary["noiseerasar_selected"] = r.result["selected"];
-    r.candidate = "noiseerasar";
+    r.wall_s[name()] = r.result.value("wall_s", 0.0);
+    r.rows.push_back(summary_row(method_, mc_.experts.names(), r.result["best_val"], "best-val"));
+    r.rows.push_back(summary_row(method_, mc_.experts.names(), r.result["last"], "last"));
+    r.summary[method_ + "_selected"] = r.result["selected"];
+    r.candidate = method_;
     r.expert = stage_.dir / "expert.pt";
     r.val_acc = chosen_val_acc(r.result);
     set_last_epoch(r, r.result, stage_.dir);
-    auto& g = r.summary["gate_weights_test"];  // the means, without the per-class rows
+    auto& g = r.summary[method_ == "noiseerasar" ? std::string("gate_weights_test") : method_ + "_gate_weights_test"];  // the means, without the per-class rows
     for (const auto m : mc_.experts.modalities()) {
       const char* n = data::modality_name(m);
       g[n] = r.result["gate_weights_test"][n];
@@ -60,6 +61,7 @@ class MoeNode : public StageNode {
     v.push_back("select");
     return v;
   }
+  std::string method_;
   TrainConfig cfg_;
   MoeConfig mc_;
   Stage stage_;
@@ -67,8 +69,9 @@ class MoeNode : public StageNode {
 
 }  // namespace
 
-std::unique_ptr<StageNode> make_moe_node(const RunContext& ctx, std::vector<std::string> coteach_nodes) {
-  return std::make_unique<MoeNode>(ctx, std::move(coteach_nodes));
+std::unique_ptr<StageNode> make_moe_node(const RunContext& ctx, std::vector<std::string> expert_nodes, std::string name,
+                                         std::string method) {
+  return std::make_unique<MoeNode>(ctx, std::move(expert_nodes), std::move(name), std::move(method));
 }
 
 }  // namespace ne::train

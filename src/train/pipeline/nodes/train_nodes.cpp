@@ -56,7 +56,9 @@ class TrainNode : public StageNode {
     NE_CHECK(!spec_.patch || spec_.patch(c, ctx), Error, "stage {}: its inputs' files are missing", name());
     if (spec_.wait_for_lock) wait_until_free(c);
     StageResult r;
-    r.result = run_stage(stage(c), ctx.fresh_for(name()), ctx.process, [&](const RunOptions& ro) { return run_training(c, ro); });
+    r.result = run_stage(stage(c), ctx.fresh_for(name()), ctx.process, [&](const RunOptions& ro) {
+      return spec_.setup ? Trainer(c, ro, spec_.setup(c, ctx)).run() : run_training(c, ro);
+    });
     r.wall_s[name()] = r.result.value("wall_s", 0.0);
     const auto dir = std::filesystem::path(c.out) / c.name;
     r.expert = dir / "expert.pt";
