@@ -1,7 +1,7 @@
 // `run` with pretrain.relabel: the knn node relabels the training split by leave-one-out label
 // propagation in the encoders' embeddings (the k x alpha setting with the largest leave-one-out
 // agreement), writes the labels as a label file beside the run's, and ce-pretrain-relabel-joint
-// trains ce from the joint encoder on them (a row, not a verdict candidate); a second run neither
+// trains ce from the joint encoder on them (a verdict candidate: the hold-out is the run's); a second run neither
 // rewrites the file nor retrains the stage; bad settings are refused naming the key.
 #include <catch2/catch.hpp>
 
@@ -56,6 +56,12 @@ TEST_CASE("run with pretrain.relabel: corrected labels as a label file, the ce+p
   CHECK(rep["changed"].get<double>() == Approx(1.0 - best));
   const auto c = json::read_file(root / "ce-pretrain-relabel-joint/config.json");
   CHECK(c["labels"] == name);
+  // a verdict candidate: its hold-out is the run's (drawn by and scored on the run's labels:
+  // TrainSetup::split_labels, tests/train/pipeline/test_semi.cpp)
+  REQUIRE(summary.contains("verdict"));
+  CHECK(summary["verdict"]["val_acc"].contains("ce+pretrain+relabel"));
+  CHECK(summary["verdict"]["val_acc"].contains("ce"));
+  CHECK(c["description"] == "ce+pretrain+relabel: trained on the corrected labels, validated on the run's labels");
   CHECK_THAT(c["init_from"].get<std::string>(), Catch::Contains("-joint-"));
   // a second run: the labels are the same, so neither the file nor the stage is redone
   const auto mtime = std::filesystem::last_write_time(file);

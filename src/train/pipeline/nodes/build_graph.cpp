@@ -25,15 +25,18 @@ void add_single_net_stages(StageGraph& g, const RunContext& ctx, TrainConfig c, 
 }
 
 // ce+pretrain+relabel: ce warm-started from the joint encoder, trained on the knn node's labels
-// corrected by label propagation. Not a verdict candidate: its validation split carries the
-// corrected labels, not the run's, so its accuracy there is not comparable with the others'.
+// corrected by label propagation. A verdict candidate: its validation hold-out is drawn by and
+// scored on the run's labels (validated_on_run_labels), the same split as the others'. (Until
+// 2026-12-24 it carried the corrected labels and was no candidate; the description, part of the
+// stage's identity, makes a stage trained that way rerun.)
 void add_relabel_stage(StageGraph& g, const RunContext& ctx, TrainConfig c) {
   TrainNodeSpec spec;
   spec.node = "ce-pretrain-relabel-joint";
   spec.method = "ce+pretrain+relabel";
   spec.inputs = {"pretrain-joint", "knn"};
   spec.input_files = {pretrained_encoder(ctx, data::Modality::joint), relabel_label_file(ctx)};
-  spec.candidate = false;
+  spec.setup = validated_on_run_labels;
+  c.description = "ce+pretrain+relabel: trained on the corrected labels, validated on the run's labels";
   c.name = spec.node;
   c.init_from = spec.input_files[0].string();
   c.labels = relabel_label_name(ctx);

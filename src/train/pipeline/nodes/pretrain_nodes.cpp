@@ -169,7 +169,7 @@ class KnnNode : public StageNode {
   StageResult run(RunContext& ctx, const StageResults&) override {
     const auto& ds = *ctx.ds;
     const auto& split = ds.split("train");
-    const auto given = ctx.labels.empty() ? split.labels() : ds.noisy_labels(ctx.labels, "train");
+    const auto given = run_train_labels(ctx);
     const auto& truth = split.labels();
     const auto& sec = *ctx.pc.pretrain;
     const int k = sec.knn_k;

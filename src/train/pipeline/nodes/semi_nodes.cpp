@@ -55,8 +55,7 @@ class PseudoNode : public StageNode {
 // The Trainer's setup of a semi-<modality> stage: ce on the clean set's given labels and the
 // pseudo-labelled rejected samples; the hold-out drawn by and scored on the run's labels.
 TrainSetup semi_setup(const TrainConfig& c, const RunContext& ctx) {
-  const auto& split = ctx.ds->split("train");
-  const auto given = ctx.labels.empty() ? split.labels() : ctx.ds->noisy_labels(ctx.labels, "train");
+  const auto given = run_train_labels(ctx);
   const auto path = pseudo_file(ctx);
   const auto pseudo = npy::load<std::int64_t>(path);
   NE_CHECK(pseudo.size() == given.size(), DataError, "{}: {} rows for a training split of {}", path.string(),
@@ -76,6 +75,17 @@ TrainSetup semi_setup(const TrainConfig& c, const RunContext& ctx) {
 }
 
 }  // namespace
+
+std::vector<std::int64_t> run_train_labels(const RunContext& ctx) {
+  return ctx.labels.empty() ? ctx.ds->split("train").labels() : ctx.ds->noisy_labels(ctx.labels, "train");
+}
+
+TrainSetup validated_on_run_labels(const TrainConfig&, const RunContext& ctx) {
+  TrainSetup s;
+  s.factory = make_method;
+  s.split_labels = run_train_labels(ctx);
+  return s;
+}
 
 void add_semi_stages(StageGraph& g, const RunContext& ctx, const TrainConfig& ce) {
   g.add(std::make_unique<PseudoNode>());
