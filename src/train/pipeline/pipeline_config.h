@@ -113,10 +113,13 @@ struct PretrainSection {
 // run's, so its accuracy there compares with the other methods'.
 struct SemiSection {
   double threshold = 0.9;
+  // also give a clean-set sample the MoE's class where its top probability is >= threshold (the
+  // selection keeps some wrong labels); false: the clean set keeps its given labels
+  bool refurbish = false;
   nlohmann::json train = nlohmann::json::object();  // TrainConfig overrides of the semi-<modality> stages
   template <class S, class V>
   static void fields(S& s, V&& v) {
-    v("threshold", s.threshold), v("train", s.train);
+    v("threshold", s.threshold), v("refurbish", s.refurbish), v("train", s.train);
   }
 };
 

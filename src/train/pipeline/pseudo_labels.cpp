@@ -21,7 +21,7 @@ namespace ne::train {
 
 std::vector<std::int64_t> pseudo_labels(const std::vector<float>& probs, std::int64_t C,
                                         const std::vector<std::int64_t>& given, const std::vector<std::int64_t>& clean,
-                                        double threshold) {
+                                        double threshold, bool refurbish) {
   const auto N = static_cast<std::int64_t>(given.size());
   NE_CHECK(C > 0 && static_cast<std::int64_t>(probs.size()) == N * C, Error,
            "pseudo_labels: {} scores for {} samples x {} classes", probs.size(), N, C);
@@ -33,10 +33,8 @@ std::vector<std::int64_t> pseudo_labels(const std::vector<float>& probs, std::in
     kept[i] = 1;
   }
   for (std::int64_t i = 0; i < N; ++i) {
-    if (kept[i]) {
-      out[i] = given[i];
-      continue;
-    }
+    if (kept[i]) out[i] = given[i];
+    if (kept[i] && !refurbish) continue;
     const float* p = probs.data() + i * C;
     std::int64_t top = 0;
     for (std::int64_t c = 1; c < C; ++c)
@@ -73,11 +71,16 @@ nlohmann::json pseudo_report(const std::vector<std::int64_t>& pseudo, const std:
       return {{"size", size}, {"label_precision", size ? double(right) / size : 0.0}};
     }
   } c, p, left;
-  std::int64_t flipped = 0;
+  std::int64_t flipped = 0, refurbished = 0, right_now = 0, right_before = 0;
   for (std::size_t i = 0; i < N; ++i) {
     if (kept[i]) {
       ++c.size;
-      c.right += given[i] == truth[i];
+      c.right += pseudo[i] == truth[i];
+      if (pseudo[i] != given[i]) {
+        ++refurbished;
+        right_now += pseudo[i] == truth[i];
+        right_before += given[i] == truth[i];
+      }
     } else if (pseudo[i] != kNoPseudoLabel) {
       ++p.size;
       p.right += pseudo[i] == truth[i];
@@ -89,6 +92,7 @@ nlohmann::json pseudo_report(const std::vector<std::int64_t>& pseudo, const std:
   }
   return {{"threshold", threshold}, {"samples", N}, {"clean", c.json()}, {"pseudo", p.json()},
           {"left_out", left.json()}, {"flipped", flipped},
+          {"refurbished", {{"size", refurbished}, {"right_now", right_now}, {"right_before", right_before}}},
           {"trained", {{"size", c.size + p.size},
                        {"label_precision", c.size + p.size ? double(c.right + p.right) / (c.size + p.size) : 0.0}}}};
 }
@@ -129,7 +133,7 @@ std::vector<float> score_moe(const TrainConfig& cfg, models::MoE& moe, const dat
 }  // namespace
 
 nlohmann::json make_pseudo_labels(const TrainConfig& cfg, const std::filesystem::path& moe_path,
-                                  const std::vector<std::int64_t>& clean, double threshold,
+                                  const std::vector<std::int64_t>& clean, double threshold, bool refurbish,
                                   const std::filesystem::path& out_dir, const ProcessContext& proc) {
   const auto device = parse_device(cfg.device);
   models::apply_precision(cfg.precision_value(), device);
@@ -140,8 +144,9 @@ nlohmann::json make_pseudo_labels(const TrainConfig& cfg, const std::filesystem:
   moe->eval();
   torch::NoGradGuard ng;
   const auto probs = score_moe(cfg, moe, ds, given, device, proc);
-  const auto pseudo = pseudo_labels(probs, ds.meta().num_classes, given, clean, threshold);
+  const auto pseudo = pseudo_labels(probs, ds.meta().num_classes, given, clean, threshold, refurbish);
   auto report = pseudo_report(pseudo, given, split.labels(), clean, threshold);
+  report["refurbish"] = refurbish;
   report["moe"] = moe_path.string();
   if (proc.writes()) {
     fs::ensure_dir(out_dir);
@@ -149,8 +154,10 @@ nlohmann::json make_pseudo_labels(const TrainConfig& cfg, const std::filesystem:
     json::write_file(out_dir / "pseudo_report.json", report);
   }
   proc.parallel->barrier();
-  NE_LOG_INFO("[pseudo] {} clean + {} pseudo-labelled of {} rejected (threshold {}; pseudo-label precision {:.3f}) -> {}",
-              report["clean"]["size"].get<std::int64_t>(), report["pseudo"]["size"].get<std::int64_t>(),
+  NE_LOG_INFO("[pseudo] {} clean ({} relabelled) + {} pseudo-labelled of {} rejected (threshold {}; pseudo-label "
+              "precision {:.3f}) -> {}",
+              report["clean"]["size"].get<std::int64_t>(), report["refurbished"]["size"].get<std::int64_t>(),
+              report["pseudo"]["size"].get<std::int64_t>(),
               report["pseudo"]["size"].get<std::int64_t>() + report["left_out"]["size"].get<std::int64_t>(), threshold,
               report["pseudo"]["label_precision"].get<double>(), (out_dir / "pseudo_labels.npy").string());
   return report;

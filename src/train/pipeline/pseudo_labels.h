@@ -21,9 +21,11 @@ inline constexpr std::int64_t kNoPseudoLabel = -1;
 
 // Per training-split position: the given label on the clean set, the top class where a rejected
 // sample's top probability (probs: N x C, rows softmax) is >= threshold, else kNoPseudoLabel.
+// refurbish: a clean sample whose top probability is >= threshold takes the top class too (the
+// selection keeps some wrong labels; this corrects those the MoE is sure of).
 std::vector<std::int64_t> pseudo_labels(const std::vector<float>& probs, std::int64_t num_classes,
                                         const std::vector<std::int64_t>& given, const std::vector<std::int64_t>& clean,
-                                        double threshold);
+                                        double threshold, bool refurbish = false);
 
 // The labels and positions a semi-supervised stage trains on: labels = pseudo where set, else
 // given (those rows are outside `positions` anyway); positions = where pseudo is set, ascending.
@@ -33,8 +35,9 @@ struct PseudoTraining {
 PseudoTraining pseudo_training(const std::vector<std::int64_t>& pseudo, const std::vector<std::int64_t>& given);
 
 // How many samples each part holds and how often its labels are right ({"clean", "pseudo", "left_out"}:
-// size, label precision against `truth`), plus "threshold" and "flipped" (pseudo-labels that differ
-// from the given label).
+// size, label precision against `truth`), plus "threshold", "flipped" (pseudo-labels that differ
+// from the given label) and "refurbished" (clean samples whose label was changed: size, and how
+// many of them are right now / were right before).
 nlohmann::json pseudo_report(const std::vector<std::int64_t>& pseudo, const std::vector<std::int64_t>& given,
                              const std::vector<std::int64_t>& truth, const std::vector<std::int64_t>& clean,
                              double threshold);
@@ -44,7 +47,7 @@ nlohmann::json pseudo_report(const std::vector<std::int64_t>& pseudo, const std:
 // pseudo_report.json, and returns the report. cfg: dataset, labels, device, precision, test batch
 // size and the data options.
 nlohmann::json make_pseudo_labels(const TrainConfig& cfg, const std::filesystem::path& moe,
-                                  const std::vector<std::int64_t>& clean, double threshold,
+                                  const std::vector<std::int64_t>& clean, double threshold, bool refurbish,
                                   const std::filesystem::path& out_dir, const ProcessContext& proc);
 
 }  // namespace ne::train

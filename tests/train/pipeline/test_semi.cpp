@@ -31,12 +31,12 @@ using namespace ne::train;
 TEST_CASE("pseudo-labels: the clean set keeps its labels, a rejected sample takes the top class at >= threshold",
           "[unit][semi]") {
   // 5 samples, 3 classes; clean = {0, 3}
-  const std::vector<float> probs = {0.1f, 0.1f, 0.8f,     // 0: clean, its given label kept whatever the MoE says
+  const std::vector<float> probs = {0.02f, 0.03f, 0.95f,  // 0: clean, its given label kept unless refurbish
                                     0.02f, 0.03f, 0.95f,  // 1: rejected, confident: class 2
                                     0.5f, 0.3f, 0.2f,     // 2: rejected, 0.5 < 0.9: left out
                                     0.3f, 0.3f, 0.4f,     // 3: clean
                                     0.05f, 0.9f, 0.05f};  // 4: rejected, exactly at the threshold: class 1
-  const std::vector<std::int64_t> given = {0, 1, 1, 2, 0}, truth = {0, 2, 0, 2, 0}, clean = {0, 3};
+  const std::vector<std::int64_t> given = {0, 1, 1, 2, 0}, truth = {2, 2, 0, 2, 0}, clean = {0, 3};
   const auto p = pseudo_labels(probs, 3, given, clean, 0.9);
   CHECK(p == std::vector<std::int64_t>{0, 2, kNoPseudoLabel, 2, 1});
   const auto t = pseudo_training(p, given);
@@ -44,14 +44,26 @@ TEST_CASE("pseudo-labels: the clean set keeps its labels, a rejected sample take
   CHECK(t.labels == std::vector<std::int64_t>{0, 2, 1, 2, 1});  // row 2 keeps its given label, outside positions
   const auto rep = pseudo_report(p, given, truth, clean, 0.9);
   CHECK(rep["clean"]["size"] == 2);
-  CHECK(rep["clean"]["label_precision"].get<double>() == Approx(1.0));
+  CHECK(rep["clean"]["label_precision"].get<double>() == Approx(0.5));  // 0's given label is wrong
   CHECK(rep["pseudo"]["size"] == 2);
   CHECK(rep["pseudo"]["label_precision"].get<double>() == Approx(0.5));  // 1 right (class 2), 4 wrong (1 vs 0)
   CHECK(rep["left_out"]["size"] == 1);
   CHECK(rep["left_out"]["label_precision"].get<double>() == Approx(0.0));  // its given 1, the truth 0
   CHECK(rep["flipped"] == 2);
   CHECK(rep["trained"]["size"] == 4);
-  CHECK(rep["trained"]["label_precision"].get<double>() == Approx(0.75));
+  CHECK(rep["trained"]["label_precision"].get<double>() == Approx(0.5));
+  CHECK(rep["refurbished"]["size"] == 0);
+  // refurbish: the clean sample the MoE is sure of takes its class (here the right one); the
+  // unsure clean sample 3 keeps its label
+  const auto r = pseudo_labels(probs, 3, given, clean, 0.9, true);
+  CHECK(r == std::vector<std::int64_t>{2, 2, kNoPseudoLabel, 2, 1});
+  const auto rr = pseudo_report(r, given, truth, clean, 0.9);
+  CHECK(rr["refurbished"]["size"] == 1);
+  CHECK(rr["refurbished"]["right_now"] == 1);
+  CHECK(rr["refurbished"]["right_before"] == 0);
+  CHECK(rr["clean"]["label_precision"].get<double>() == Approx(1.0));
+  CHECK(rr["trained"]["label_precision"].get<double>() == Approx(0.75));
+  CHECK(pseudo_training(r, given).labels == std::vector<std::int64_t>{2, 2, 1, 2, 1});
   // threshold 0: every rejected sample is labelled; 1: only a certain one
   CHECK(pseudo_labels(probs, 3, given, clean, 0.0) == std::vector<std::int64_t>{0, 2, 0, 2, 1});
   CHECK(pseudo_labels(probs, 3, given, clean, 1.0) == std::vector<std::int64_t>{0, kNoPseudoLabel, kNoPseudoLabel, 2, kNoPseudoLabel});
@@ -185,6 +197,8 @@ TEST_CASE("run with semi: pseudo-labels, semi-<modality> on the clean set plus t
   CHECK(rep["clean"]["size"] == clean.size());
   CHECK(rep["trained"]["size"].get<std::size_t>() == pseudo.size());
   CHECK(rep["left_out"]["size"] == 0);
+  CHECK(rep["refurbish"] == false);
+  CHECK(rep["refurbished"]["size"] == 0);
   REQUIRE(pseudo.size() == given.size());
   for (auto i : clean) CHECK(pseudo[i] == given[i]);
   for (auto v : pseudo) CHECK((v >= 0 && v < 4));

@@ -29,8 +29,9 @@ class PseudoNode : public StageNode {
     for (const auto& in : inputs_of(ctx))
       if (std::filesystem::last_write_time(in) > std::filesystem::last_write_time(out))
         return {StageStatus::start, fmt::format("{} is newer", in.string())};
-    if (json::read_file(rep).value("threshold", -1.0) != ctx.pc.semi->threshold)
-      return {StageStatus::start, "semi.threshold changed"};
+    const auto stored = json::read_file(rep);
+    if (stored.value("threshold", -1.0) != ctx.pc.semi->threshold) return {StageStatus::start, "semi.threshold changed"};
+    if (stored.value("refurbish", false) != ctx.pc.semi->refurbish) return {StageStatus::start, "semi.refurbish changed"};
     return {StageStatus::done, ""};
   }
   StageResult run(RunContext& ctx, const StageResults& in) override {
@@ -40,7 +41,7 @@ class PseudoNode : public StageNode {
       r.result = json::read_file(ctx.root / "pseudo" / "pseudo_report.json");
     } else {
       r.result = make_pseudo_labels(ctx.base, ctx.root / "moe" / "expert.pt", in.at("select").clean, ctx.pc.semi->threshold,
-                                    ctx.root / "pseudo", ctx.process);
+                                    ctx.pc.semi->refurbish, ctx.root / "pseudo", ctx.process);
     }
     r.summary["semi_pseudo_labels"] = r.result;
     return r;
