@@ -42,7 +42,7 @@ std::unique_ptr<StageNode> make_pretrain_node(const RunContext& ctx, data::Modal
 // Its encoder file.
 std::filesystem::path pretrained_encoder(const RunContext& ctx, data::Modality m);
 // The kNN label agreement of the run's labels in each pretrained embedding and the kNN
-// noise-rate estimate (knn/agreement_<modality>.npy, knn/report.json); recomputed every run.
+// noise-rate estimate (knn/agreement_<modality>.npy, knn/report.json); reused while current (its status).
 std::unique_ptr<StageNode> make_knn_node(const RunContext& ctx, std::vector<std::string> pretrain_nodes);
 std::filesystem::path knn_agreement_file(const RunContext& ctx, data::Modality m);
 // pretrain.relabel: the label file the knn node writes (in the dataset's labels/, named after the

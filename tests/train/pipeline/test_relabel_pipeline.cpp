@@ -7,6 +7,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <set>
 
 #include "common/json_util.h"
@@ -70,6 +71,22 @@ TEST_CASE("run with pretrain.relabel: corrected labels as a label file, the ce+p
   REQUIRE(again.code == 0);
   CHECK(std::filesystem::last_write_time(file) == mtime);
   CHECK_THAT(again.output, Catch::Contains("stage ce-pretrain-relabel-joint: done already"));
+  // the knn node too is reused (its propagation takes minutes on real data), until a setting of it changes
+  CHECK_THAT(again.output, Catch::Contains("stage knn: done already"));
+  std::string text;
+  {
+    std::ifstream in(cfg);
+    text.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  }
+  const auto at = text.find(R"("knn_k": 5)");
+  REQUIRE(at != std::string::npos);
+  text.replace(at, 10, R"("knn_k": 4)");
+  std::ofstream(cfg) << text;
+  const auto third = test::run_cli("run --threads 1 --seed 1 --config " + cfg.string());
+  INFO(third.output);
+  REQUIRE(third.code == 0);
+  CHECK_THAT(third.output, !Catch::Contains("stage knn: done already"));
+  CHECK(json::read_file(root / "knn/report.json")["k"] == 4);
 }
 
 TEST_CASE("run config: pretrain.relabel settings out of range and an unknown knn_estimator are refused naming the key", "[smoke][pretrain][config]") {

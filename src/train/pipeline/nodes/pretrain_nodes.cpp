@@ -165,8 +165,49 @@ nlohmann::json write_relabelled(const RunContext& ctx, const std::vector<torch::
 class KnnNode : public StageNode {
  public:
   KnnNode(std::vector<std::string> pretrain) : StageNode("knn", std::move(pretrain), false) {}
-  StageStatus status(const RunContext&) const override { return {StageStatus::start, "recomputed on every run (cheap)"}; }
+  // Done when knn/report.json and the agreement files (and with relabel the label file) are there,
+  // none older than an encoder or the run's label file, and the report was made with the run's
+  // labels, k, estimator, modalities and relabel setting (the label file's name holds the
+  // propagation's options): the propagation takes minutes, so `--only-stage` no longer redoes it.
+  StageStatus status(const RunContext& ctx) const override {
+    if (ctx.fresh_for(name())) return {StageStatus::start, "--fresh"};
+    const auto rep = ctx.root / "knn" / "report.json";
+    std::vector<std::filesystem::path> written = {rep}, inputs;
+    for (const auto m : ctx.pc.modalities) written.push_back(knn_agreement_file(ctx, m)), inputs.push_back(pretrained_encoder(ctx, m));
+    if (!ctx.labels.empty()) inputs.push_back(data::noisy_label_path(std::filesystem::path(ctx.base.dataset), ctx.labels));
+    for (const auto& f : inputs)
+      if (!std::filesystem::exists(f)) return {StageStatus::start, "after its inputs"};
+    for (const auto& f : written)
+      if (!std::filesystem::exists(f)) return {StageStatus::start, "not run yet"};
+    const auto& sec = *ctx.pc.pretrain;
+    // rewritten only when the corrected labels change, so it may be older than a retrained encoder
+    if (sec.relabel && !std::filesystem::exists(relabel_label_file(ctx))) return {StageStatus::start, "not run yet"};
+    for (const auto& in : inputs)
+      for (const auto& out : written)
+        if (std::filesystem::last_write_time(in) > std::filesystem::last_write_time(out))
+          return {StageStatus::start, fmt::format("{} is newer", in.string()), true};
+    const auto j = json::read_file(rep);
+    bool same = j.value("labels", std::string("?")) == ctx.labels && j.value("k", -1) == sec.knn_k &&
+                j.contains("estimate") && j["estimate"].value("estimator", std::string()) == sec.knn_estimator &&
+                j.contains("relabel") == sec.relabel && j.contains("per_modality") &&
+                j["per_modality"].size() == ctx.pc.modalities.size();
+    for (const auto m : ctx.pc.modalities) same = same && j["per_modality"].contains(data::modality_name(m));
+    if (!same) return {StageStatus::start, "its labels, k, estimator, modalities or relabel setting changed", true};
+    return {StageStatus::done, ""};
+  }
   StageResult run(RunContext& ctx, const StageResults&) override {
+    if (status(ctx).kind == StageStatus::done) {
+      NE_LOG_INFO("[run] stage knn: done already, skipped ({})", (ctx.root / "knn" / "report.json").string());
+      StageResult r;
+      r.result = json::read_file(ctx.root / "knn" / "report.json");
+      r.summary["noise_rate_knn"] = r.result;
+      return r;
+    }
+    return compute(ctx);
+  }
+
+ private:
+  StageResult compute(RunContext& ctx) const {
     const auto& ds = *ctx.ds;
     const auto& split = ds.split("train");
     const auto given = run_train_labels(ctx);
