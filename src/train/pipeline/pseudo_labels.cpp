@@ -139,7 +139,7 @@ nlohmann::json make_pseudo_labels(const TrainConfig& cfg, const std::filesystem:
   models::apply_precision(cfg.precision_value(), device);
   data::Dataset ds(cfg.dataset);
   const auto& split = ds.split("train");
-  const auto given = cfg.labels.empty() ? split.labels() : ds.noisy_labels(cfg.labels, "train");
+  const auto given = training_labels(ds, cfg.labels);
   auto moe = load_moe(moe_path, device);
   moe->eval();
   torch::NoGradGuard ng;

@@ -68,8 +68,6 @@ std::unique_ptr<StageNode> make_select_node(std::vector<std::string> coteach_nod
 // the verdict); the semi-supervised round's second one is ("moe-semi", "noiseerasar+semi").
 std::unique_ptr<StageNode> make_moe_node(const RunContext& ctx, std::vector<std::string> expert_nodes,
                                          std::string name = "moe", std::string method = "noiseerasar");
-// The run's training labels (its label file, else the truth), per training-split position.
-std::vector<std::int64_t> run_train_labels(const RunContext& ctx);
 // A TrainSetup (TrainNodeSpec::setup) whose validation hold-out is drawn by and scored on the
 // run's labels while the method learns from the config's label file (ce+pretrain+relabel).
 TrainSetup validated_on_run_labels(const TrainConfig& c, const RunContext& ctx);

@@ -11,6 +11,7 @@
 #include "common/log.h"
 #include "common/npy.h"
 #include "data/meta.h"
+#include "train/engine/loaders.h"
 #include "train/pretrain/encoder_eval.h"
 #include "train/pretrain/knn_forget_rate.h"
 #include "train/pretrain/recipe.h"
@@ -210,7 +211,7 @@ class KnnNode : public StageNode {
   StageResult compute(RunContext& ctx) const {
     const auto& ds = *ctx.ds;
     const auto& split = ds.split("train");
-    const auto given = run_train_labels(ctx);
+    const auto given = training_labels(ds, ctx.labels);
     const auto& truth = split.labels();
     const auto& sec = *ctx.pc.pretrain;
     const int k = sec.knn_k;

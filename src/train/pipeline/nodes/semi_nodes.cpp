@@ -7,6 +7,7 @@
 #include "common/json_util.h"
 #include "common/log.h"
 #include "common/npy.h"
+#include "train/engine/loaders.h"
 #include "train/methods/factory.h"
 #include "train/pipeline/pseudo_labels.h"
 #include "train/pipeline/stage_nodes.h"
@@ -56,7 +57,7 @@ class PseudoNode : public StageNode {
 // The Trainer's setup of a semi-<modality> stage: ce on the clean set's given labels and the
 // pseudo-labelled rejected samples; the hold-out drawn by and scored on the run's labels.
 TrainSetup semi_setup(const TrainConfig& c, const RunContext& ctx) {
-  const auto given = run_train_labels(ctx);
+  const auto given = training_labels(*ctx.ds, ctx.labels);
   const auto path = pseudo_file(ctx);
   const auto pseudo = npy::load<std::int64_t>(path);
   NE_CHECK(pseudo.size() == given.size(), DataError, "{}: {} rows for a training split of {}", path.string(),
@@ -77,14 +78,10 @@ TrainSetup semi_setup(const TrainConfig& c, const RunContext& ctx) {
 
 }  // namespace
 
-std::vector<std::int64_t> run_train_labels(const RunContext& ctx) {
-  return ctx.labels.empty() ? ctx.ds->split("train").labels() : ctx.ds->noisy_labels(ctx.labels, "train");
-}
-
 TrainSetup validated_on_run_labels(const TrainConfig&, const RunContext& ctx) {
   TrainSetup s;
   s.factory = make_method;
-  s.split_labels = run_train_labels(ctx);
+  s.split_labels = training_labels(*ctx.ds, ctx.labels);
   return s;
 }
 
