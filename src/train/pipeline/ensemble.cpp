@@ -5,6 +5,7 @@
 #include "common/error.h"
 #include "common/log.h"
 #include "common/npy.h"
+#include "train/engine/loaders.h"
 
 namespace ne::train {
 
@@ -85,7 +86,7 @@ std::vector<double> choose_stream_weights(const std::filesystem::path& root, con
     index = idx;
     val.push_back(load_scores(dir / "val_scores.npy", static_cast<std::int64_t>(idx.size()), ds.meta().num_classes));
   }
-  const auto noisy = labels.empty() ? ds.split("train").labels() : ds.noisy_labels(labels, "train");
+  const auto noisy = training_labels(ds, labels);
   std::vector<std::int64_t> y;
   for (auto i : index) y.push_back(noisy.at(i));
   double acc = 0;

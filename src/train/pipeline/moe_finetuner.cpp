@@ -5,6 +5,7 @@
 #include "common/config_fields.h"
 #include "train/pipeline/moe_report.h"
 #include "train/pipeline/stage_runner.h"
+#include "train/engine/loaders.h"
 
 namespace ne::train {
 
@@ -45,7 +46,7 @@ TrainSetup MoeFineTuner::setup(const ProcessContext& proc) const {
       auto lo = loader_options(c, false, mc.experts.modalities());
       lo.subset = clean;
       data::Loader l(ds.split("train"), ds.meta().layout, lo,
-                     c.labels.empty() ? ds.split("train").labels() : ds.noisy_labels(c.labels, "train"));
+                     training_labels(ds, c.labels));
       m->build_cache(l);
     }
     return m;

@@ -10,6 +10,7 @@
 #include "common/log.h"
 #include "data/dataset.h"
 #include "train/pretrain/encoder_eval.h"
+#include "train/engine/loaders.h"
 
 namespace ne::train {
 
@@ -51,7 +52,7 @@ nlohmann::json resolve_knn_forget_rate(TrainConfig& cfg, bool resume, bool write
                 file.string());
   } else {
     const data::Dataset ds(cfg.dataset);
-    const auto given = cfg.labels.empty() ? ds.split("train").labels() : ds.noisy_labels(cfg.labels, "train");
+    const auto given = training_labels(ds, cfg.labels);
     TrainConfig ecfg = cfg;  // the encoder's view of the data (its modality must be the run's)
     models::Classifier net{nullptr};
     const auto features = encoder_features(cfg.init_from, ds, ecfg, false, net);

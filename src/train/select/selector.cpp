@@ -214,7 +214,7 @@ nlohmann::json Selector::run() {
   models::apply_precision(cfg.precision_value(), device);  // the experts score in the run's precision
   data::Dataset ds(cfg.dataset);
   const auto& split = ds.split("train");
-  const auto noisy = cfg.labels.empty() ? split.labels() : ds.noisy_labels(cfg.labels, "train");
+  const auto noisy = training_labels(ds, cfg.labels);
   const double keep = sc.keep >= 0 ? sc.keep : 1.0 - label_noise_ratio(ds, cfg.labels);
   NE_CHECK(keep > 0 && keep <= 1, ConfigError, "keep fraction must be in (0, 1], got {}", keep);
   const auto mods = sc.experts.modalities();
