@@ -16,13 +16,13 @@ import argparse
 import numpy as np
 from scipy.optimize import minimize
 
+from knn_noise_rate_analysis import neighbours
 
-def neighbours(emb, k):
+
+def density(emb, nb):
+    """Each sample's mean cosine similarity to its neighbours nb."""
     e = emb / np.linalg.norm(emb, axis=1, keepdims=True)
-    s = e @ e.T
-    np.fill_diagonal(s, -9)
-    nb = np.argsort(-s, axis=1)[:, :k]
-    return nb, np.take_along_axis(s, nb, 1).mean(1)
+    return np.einsum('nd,nkd->n', e, e[nb]) / nb.shape[1]
 
 
 def hoc(lab, nb, C):
@@ -64,8 +64,9 @@ def main():
     y = np.load(a.truth)
     C = int(y.max()) + 1
     emb = np.load(a.embedding)
-    nb2, _ = neighbours(emb, 2)
-    nbk, dens = neighbours(emb, a.k)
+    nb2 = neighbours(emb, 2)
+    nbk = neighbours(emb, a.k)
+    dens = density(emb, nbk)
     print(f'purity of the {a.k} neighbours: all {(y[nbk] == y[:, None]).mean():.2f}')
     print('labels | realised | hoc | core top 10 / 25 / 50 / 100%')
     for f in a.labels:

@@ -16,12 +16,11 @@ import numpy as np
 from scipy.special import comb
 from scipy.stats import chi2, norm
 
+from knn_noise_rate_analysis import neighbours
 
-def neighbour_counts(emb, lab, C, k):
-    e = emb / np.linalg.norm(emb, axis=1, keepdims=True)
-    s = e @ e.T
-    np.fill_diagonal(s, -np.inf)
-    nb = np.argsort(-s, axis=1, kind='stable')[:, :k]
+
+def neighbour_counts(nb, lab, C):
+    """How many of each sample's neighbours nb carry each label (N x C)."""
     return np.stack([np.bincount(r, minlength=C) for r in lab[nb]]).astype(float)
 
 
@@ -86,12 +85,12 @@ def main():
     a = ap.parse_args()
     y = np.load(a.truth)
     C = int(y.max()) + 1
-    emb = np.load(a.embedding)
+    nb = neighbours(np.load(a.embedding), a.k)
     modes = [('shipped', 0.0)] + [(f'c0={c}', c) for c in a.c0] + [('pooled', 0.0)]
     print('labels | realised | ' + ' | '.join(m for m, _ in modes))
     for f in a.labels:
         lab = np.load(f)
-        cnt = neighbour_counts(emb, lab, C, a.k)
+        cnt = neighbour_counts(nb, lab, C)
         vals = [estimate(cnt, lab, C, 'pooled' if m == 'pooled' else 'wald', c0) for m, c0 in modes]
         print(f'{f} | {(lab != y).mean():.3f} | ' + ' | '.join(f'{v:.3f}' for v in vals), flush=True)
 
