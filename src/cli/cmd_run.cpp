@@ -5,6 +5,7 @@
 
 #include "cli/command.h"
 #include "cli/dist_flags.h"
+#include "common/config_extends.h"
 #include "common/json_util.h"
 #include "dist/world.h"
 #include "common/error.h"
@@ -28,6 +29,7 @@ int run_run(int argc, char** argv) {
       "(what --jobs runs)", cxxopts::value<std::string>())(
       "list-stages", "print the config's stages with their inputs and state (done / stale: why / to run: why); "
       "runs nothing")(
+      "dump-config", "print the config as run reads it (its \"extends\" chain applied: docs/configs.md) and exit")(
       "parallel-nets", "co-teaching pairs and the CM-MoE: their networks side by side on two threads, the same "
       "numbers: auto (when 2 x threads fits the cores; off in --jobs children) | on | off", cxxopts::value<std::string>());
   add_dist_flags(opts);
@@ -37,6 +39,10 @@ int run_run(int argc, char** argv) {
   NE_CHECK(r.count("config"), ConfigError, "--config is required (e.g. configs/demo.json)");
   train::PipelineOptions po;
   po.config = r["config"].as<std::string>();
+  if (r.count("dump-config")) {
+    std::cout << read_config(po.config).dump(2) << "\n";
+    return 0;
+  }
   if (r.count("out")) po.out_override = r["out"].as<std::string>();
   po.fresh = r.count("fresh") > 0;
   if (r.count("seed")) po.seed = r["seed"].as<std::uint64_t>();
@@ -47,7 +53,7 @@ int run_run(int argc, char** argv) {
   if (r.count("parallel-nets")) po.parallel_nets = train::parse_parallel_nets(r["parallel-nets"].as<std::string>());
   if (r.count("only-stage")) po.only_stage = r["only-stage"].as<std::string>();
   {  // the device of the config's train section picks the default backend
-    const auto j = json::read_file(po.config);
+    const auto j = read_config(po.config);
     std::string device = "cpu";
     if (j.contains("train") && j["train"].is_object() && j["train"].contains("device") && j["train"]["device"].is_string())
       device = j["train"]["device"].get<std::string>();

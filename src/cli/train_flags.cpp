@@ -1,5 +1,6 @@
 #include "cli/train_flags.h"
 
+#include "common/config_extends.h"
 #include "common/config_root.h"
 
 #include <filesystem>
@@ -95,7 +96,7 @@ std::string default_dataset() { return data::ensure_default_synth_dataset(); }
 train::TrainConfig train_config_from_flags(const cxxopts::ParseResult& r, train::TrainConfig cfg) {
   if (r.count("config")) {
     const auto path = r["config"].as<std::string>();
-    auto j = json::read_file(path);
+    auto j = read_config(path);  // its "extends" chain applied
     ConfigRoot::take(j, path).resolve_keys(j, train_config_path_keys());  // its "root" (docs/configs.md)
     cfg.merge_json(j, path);
   }

@@ -8,6 +8,7 @@
 
 #include <fmt/format.h>
 
+#include "common/config_extends.h"
 #include "common/config_root.h"
 #include "common/error.h"
 #include "common/json_util.h"
@@ -62,7 +63,7 @@ json read_base(const json& j, const std::string& what, const ConfigRoot& root) {
     std::error_code ec;  // (the throwing exists() raises filesystem_error on e.g. a name too long)
     NE_CHECK(std::filesystem::exists(path, ec) && !ec, ConfigError, "{}: base run config {} does not exist{} ({})", what,
              written, ec ? " (" + ec.message() + ")" : "", root.explain(written));
-    base = ne::json::read_file(path);
+    base = read_config(path);
     NE_CHECK(base.is_object(), ConfigError, "{}: base run config {} is not a JSON object", what, path);
     ConfigRoot::take(base, path).resolve_keys(base, run_config_path_keys());
   }
@@ -194,7 +195,7 @@ GridConfig GridConfig::load(const std::filesystem::path& file, const std::filesy
   std::error_code ec;
   NE_CHECK(std::filesystem::exists(file, ec) && !ec, ConfigError, "grid config {} does not exist{}", file.string(),
            ec ? " (" + ec.message() + ")" : "");
-  return from_json(ne::json::read_file(file), file.string(), out, file);
+  return from_json(read_config(file), file.string(), out, file);
 }
 
 GridConfig GridConfig::from_json(json j, const std::string& what, const std::filesystem::path& out,

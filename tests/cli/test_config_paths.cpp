@@ -113,3 +113,41 @@ TEST_CASE("run --list-stages before the first run (a fresh clone: the synthetic 
   CHECK_FALSE(sfs::exists(tmp / "data"));
   CHECK_FALSE(sfs::exists(tmp / "runs"));
 }
+
+TEST_CASE("config paths: a derived config (\"extends\") reads as its base with its keys merged, in run and train",
+          "[smoke][config]") {
+  test::TempDir tmp("ne-config-paths");
+  const auto base = sfs::canonical(tmp.path);
+  const auto repo = sfs::canonical(kRepo);
+  auto dump = [&](const std::string& sub, const sfs::path& cfg) {
+    const auto r = test::run_shell("cd " + quoted(base) + " && " + NE_BINARY + " " + sub + " --config " + quoted(cfg) +
+                                   " --dump-config");
+    INFO(r.output);
+    REQUIRE(r.code == 0);
+    return nlohmann::json::parse(r.output);
+  };
+  // shipped: the told twin <- the pretrain recipe <- the CPU recipe
+  const auto told = dump("run", repo / "configs/nw-ucla-cpu-pretrain-sym50-told.json");
+  CHECK_FALSE(told.contains("extends"));
+  CHECK(told["name"] == "nw-ucla-cpu-pretrain-sym50-told-seed1");
+  CHECK(told["pretrain"]["forget_rate_from_knn"] == false);  // its own
+  CHECK_FALSE(told["pretrain"].contains("knn_estimator"));   // removed by null
+  CHECK(told["pretrain"]["train"]["epochs"] == 30);          // the pretrain recipe's
+  CHECK(told["noise"]["ratio"] == 0.5);                      // the CPU recipe's
+  CHECK(told["train"]["model"]["base_channels"] == 16);
+  const auto fid = dump("train", repo / "configs/nw-ucla-ce-30ep.json");  // a training config
+  CHECK(fid["epochs"] == 30);
+  CHECK(fid["optim"]["lr"] == 0.1);  // the base's
+  CHECK(fid["data"]["repeat"] == 1);
+  // the base's relative paths resolve against the extending file's root, from any working directory
+  sfs::create_directories(base / "proj" / "configs");
+  sfs::create_directories(base / "cwd");
+  ne::json::write_file(base / "proj/configs/b.json", {{"name", "b"}, {"dataset", "data/missing"}, {"out", "runs"}});
+  const auto child = base / "proj/configs/c.json";
+  ne::json::write_file(child, {{"root", ".."}, {"extends", "configs/b.json"}, {"name", "c"}});
+  const auto r = test::run_shell("cd " + quoted(base / "cwd") + " && " + NE_BINARY + " run --config " + quoted(child) +
+                                 " --list-stages");
+  INFO(r.output);
+  CHECK(r.code != 0);
+  CHECK_THAT(r.output, Catch::Contains("dataset " + (base / "proj/data/missing").string() + " does not exist"));
+}

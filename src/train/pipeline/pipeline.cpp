@@ -6,6 +6,7 @@
 #include <cmath>
 
 #include "common/child_process.h"
+#include "common/config_extends.h"
 #include "common/config_root.h"
 #include "common/error.h"
 #include "common/fs.h"
@@ -35,7 +36,7 @@ std::string seeded_name(std::string name, std::uint64_t seed) {
 Pipeline::Pipeline(PipelineOptions po) : po_(std::move(po)) {
   ctx_.what = po_.config.string();
   ctx_.process = ProcessContext::of_process();
-  auto j = json::read_file(po_.config);
+  auto j = read_config(po_.config);  // its "extends" chain applied (common/config_extends.h)
   root_ = ConfigRoot::take(j, po_.config);  // its relative paths resolve against its "root" (docs/configs.md)
   root_.resolve_keys(j, run_config_path_keys());
   ctx_.pc = PipelineConfig::from_json(j, ctx_.what);
