@@ -22,6 +22,8 @@ int run_select(int argc, char** argv) {
   opts.add_options("selection")(
       "keep", "fraction kept per modality (default 1 - noise ratio)", cxxopts::value<double>())(
       "per-class", "keep that fraction of each noisy label's samples, not of all samples")(
+      "min-votes", "the clean set: the samples kept by at least N of the experts (1: their union, the paper)",
+      cxxopts::value<int>()->default_value("1"))(
       "select-out", "output folder for clean_indices.npy and select_report.json", cxxopts::value<std::string>());
   add_train_flags(opts);
   add_dist_flags(opts);
@@ -38,10 +40,11 @@ int run_select(int argc, char** argv) {
   NE_CHECK(!sc.experts.empty(), ConfigError, "give at least one expert (--joint, --bone, --motion)");
   if (r.count("keep")) sc.keep = r["keep"].as<double>();
   sc.per_class = r.count("per-class") > 0;
+  sc.min_votes = r["min-votes"].as<int>();
   NE_CHECK(r.count("select-out"), ConfigError, "--select-out is required");
   sc.out_dir = r["select-out"].as<std::string>();
   auto resolved = cfg.to_json();
-  resolved["select"] = {{"experts", experts}, {"keep", sc.keep}, {"per_class", sc.per_class}, {"select_out", sc.out_dir.string()}};
+  resolved["select"] = {{"experts", experts}, {"keep", sc.keep}, {"per_class", sc.per_class}, {"min_votes", sc.min_votes}, {"select_out", sc.out_dir.string()}};
   if (dump_config_if_asked(r, resolved)) return 0;
   auto rep = train::Selector(cfg, sc).run();
   if (dist::is_writer()) std::cout << rep.dump(2) << std::endl;

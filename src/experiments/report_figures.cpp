@@ -83,6 +83,9 @@ std::string selection_csv(const std::vector<RunInfo>& runs, int& count) {
                          j["per_modality"][m]["recall"].get<double>());
     s += fmt::format("{},union,{:.6f},{:.6f}\n", text::csv_field(r.rel), j["union"]["precision"].get<double>(),
                      j["union"]["recall"].get<double>());
+    if (j.value("min_votes", 1) != 1 && j.contains("clean"))  // the clean set is not the union
+      s += fmt::format("{},kept by {}+,{:.6f},{:.6f}\n", text::csv_field(r.rel), j["min_votes"].get<int>(),
+                       j["clean"]["precision"].get<double>(), j["clean"]["recall"].get<double>());
     ++count;
   }
   return s;

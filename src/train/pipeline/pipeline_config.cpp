@@ -89,6 +89,9 @@ PipelineConfig PipelineConfig::from_json(const nlohmann::json& j, const std::str
            "{}: select.keep must be in (0, 1] (or absent: 1 - the noise ratio), got {}", what, c.select.keep);
   NE_CHECK(!c.noise || (c.noise->ratio >= 0 && c.noise->ratio < 1), ConfigError, "{}: noise.ratio must be in [0, 1), got {}",
            what, c.noise->ratio);
+  NE_CHECK(c.select.min_votes >= 1 && c.select.min_votes <= static_cast<int>(c.modalities.size()), ConfigError,
+           "{}: select.min_votes must be in [1, {}] (the number of modalities), got {}", what, c.modalities.size(),
+           c.select.min_votes);
   NE_CHECK(c.select.criterion == SelectCriterion::loss || c.pretrain.has_value(), ConfigError,
            "{}: select.criterion \"{}\" ranks by the kNN agreement in pretrained embeddings: add a \"pretrain\" section",
            what, to_string(c.select.criterion));

@@ -60,9 +60,10 @@ struct SelectSection {
   // reference), the kNN label agreement in the pretrained embedding ("knn", needs "pretrain"), or
   // both ("loss+knn": the mean of the two percentile ranks)
   SelectCriterion criterion = SelectCriterion::loss;
+  int min_votes = 1;  // the clean set: kept by at least this many modalities (SelectConfig::min_votes; 1: the union)
   template <class S, class V>
   static void fields(S& s, V&& v) {
-    v("keep", s.keep), v("per_class", s.per_class), v("criterion", s.criterion);
+    v("keep", s.keep), v("per_class", s.per_class), v("criterion", s.criterion), v("min_votes", s.min_votes);
   }
 };
 

@@ -63,6 +63,19 @@ std::vector<std::int64_t> union_of_smallest(const std::vector<std::vector<float>
   return out;
 }
 
+std::vector<std::int64_t> kept_by_votes(const std::vector<std::vector<std::int64_t>>& per_modality, std::int64_t n,
+                                        int min_votes) {
+  NE_CHECK(min_votes >= 1 && min_votes <= static_cast<int>(per_modality.size()), ConfigError,
+           "select min_votes {} must be in [1, {}] (the number of modalities)", min_votes, per_modality.size());
+  std::vector<int> votes(static_cast<std::size_t>(n), 0);
+  for (const auto& kept : per_modality)
+    for (auto i : kept) ++votes.at(static_cast<std::size_t>(i));
+  std::vector<std::int64_t> out;
+  for (std::int64_t i = 0; i < n; ++i)
+    if (votes[static_cast<std::size_t>(i)] >= min_votes) out.push_back(i);
+  return out;
+}
+
 void to_json(nlohmann::json& j, SelectCriterion c) { j = to_string(c); }
 void from_json(const nlohmann::json& j, SelectCriterion& c) {
   const auto s = j.get<std::string>();
@@ -112,7 +125,8 @@ bool selection_is_current(const SelectConfig& sc, nlohmann::json* report_out) {
     if (newer(e.checkpoint) || (sc.criterion != SelectCriterion::loss && newer(e.knn_agreement))) return false;
   auto old = json::read_file(report);
   const bool same = old.value("keep", -1.0) == sc.keep && old.value("per_class", false) == sc.per_class &&
-                    old.value("criterion", std::string("loss")) == to_string(sc.criterion);
+                    old.value("criterion", std::string("loss")) == to_string(sc.criterion) &&
+                    old.value("min_votes", 1) == sc.min_votes;
   if (same && report_out) *report_out = std::move(old);
   return same;
 }
@@ -163,8 +177,8 @@ void rank_with_knn(const SelectConfig& sc, std::vector<std::vector<float>>& loss
   }
 }
 
-// select_report.json: the union's and each modality's size, precision and recall against the true
-// labels, and the modalities' pairwise overlaps.
+// select_report.json: the clean set's, the union's, each vote count's and each modality's size,
+// precision and recall against the true labels, and the modalities' pairwise overlaps.
 nlohmann::json selection_report(const SelectConfig& sc, const TrainConfig& cfg, const data::Dataset& ds, double keep,
                                 const std::vector<std::int64_t>& noisy, const std::vector<std::int64_t>& truth,
                                 const std::vector<std::int64_t>& clean,
@@ -180,14 +194,20 @@ nlohmann::json selection_report(const SelectConfig& sc, const TrainConfig& cfg, 
                           {"recall", total_clean ? double(ok) / total_clean : 0.0}};
   };
   nlohmann::json report = {{"dataset", ds.meta().name}, {"labels", cfg.labels}, {"keep", keep}, {"per_class", sc.per_class},
-                           {"criterion", to_string(sc.criterion)}, {"scored", N},
+                           {"criterion", to_string(sc.criterion)}, {"min_votes", sc.min_votes}, {"scored", N},
                            {"scoring", "eval mode, no augmentation, test-time centre crop, every training sample"},
-                           {"per_modality", nlohmann::json::object()}, {"union", stats(clean)},
+                           {"per_modality", nlohmann::json::object()}, {"clean", stats(clean)},
+                           {"union", stats(kept_by_votes(per, N, 1))}, {"by_votes", nlohmann::json::array()},
                            {"noisy_label_fraction", 1.0 - [&] {
                               std::int64_t ok = 0;
                               for (std::int64_t i = 0; i < N; ++i) ok += noisy[i] == truth[i];
                               return double(ok) / std::max<std::int64_t>(1, N);
                             }()}};
+  for (int v = 1; v <= static_cast<int>(per.size()); ++v) {  // kept by at least v modalities
+    auto s = stats(kept_by_votes(per, N, v));
+    s["min_votes"] = v;
+    report["by_votes"].push_back(s);
+  }
   for (std::size_t m = 0; m < mods.size(); ++m) {
     auto s = stats(per[m]);
     s["expert"] = sc.experts.at(mods[m]).checkpoint.string();
@@ -210,6 +230,8 @@ nlohmann::json Selector::run() {
   const auto& cfg = cfg_;
   const auto& sc = sc_;
   NE_CHECK(!sc.experts.empty(), ConfigError, "selection needs at least one expert");
+  NE_CHECK(sc.min_votes >= 1 && sc.min_votes <= static_cast<int>(sc.experts.size()), ConfigError,
+           "select min_votes {} must be in [1, {}] (the number of experts)", sc.min_votes, sc.experts.size());
   const auto device = parse_device(cfg.device);
   models::apply_precision(cfg.precision_value(), device);  // the experts score in the run's precision
   data::Dataset ds(cfg.dataset);
@@ -231,6 +253,7 @@ nlohmann::json Selector::run() {
   rank_with_knn(sc, losses, N);
   std::vector<std::vector<std::int64_t>> per;
   auto clean = union_of_smallest(losses, keep, &per, sc.per_class ? &noisy : nullptr);
+  if (sc.min_votes != 1) clean = kept_by_votes(per, N, sc.min_votes);
   const auto report = selection_report(sc, cfg, ds, keep, noisy, split.labels(), clean, per);
   if (proc_.writes()) {
     fs::ensure_dir(sc.out_dir);
@@ -239,8 +262,8 @@ nlohmann::json Selector::run() {
   }
   proc_.parallel->barrier();  // rank 0's clean set is on disk before any rank reads it
   NE_LOG_INFO("[select] kept {} of {} samples ({:.1f}%), precision {:.3f}, recall {:.3f} -> {}", clean.size(), N,
-              100.0 * clean.size() / N, report["union"]["precision"].get<double>(),
-              report["union"]["recall"].get<double>(), (sc.out_dir / "clean_indices.npy").string());
+              100.0 * clean.size() / N, report["clean"]["precision"].get<double>(),
+              report["clean"]["recall"].get<double>(), (sc.out_dir / "clean_indices.npy").string());
   return report;
 }
 

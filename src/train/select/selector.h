@@ -2,7 +2,8 @@
 // Global sample selection (NoiseEraSAR's GSS): each modality's expert scores EVERY training
 // sample once (eval mode, no augmentation, the deterministic test-time crop), per-sample CE
 // against the noisy label; per modality the lowest `keep` fraction is kept; the clean set is the
-// union. Writes clean_indices.npy (int64, ascending split positions) and select_report.json.
+// union (the paper), or with min_votes > 1 the samples kept by at least that many modalities.
+// Writes clean_indices.npy (int64, ascending split positions) and select_report.json.
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -40,6 +41,9 @@ struct SelectConfig {
   // favour a few classes cannot fill it with those classes' samples (default false: the reference)
   bool per_class = false;
   SelectCriterion criterion = SelectCriterion::loss;
+  // the clean set: the samples kept by at least this many modalities (1: the union, the paper;
+  // 2 of 3: a majority; the modality count: the intersection)
+  int min_votes = 1;
   std::filesystem::path out_dir;
 };
 
@@ -49,8 +53,13 @@ std::vector<std::int64_t> union_of_smallest(const std::vector<std::vector<float>
                                             std::vector<std::vector<std::int64_t>>* per_modality = nullptr,
                                             const std::vector<std::int64_t>* labels = nullptr);
 
+// The samples (ascending) that at least min_votes of the per-modality kept sets (each ascending)
+// hold, of a split of n samples; min_votes 1 is their union.
+std::vector<std::int64_t> kept_by_votes(const std::vector<std::vector<std::int64_t>>& per_modality, std::int64_t n,
+                                        int min_votes);
+
 // True when sc.out_dir holds a selection made by these experts (none newer than its clean set)
-// with the same keep fraction, rule (per_class) and criterion (no agreement file newer): a pipeline re-run can reuse it. With `report`,
+// with the same keep fraction, rule (per_class), criterion and min_votes (no agreement file newer): a pipeline re-run can reuse it. With `report`,
 // a current selection's select_report.json is left there (read once).
 bool selection_is_current(const SelectConfig& sc, nlohmann::json* report = nullptr);
 

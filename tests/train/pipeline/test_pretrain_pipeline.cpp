@@ -36,7 +36,7 @@ TEST_CASE("run with pretrain: encoders shared across label files, +pretrain rows
                 "schedule": {"kind": "step", "warmup_epochs": 0, "steps": [1]}},
       "pretrain": {"out": ")" << shared.string() << R"(", "knn_k": 5, "forget_rate_from_knn": true,
                    "train": {"epochs": 2, "batch_size": 16, "pretrain": {"queue": 32, "knn_every": 0}}},
-      "select": {"criterion": "loss+knn"},
+      "select": {"criterion": "loss+knn", "min_votes": 2},
       "coteach": {"method": {"num_gradual": 1}},
       "moe": {"train": {"epochs": 1, "batch_size": 16}, "cache_experts": true, "gate_base_channels": 8}})";
   }
@@ -67,7 +67,18 @@ TEST_CASE("run with pretrain: encoders shared across label files, +pretrain rows
   }
   CHECK(s["forget_rate"]["value"].get<double>() == Approx(est));
   CHECK_THAT(s["forget_rate"]["source"].get<std::string>(), Catch::Contains("kNN"));
-  CHECK(json::read_file(root / "select/select_report.json")["criterion"] == "loss+knn");
+  const auto sel = json::read_file(root / "select/select_report.json");
+  CHECK(sel["criterion"] == "loss+knn");
+  // min_votes 2: the clean set is what two of the three modalities keep, inside their union
+  CHECK(sel["min_votes"] == 2);
+  CHECK(sel["clean"] == [&] {
+    auto v = sel["by_votes"][1];
+    v.erase("min_votes");
+    return v;
+  }());
+  CHECK(sel["clean"]["size"].get<int>() <= sel["union"]["size"].get<int>());
+  CHECK(npy::load<std::int64_t>(root / "select/clean_indices.npy").size() == sel["clean"]["size"].get<std::size_t>());
+  CHECK(s["selection"]["min_votes"] == 2);
   CHECK(json::read_file(root / "ce-pretrain-joint/config.json")["init_from"].get<std::string>().find("-joint-") !=
         std::string::npos);
   // the pretraining never reads a label: its stage config has none

@@ -38,6 +38,22 @@ TEST_CASE("global selection: union of each modality's lowest-loss fraction", "[u
   REQUIRE(union_of_smallest(losses, 1.0).size() == 10);
 }
 
+TEST_CASE("global selection by votes: the samples at least min_votes modalities keep", "[unit][select]") {
+  // joint keeps {0, 3, 4}, bone {1, 3, 4}, motion {2, 3}: 3 has three votes, 4 two, 0-2 one
+  const std::vector<std::vector<std::int64_t>> per = {{0, 3, 4}, {1, 3, 4}, {2, 3}};
+  CHECK(kept_by_votes(per, 6, 1) == std::vector<std::int64_t>{0, 1, 2, 3, 4});  // the union
+  CHECK(kept_by_votes(per, 6, 2) == std::vector<std::int64_t>{3, 4});           // a majority of three
+  CHECK(kept_by_votes(per, 6, 3) == std::vector<std::int64_t>{3});              // the intersection
+  CHECK_THROWS_AS(kept_by_votes(per, 6, 0), ConfigError);
+  CHECK_THROWS_WITH(kept_by_votes(per, 6, 4), Catch::Contains("must be in [1, 3]"));
+  // the union of union_of_smallest's per-modality sets is what it returns
+  std::vector<std::vector<float>> losses = {{0.1f, 0.9f, 0.8f, 0.2f}, {0.9f, 0.1f, 0.8f, 0.2f}};
+  std::vector<std::vector<std::int64_t>> kept;
+  const auto u = union_of_smallest(losses, 0.5, &kept);
+  CHECK(u == kept_by_votes(kept, 4, 1));
+  CHECK(kept_by_votes(kept, 4, 2) == std::vector<std::int64_t>{3});
+}
+
 TEST_CASE("global selection per class: each noisy label keeps its own lowest-loss fraction", "[unit][select]") {
   std::vector<std::vector<float>> losses = {{0.1f, 0.2f, 0.3f, 0.4f, 0.8f, 0.9f}};
   std::vector<std::int64_t> y = {0, 0, 0, 0, 1, 1};
@@ -75,6 +91,13 @@ TEST_CASE("a pipeline re-run reuses a selection only with the same experts, keep
   other = sc;
   other.per_class = true;
   REQUIRE_FALSE(selection_is_current(other));
+  other = sc;
+  other.min_votes = 2;  // another rule for the clean set; the report (written before min_votes) means 1
+  REQUIRE_FALSE(selection_is_current(other));
+  json::write_file(sc.out_dir / "select_report.json", nlohmann::json{{"keep", sc.keep}, {"min_votes", 2}});
+  REQUIRE(selection_is_current(other));
+  REQUIRE_FALSE(selection_is_current(sc));
+  json::write_file(sc.out_dir / "select_report.json", nlohmann::json{{"keep", sc.keep}});
   // criterion knn: each modality's agreement file counts as well (missing or newer: stale)
   auto knn = sc;
   knn.criterion = SelectCriterion::knn;

@@ -53,7 +53,8 @@ class SelectNode : public StageNode {
     StageResult r;
     r.result = report;
     r.wall_s["select"] = report.value("wall_s", 0.0);
-    r.summary["selection"] = report["union"];
+    r.summary["selection"] = report.contains("clean") ? report["clean"] : report["union"];  // (older reports: the union)
+    r.summary["selection"]["min_votes"] = report.value("min_votes", 1);
     r.summary["selection"]["keep_per_modality"] = report["keep"];
     r.summary["selection"]["per_class"] = report.value("per_class", false);
     r.summary["forget_rate"] = forget_rate;
@@ -98,6 +99,7 @@ class SelectNode : public StageNode {
     sc.keep = ctx.pc.select.keep >= 0 ? ctx.pc.select.keep : 1.0 - f["value"].get<double>();
     sc.per_class = ctx.pc.select.per_class;
     sc.criterion = ctx.pc.select.criterion;
+    sc.min_votes = ctx.pc.select.min_votes;
     if (forget_rate) *forget_rate = f;
     return sc;
   }
