@@ -5,6 +5,7 @@
 
 #include <iostream>
 
+#include "cli/bench_grad_error.h"
 #include "cli/bench_procs.h"
 #include "cli/bench_stream.h"
 #include "cli/command.h"
@@ -44,6 +45,7 @@ void add_bench_options(cxxopts::Options& opts) {
       cxxopts::value<double>()->default_value("25"));
   add_model_options(opts);
   add_stream_bench_options(opts);
+  add_grad_error_options(opts);
   add_common(opts);
 }
 
@@ -140,6 +142,7 @@ int run_bench(int argc, char** argv) {
   cxxopts::ParseResult r;
   if (!parse(opts, argc, argv, r)) return 0;
   if (r.count("stream")) return run_stream_bench_command(r);
+  if (r.count("grad-error")) return run_grad_error_command(r);
   const int procs = r["procs"].as<int>();
   if (procs > 1) return run_procs_launcher(r, argc, argv, procs);
   const bool overlap = r.count("no-overlap") == 0;

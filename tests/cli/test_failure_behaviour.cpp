@@ -200,3 +200,26 @@ TEST_CASE("failure: an unwritable run directory is a clear error, its checkpoint
   INFO(again.output);
   REQUIRE(again.code == 0);
 }
+
+TEST_CASE("failure: bench --grad-error names a missing argument, a batch of the wrong shape and one with a NaN",
+          "[smoke][failure]") {
+  test::TempDir tmp("ne-grad-error");
+  auto r = test::run_cli("bench --grad-error nope.pt");
+  CHECK(r.code != 0);
+  CHECK_THAT(r.output, Catch::Contains("needs --input X.npy and --labels Y.npy"));
+  const auto x2 = (tmp.path / "x2.npy").string(), y = (tmp.path / "y.npy").string();
+  std::vector<float> flat(4 * 3, 0.5f);
+  npy::save(x2, {4, 3}, flat.data());
+  std::vector<std::int64_t> labels = {0, 1, 0, 1};
+  npy::save(y, {4}, labels.data());
+  r = test::run_cli("bench --grad-error nope.pt --input " + x2 + " --labels " + y);
+  CHECK(r.code != 0);
+  CHECK_THAT(r.output, Catch::Contains(x2) && Catch::Contains("(N, C, T, V, M), got 2 dimensions"));
+  const auto xn = (tmp.path / "xn.npy").string();
+  std::vector<float> five(4 * 3 * 2 * 2 * 1, 0.5f);
+  five[7] = std::numeric_limits<float>::quiet_NaN();
+  npy::save(xn, {4, 3, 2, 2, 1}, five.data());
+  r = test::run_cli("bench --grad-error nope.pt --input " + xn + " --labels " + y);
+  CHECK(r.code != 0);
+  CHECK_THAT(r.output, Catch::Contains(xn) && Catch::Contains("NaN or Inf"));
+}

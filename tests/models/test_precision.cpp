@@ -8,12 +8,15 @@
 #include <ATen/CPUGeneratorImpl.h>
 #include <ATen/autocast_mode.h>
 
+#include <algorithm>
+#include <cmath>
 #include <cstdlib>
 
 #include "common/error.h"
 #include "models/autocast.h"
 #include "models/checkpoint_io.h"
 #include "models/factory.h"
+#include "models/grad_error.h"
 #include "models/moe.h"
 #include "models/topo_product.h"
 #include "test_util.h"
@@ -244,4 +247,50 @@ TEST_CASE("topology product of a bf16 x: the fp32 kernels' values and gradients 
   REQUIRE(a.grad().scalar_type() == torch::kFloat);
   CHECK(torch::equal(a.grad(), a2.grad().to(torch::kBFloat16).to(torch::kFloat)));
   CHECK(torch::equal(x16.grad(), x32.grad().to(torch::kBFloat16)));
+}
+
+TEST_CASE("grad error: fp32 against itself is exact, bf16 is off by its rounding, groups drop the layer index",
+          "[unit][precision]") {
+  CHECK(grad_group("l3.gcn1.convs.0.conv1.weight") == "gcn1.convs.conv1.weight");
+  CHECK(grad_group("l10.tcn1.branches.1.0.bias") == "tcn1.branches.bias");
+  CHECK(grad_group("fc.weight") == "fc.weight");
+  CHECK(grad_group("layer.x") == "layer.x");  // "l" and letters: no layer index
+  torch::manual_seed(1);
+  auto net = make_classifier(small_spec(Backbone::ctrgcn));
+  {  // as after training: the graph units' BatchNorms start at 1e-6 (CTR-GCN's init), which scales
+     // every gradient through them down to where bf16's rounding of them is all there is
+    torch::NoGradGuard ng;
+    for (auto& kv : net->named_parameters())
+      if (kv.key().find("gcn1.bn.weight") != std::string::npos) kv.value().fill_(1.0);
+  }
+  const auto x = seeded_input(4, 3, 5);
+  const auto y = torch::tensor(std::vector<std::int64_t>{0, 1, 2, 3});
+  const auto before = net->parameters()[0].clone();
+  const auto same = grad_error(net, x, y, Precision::fp32);
+  CHECK(same.all_rel_error < 1e-6);
+  CHECK(same.logits_rel_error < 1e-6);
+  CHECK(same.loss_p == Approx(same.loss_fp32));
+  REQUIRE_FALSE(same.groups.empty());
+  CHECK(same.excluded > 0);  // the temporal convolutions' biases before their BatchNorms
+  for (const auto& g : same.groups) CHECK(g.fp32_norm >= 0);
+  const auto low = grad_error(net, x, y, Precision::bf16);
+  if (low.precision == Precision::bf16) {
+    // in force, and finite. How large it is depends on the state: here (random weights and input,
+    // 4 samples) 0.51, and PyTorch's autocast on the official model in the same state 0.50; on
+    // trained weights and a real NW-UCLA batch 0.049 against PyTorch's 0.051 (docs/perf.md)
+    CHECK(low.all_rel_error > 1e-4);
+    CHECK(std::isfinite(low.all_rel_error));
+    CHECK(low.logits_rel_error < kBf16RelTol);
+    // the classifier's gradient (pooled features x the softmax residual) carries only the forward's
+    // rounding: within the logits' tolerance
+    const auto fc = std::find_if(low.groups.begin(), low.groups.end(), [](const auto& g) { return g.name == "fc.weight"; });
+    REQUIRE(fc != low.groups.end());
+    CHECK(fc->rel_error < kBf16RelTol);
+    CHECK_FALSE(fc->zero);
+  } else {  // a CPU without bf16: the fp32 fallback
+    CHECK(low.all_rel_error < 1e-6);
+  }
+  CHECK(forward_precision() == Precision::fp32);          // restored
+  CHECK(torch::equal(net->parameters()[0], before));       // no step taken
+  CHECK_THROWS_AS(grad_error(net, x, y.narrow(0, 0, 3), Precision::bf16), ConfigError);
 }
