@@ -4,6 +4,7 @@
 
 #include <filesystem>
 
+#include "common/config_extends.h"
 #include "common/config_root.h"
 #include "common/json_util.h"
 #include "train/pipeline/pipeline_config.h"
@@ -28,7 +29,7 @@ TEST_CASE("every shipped run config parses and round-trips", "[unit][config]") {
   int n = 0;
   for (const auto& e : std::filesystem::directory_iterator(kConfigs)) {
     if (e.path().extension() != ".json") continue;
-    auto j = json::read_file(e.path());
+    auto j = read_config(e.path());  // as `run` reads it: its "extends" chain applied
     if (!j.contains("modalities") && !j.contains("coteach") && !j.contains("moe")) continue;  // a TrainConfig file
     INFO(e.path().string());
     // as `run` reads it: "root" taken out (the repository: paths written from it resolve there)
