@@ -222,6 +222,29 @@ TEST_CASE("grid config: its paths and its base's resolve against each file's \"r
                           Catch::Contains("tried " + (elsewhere / "configs/missing.json").string()));
 }
 
+TEST_CASE("grid config: a grid and its base run config may each extend another (\"extends\")", "[unit][grid]") {
+  test::TempDir tmp("ne-grid-extends");
+  const auto proj = std::filesystem::canonical(tmp.path) / "proj";
+  std::filesystem::create_directories(proj / "configs");
+  ne::json::write_file(proj / "configs" / "recipe.json",
+                       {{"root", ".."}, {"dataset", "data/base-set"}, {"train", {{"epochs", 2}, {"batch_size", 8}}}});
+  ne::json::write_file(proj / "configs" / "base.json",
+                       {{"root", ".."}, {"extends", "configs/recipe.json"}, {"train", {{"epochs", 5}}}});
+  Json parent = small_grid();
+  parent["root"] = "..";
+  parent["base"] = "configs/base.json";
+  parent.erase("datasets");  // the base's dataset
+  ne::json::write_file(proj / "configs" / "parent.json", parent);
+  ne::json::write_file(proj / "configs" / "g.json",
+                       {{"root", ".."}, {"extends", "configs/parent.json"}, {"seeds", {3}}, {"backbones", {"ctrgcn"}}});
+  const auto grid = experiments::GridConfig::load(proj / "configs" / "g.json", "out");
+  REQUIRE(grid.cells.size() == 1 * 1 * 2 * 2);  // one dataset (the base's), one backbone, two noise, two method groups
+  CHECK(grid.cells[0].name.find("-seed3") != std::string::npos);
+  const auto& c = grid.cells[0].config;
+  CHECK(c["dataset"] == (proj / "data/base-set").string());  // the recipe's, resolved against its extender's root
+  CHECK(c["train"]["batch_size"] == 8);                     // the recipe's
+}
+
 TEST_CASE("grid config: configs/grid-smoke.json loads from another working directory", "[unit][grid]") {
   // the repository: the folder above NE_TEST_DATA that holds configs/ (tests/data here, tests/import/data in
   // the sanitized build)
