@@ -64,12 +64,14 @@ std::string grad_group(const std::string& key) {
 GradErrorReport grad_error(Classifier& net, const torch::Tensor& x, const torch::Tensor& y, Precision p) {
   NE_CHECK(x.size(0) == y.size(0), ConfigError, "grad error: {} inputs for {} labels", x.size(0), y.size(0));
   net->train(true);
-  const Precision before = forward_precision();
+  struct Restore {  // the process's forward precision as it was, also when a pass throws
+    Precision before = forward_precision();
+    ~Restore() { set_forward_precision(before); }
+  } restore;
   GradErrorReport rep;
   rep.precision = resolve_precision(p, x.device());
   const auto ref = one_pass(net, x, y, Precision::fp32);
   const auto low = one_pass(net, x, y, rep.precision);
-  set_forward_precision(before);
   rep.logits_rel_error = rel(low.logits, ref.logits);
   rep.loss_fp32 = ref.loss;
   rep.loss_p = low.loss;
