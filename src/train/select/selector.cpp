@@ -197,7 +197,7 @@ nlohmann::json selection_report(const SelectConfig& sc, const TrainConfig& cfg, 
                            {"criterion", to_string(sc.criterion)}, {"min_votes", sc.min_votes}, {"scored", N},
                            {"scoring", "eval mode, no augmentation, test-time centre crop, every training sample"},
                            {"per_modality", nlohmann::json::object()}, {"clean", stats(clean)},
-                           {"union", stats(kept_by_votes(per, N, 1))}, {"by_votes", nlohmann::json::array()},
+                           {"by_votes", nlohmann::json::array()},
                            {"noisy_label_fraction", 1.0 - [&] {
                               std::int64_t ok = 0;
                               for (std::int64_t i = 0; i < N; ++i) ok += noisy[i] == truth[i];
@@ -208,6 +208,8 @@ nlohmann::json selection_report(const SelectConfig& sc, const TrainConfig& cfg, 
     s["min_votes"] = v;
     report["by_votes"].push_back(s);
   }
+  report["union"] = report["by_votes"][0];  // kept by at least one modality
+  report["union"].erase("min_votes");
   for (std::size_t m = 0; m < mods.size(); ++m) {
     auto s = stats(per[m]);
     s["expert"] = sc.experts.at(mods[m]).checkpoint.string();
