@@ -43,6 +43,13 @@ int run_moe(int argc, char** argv) {
   mc.cache_experts = r.count("cache-experts") > 0;
   mc.fuse = models::parse_moe_fuse(r["fuse"].as<std::string>());
   mc.gate_base_channels = r["gate-width"].as<int>();
+  if (r.count("forget-rate")) {  // the training flag: here the share of each batch's largest losses dropped
+    NE_CHECK(cfg.method.forget_rate.is_given(), ConfigError,
+             "moe --forget-rate takes a number in [0, 1) (small-loss fine-tuning; 0: every sample), not \"{}\"",
+             r["forget-rate"].as<std::string>());
+    mc.forget_rate = cfg.method.forget_rate.value;
+  }
+  mc.validate();
   auto resolved = cfg.to_json();
   resolved["moe"] = config::section_to_json(mc);  // the options; the wiring beside them
   for (const auto& [m, path] : mc.experts) resolved["moe"][data::modality_name(m)] = path.string();

@@ -150,13 +150,17 @@ TEST_CASE("CLI: --dump-config prints the resolved config and exits before any wo
   REQUIRE(t["epochs"].get<int>() == 3);
   REQUIRE(t["method"]["name"] == "coteach");
   auto m = parse(test::run_cli("moe --joint j.pt --bone b.pt --motion m.pt --clean c.npy --unfreeze-experts --fuse probs"
-                               " --gate-width 8" + common));
+                               " --gate-width 8 --forget-rate 0.2" + common));
   REQUIRE(m["optim"]["lr"].get<double>() == 0.025);
   REQUIRE(m["moe"]["bone"] == "b.pt");
   REQUIRE(m["moe"]["clean"] == "c.npy");
   REQUIRE(m["moe"]["unfreeze_experts"].get<bool>());
   REQUIRE(m["moe"]["fuse"] == "probs");
   REQUIRE(m["moe"]["gate_base_channels"].get<int>() == 8);
+  REQUIRE(m["moe"]["forget_rate"].get<double>() == 0.2);  // small-loss fine-tuning
+  const auto bad = test::run_cli("moe --joint j.pt --forget-rate auto" + common);
+  CHECK(bad.code != 0);
+  CHECK_THAT(bad.output, Catch::Contains("moe --forget-rate takes a number"));
   auto s = parse(test::run_cli("select --joint j.pt --motion m.pt --keep 0.3 --select-out " + (d / "sel").string() + common));
   REQUIRE(s["select"]["experts"].size() == 2);
   REQUIRE(s["select"]["experts"]["motion"] == "m.pt");

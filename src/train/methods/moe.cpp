@@ -1,5 +1,7 @@
 #include <torch/torch.h>
 
+#include <cmath>
+
 #include "train/methods/moe.h"
 
 #include "common/error.h"
@@ -8,15 +10,22 @@
 #include "common/seed_streams.h"
 #include "models/checkpoint_io.h"
 #include "train/engine/shard_scoring.h"
+#include "train/methods/coteach.h"
 
 namespace ne::train {
 namespace {
 constexpr int kMoeFormat = 1;
 }
 
+void MoeConfig::validate() const {
+  NE_CHECK(std::isfinite(forget_rate) && forget_rate >= 0 && forget_rate < 1, ConfigError,
+           "moe.forget_rate {} is outside [0, 1)", forget_rate);
+}
+
 MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const SkeletonLayout& layout, int persons,
                      torch::Device d)
     : mc_(mc), device_(d) {
+  mc.validate();
   if (!cfg.init_from.empty())  // the experts come trained (their own runs take init_from); the gate is no backbone
     NE_LOG_WARN("[moe] init_from {} is not used: the CM-MoE's experts are loaded from their checkpoints and its "
                 "gate is not a backbone of that shape; warm-start the experts' training runs instead", cfg.init_from);
@@ -130,7 +139,15 @@ StepStats MoeMethod::train_step(const data::Batch& b, int) {
   } else {
     out = fused(b, mc_.cache_experts);
   }
-  auto loss = torch::nn::functional::cross_entropy(out.logits, y);
+  // with forget_rate the batch's loss is the mean over its small-loss samples (`per`: every sample's)
+  torch::Tensor per, loss;
+  if (mc_.forget_rate > 0) {
+    per = torch::nn::functional::cross_entropy(out.logits, y,
+                                               torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kNone));
+    loss = per.index_select(0, small_loss_indices(per, mc_.forget_rate)).mean();
+  } else {
+    loss = torch::nn::functional::cross_entropy(out.logits, y);
+  }
   std::function<void()> split_backward;
   if (parallel && mc_.unfreeze_experts)
     split_backward = [&] {  // the gradients at the gate's weights and the experts' logits, then each part's backward
@@ -147,7 +164,7 @@ StepStats MoeMethod::train_step(const data::Batch& b, int) {
   StepStats s;
   s.skipped = !backward_and_step(loss, {opt_.get()}, split_backward);
   s.samples = y.size(0);
-  s.loss = loss.item<double>() * s.samples;
+  s.loss = per.defined() ? per.detach().sum().item<double>() : loss.item<double>() * s.samples;  // every sample's
   s.correct = out.logits.argmax(1).eq(y).sum().item<std::int64_t>();
   if (s.skipped) return s;
   weight_sum_ += out.weights.detach().sum(0).to(torch::kCPU);

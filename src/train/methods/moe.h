@@ -22,11 +22,20 @@ struct MoeConfig {
   models::MoeFuse fuse = models::MoeFuse::logits;  // logits (reference code) | probs (paper Eq. 2)
   int gate_base_channels = 64;
   double gate_dropout = 0.1;
+  // Small-loss fine-tuning: each batch's loss is the mean over its floor((1 - forget_rate) * B)
+  // smallest per-sample losses (co-teaching's rule, one network), so the clean set's remaining wrong
+  // labels weigh less; 0 = every sample (the reference). forget_residual (the pipeline's moe stage):
+  // forget_rate = the share of wrong labels the noise-rate estimate leaves in the clean set
+  // (select/selector.h residual_noise_rate), computed when the stage runs.
+  double forget_rate = 0;
+  bool forget_residual = false;
+  void validate() const;  // forget_rate in [0, 1)
   // the options a run config sets (the run's "moe" section; the expert paths are wiring)
   template <class S, class V>
   static void fields(S& s, V&& v) {
     v("unfreeze_experts", s.unfreeze_experts), v("cache_experts", s.cache_experts), v("fuse", s.fuse),
-        v("gate_base_channels", s.gate_base_channels), v("gate_dropout", s.gate_dropout);
+        v("gate_base_channels", s.gate_base_channels), v("gate_dropout", s.gate_dropout),
+        v("forget_rate", s.forget_rate), v("forget_residual", s.forget_residual);
   }
 };
 

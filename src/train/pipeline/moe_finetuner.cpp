@@ -38,7 +38,9 @@ TrainSetup MoeFineTuner::setup(const ProcessContext& proc) const {
   TrainSetup setup;
   setup.modalities = mc_.experts.modalities();
   setup.subset = clean_;
-  setup.factory = [mc = mc_, clean = clean_, par = proc.parallel](const TrainConfig& c, const data::Dataset& ds,
+  auto method_mc = mc_;
+  if (forget_rate_) method_mc.forget_rate = *forget_rate_;
+  setup.factory = [mc = std::move(method_mc), clean = clean_, par = proc.parallel](const TrainConfig& c, const data::Dataset& ds,
                                                                  torch::Device d) -> std::unique_ptr<Method> {
     auto m = std::make_unique<MoeMethod>(mc, c, ds.meta().layout, ds.meta().persons, d);
     m->set_parallel(par);  // the cache's scoring is shared out over a job's processes (the Trainer's own, again)

@@ -4,6 +4,8 @@
 // the Selector's clean subset with the noisy labels, and the stage's own outputs as observers
 // (moe_report.h): moe_config.json when it starts, the gate weights per modality and per class on
 // the test set in result.json when it finishes.
+#include <optional>
+
 #include "train/engine/trainer.h"
 #include "train/engine/loaders.h"
 #include "train/engine/device.h"
@@ -21,8 +23,10 @@ nlohmann::json moe_identity(const TrainConfig& cfg, const MoeConfig& mc);
 nlohmann::json complete_moe_identity(const nlohmann::json& stored);
 class MoeFineTuner {
  public:
-  MoeFineTuner(TrainConfig cfg, MoeConfig mc, std::vector<std::int64_t> clean)
-      : cfg_(std::move(cfg)), mc_(std::move(mc)), clean_(std::move(clean)) {}
+  // forget_rate (the pipeline's moe.forget_residual): the method's forget rate for this run, not
+  // part of the identity (mc's forget_residual is; the value follows from the stage's inputs)
+  MoeFineTuner(TrainConfig cfg, MoeConfig mc, std::vector<std::int64_t> clean, std::optional<double> forget_rate = {})
+      : cfg_(std::move(cfg)), mc_(std::move(mc)), clean_(std::move(clean)), forget_rate_(forget_rate) {}
   TrainOutcome run(const RunOptions& ro);
 
  private:
@@ -32,6 +36,7 @@ class MoeFineTuner {
   TrainConfig cfg_;
   MoeConfig mc_;
   std::vector<std::int64_t> clean_;
+  std::optional<double> forget_rate_;
 };
 
 }  // namespace ne::train

@@ -3,6 +3,7 @@
 #include "train/select/selector.h"
 
 #include <algorithm>
+#include <cmath>
 #include <map>
 #include <numeric>
 
@@ -74,6 +75,15 @@ std::vector<std::int64_t> kept_by_votes(const std::vector<std::vector<std::int64
   for (std::int64_t i = 0; i < n; ++i)
     if (votes[static_cast<std::size_t>(i)] >= min_votes) out.push_back(i);
   return out;
+}
+
+double residual_noise_rate(std::int64_t n, double noise_rate, std::int64_t clean) {
+  NE_CHECK(n >= 0 && clean >= 0 && clean <= n, Error, "residual noise: a clean set of {} of {} samples", clean, n);
+  NE_CHECK(std::isfinite(noise_rate) && noise_rate >= 0 && noise_rate <= 1, Error,
+           "residual noise: noise rate {} is outside [0, 1]", noise_rate);
+  if (clean == 0) return 0.0;
+  const double wrong = static_cast<double>(n) * noise_rate - static_cast<double>(n - clean);
+  return std::max(0.0, wrong) / static_cast<double>(clean);
 }
 
 void to_json(nlohmann::json& j, SelectCriterion c) { j = to_string(c); }

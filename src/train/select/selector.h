@@ -58,6 +58,12 @@ std::vector<std::int64_t> union_of_smallest(const std::vector<std::vector<float>
 std::vector<std::int64_t> kept_by_votes(const std::vector<std::vector<std::int64_t>>& per_modality, std::int64_t n,
                                         int min_votes);
 
+// The share of wrong labels left in a clean set of `clean` of n samples when n * noise_rate of their
+// labels are wrong and the samples left out are all wrong ones (at NW-UCLA 50% they are 97-98%):
+// max(0, n * noise_rate - (n - clean)) / clean, 0 for an empty set. What the CM-MoE's small-loss
+// fine-tuning forgets with moe.forget_residual (noise_rate: the rate the selection used, 1 - keep).
+double residual_noise_rate(std::int64_t n, double noise_rate, std::int64_t clean);
+
 // True when sc.out_dir holds a selection made by these experts (none newer than its clean set)
 // with the same keep fraction, rule (per_class), criterion and min_votes (no agreement file newer): a pipeline re-run can reuse it. With `report`,
 // a current selection's select_report.json is left there (read once).

@@ -46,6 +46,14 @@ models::ModelSpec tiny_spec(int classes, int channels) {
   return spec;
 }
 
+// A MoeConfig over three saved experts of `spec` (seeds seed0..seed0 + 2), gate width 8.
+MoeConfig tiny_moe(const test::TempDir& dir, const models::ModelSpec& spec, int seed0) {
+  MoeConfig mc;
+  save_experts(dir, spec, seed0, mc);
+  mc.gate_base_channels = 8;
+  return mc;
+}
+
 // A batch of random joint/bone/motion inputs (N = labels.size(), 12 frames) with these labels.
 data::Batch random_batch(int channels, const std::vector<std::int64_t>& labels) {
   const auto n = static_cast<std::int64_t>(labels.size());
@@ -61,9 +69,7 @@ data::Batch random_batch(int channels, const std::vector<std::int64_t>& labels) 
 TEST_CASE("moe.unfreeze_experts: experts change when on, stay bit-identical when off", "[unit][moe]") {
   test::TempDir dir("ne-moe-unfreeze");
   const auto spec = tiny_spec(4, 3);
-  MoeConfig mc;
-  save_experts(dir, spec, 10, mc);
-  mc.gate_base_channels = 8;
+  auto mc = tiny_moe(dir, spec, 10);
   TrainConfig cfg;
   cfg.optim.lr = 0.05;
   torch::manual_seed(5);
@@ -157,4 +163,65 @@ TEST_CASE("moe on 2-D skeletons: the gate takes 3 x 2 channels, trains, saves an
   mc.experts.set(data::Modality::motion, dir / "motion3.pt");
   REQUIRE_THROWS_WITH(MoeMethod(mc, cfg, spec.layout, 1, torch::kCPU),
                       Catch::Contains("motion3.pt") && Catch::Contains("one dataset"));
+}
+
+TEST_CASE("moe.forget_rate: the largest losses of a batch are forgotten, the rest train as before", "[unit][moe]") {
+  test::TempDir dir("ne-moe-forget");
+  const auto spec = tiny_spec(4, 3);
+  auto mc = tiny_moe(dir, spec, 30);
+  mc.gate_dropout = 0;  // a deterministic forward, so the losses below are the step's
+  mc.unfreeze_experts = true;
+  TrainConfig cfg;
+  cfg.optim.lr = 0.05;
+  torch::manual_seed(7);
+  const std::vector<std::int64_t> y = {0, 1, 2, 3, 0, 1, 2, 3};
+  const auto b = random_batch(3, y);
+  // the sample with the largest loss, and a label that makes it larger still
+  std::int64_t worst = 0, worse_label = 0;
+  {
+    MoeMethod probe(mc, cfg, spec.layout, 1, torch::kCPU);
+    probe.set_train(true);
+    torch::NoGradGuard ng;
+    const auto logits = probe.predict(b, 0);
+    const auto ce = torch::nn::functional::cross_entropy(
+        logits, b.y, torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kNone));
+    worst = ce.argmax().item<std::int64_t>();
+    worse_label = logits[worst].argmin().item<std::int64_t>();
+    REQUIRE(worse_label != y[static_cast<std::size_t>(worst)]);
+  }
+  auto relabelled = b;
+  relabelled.y = b.y.clone();
+  relabelled.y[worst] = worse_label;
+  auto params_after = [&](double forget, const data::Batch& batch) {
+    auto c = mc;
+    c.forget_rate = forget;
+    MoeMethod m(c, cfg, spec.layout, 1, torch::kCPU);
+    m.set_train(true);
+    m.begin_epoch(EpochPlan{0, 0.05, 0.9});
+    const auto st = m.train_step(batch, 0);
+    REQUIRE_FALSE(st.skipped);
+    REQUIRE(st.samples == 8);
+    std::vector<torch::Tensor> v;
+    for (auto& p : m.net_module(0).named_parameters(true)) v.push_back(p.value().detach().clone());
+    return std::make_pair(v, st.loss);
+  };
+  auto same = [](const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
+    REQUIRE(a.size() == b.size());
+    for (std::size_t i = 0; i < a.size(); ++i)
+      if (!torch::equal(a[i], b[i])) return false;
+    return true;
+  };
+  // forget 0.25 keeps int(0.75 * 8) = 6: the worst sample's label does not reach the weights
+  const auto [kept, loss_kept] = params_after(0.25, b);
+  const auto [kept2, loss_kept2] = params_after(0.25, relabelled);
+  CHECK(same(kept, kept2));
+  CHECK(loss_kept2 > loss_kept);  // the reported loss is every sample's
+  // without forgetting it does
+  const auto [all, loss_all] = params_after(0.0, b);
+  const auto [all2, loss_all2] = params_after(0.0, relabelled);
+  CHECK_FALSE(same(all, all2));
+  CHECK(loss_all == Approx(loss_kept));  // the same forward: the same reported loss
+  CHECK_FALSE(same(kept, all));
+  mc.forget_rate = 1.0;
+  REQUIRE_THROWS_WITH(MoeMethod(mc, cfg, spec.layout, 1, torch::kCPU), Catch::Contains("moe.forget_rate"));
 }

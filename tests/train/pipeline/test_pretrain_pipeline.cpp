@@ -15,6 +15,7 @@
 #include "test_util.h"
 #include "train/config.h"
 #include "train/pipeline/pretrain_folder.h"
+#include "train/select/selector.h"
 
 using namespace ne;
 
@@ -38,7 +39,8 @@ TEST_CASE("run with pretrain: encoders shared across label files, +pretrain rows
                    "train": {"epochs": 2, "batch_size": 16, "pretrain": {"queue": 32, "knn_every": 0}}},
       "select": {"criterion": "loss+knn", "min_votes": 2},
       "coteach": {"method": {"num_gradual": 1}},
-      "moe": {"train": {"epochs": 1, "batch_size": 16}, "cache_experts": true, "gate_base_channels": 8}})";
+      "moe": {"train": {"epochs": 1, "batch_size": 16}, "cache_experts": true, "gate_base_channels": 8,
+              "forget_residual": true}})";
   }
   const auto out = workdir() / "runs";
   const auto first = test::run_cli("run --threads 1 --seed 1 --config " + cfg.string() + " --out " + out.string());
@@ -79,6 +81,11 @@ TEST_CASE("run with pretrain: encoders shared across label files, +pretrain rows
   CHECK(sel["clean"]["size"].get<int>() <= sel["union"]["size"].get<int>());
   CHECK(npy::load<std::int64_t>(root / "select/clean_indices.npy").size() == sel["clean"]["size"].get<std::size_t>());
   CHECK(s["selection"]["min_votes"] == 2);
+  // moe.forget_residual: the CM-MoE forgets the share of wrong labels the rate leaves in the clean set
+  const auto clean_size = sel["clean"]["size"].get<std::int64_t>();
+  CHECK(s["noiseerasar_forget_rate"].get<double>() ==
+        Approx(train::residual_noise_rate(sel["scored"].get<std::int64_t>(), 1.0 - sel["keep"].get<double>(), clean_size)));
+  CHECK(json::read_file(root / "moe/moe_config.json")["moe"]["forget_residual"] == true);
   CHECK(json::read_file(root / "ce-pretrain-joint/config.json")["init_from"].get<std::string>().find("-joint-") !=
         std::string::npos);
   // the pretraining never reads a label: its stage config has none

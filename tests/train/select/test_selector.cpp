@@ -117,3 +117,15 @@ TEST_CASE("a pipeline re-run reuses a selection only with the same experts, keep
   std::filesystem::last_write_time(sc.experts.at(data::Modality::joint).checkpoint, t + std::chrono::seconds(10));  // a retrained expert
   REQUIRE_FALSE(selection_is_current(sc));
 }
+
+TEST_CASE("residual noise rate: the wrong labels a noise rate leaves in the clean set", "[unit][select]") {
+  // NW-UCLA 50%, seed 1: 1020 samples, estimate 0.4717, clean set 718: 481.1 wrong, 302 left out
+  CHECK(residual_noise_rate(1020, 0.4717, 718) == Approx((1020 * 0.4717 - 302) / 718.0));
+  CHECK(residual_noise_rate(1020, 0.4717, 718) == Approx(0.2495).margin(1e-4));
+  CHECK(residual_noise_rate(100, 0.5, 50) == 0.0);   // every wrong label left out
+  CHECK(residual_noise_rate(100, 0.2, 50) == 0.0);   // more left out than wrong: not negative
+  CHECK(residual_noise_rate(100, 0.3, 100) == Approx(0.3));  // nothing left out: the rate itself
+  CHECK(residual_noise_rate(100, 0.3, 0) == 0.0);
+  REQUIRE_THROWS_WITH(residual_noise_rate(100, 0.3, 101), Catch::Contains("101 of 100"));
+  REQUIRE_THROWS_WITH(residual_noise_rate(100, 1.5, 50), Catch::Contains("outside [0, 1]"));
+}
