@@ -29,6 +29,9 @@ int run_run(int argc, char** argv) {
       "(what --jobs runs)", cxxopts::value<std::string>())(
       "list-stages", "print the config's stages with their inputs and state (done / stale: why / to run: why); "
       "runs nothing")(
+      "branch-from", "first copy the finished stages of another run (RUN_DIR) that this one lacks, then run as "
+      "usual: a copied stage whose configuration or inputs differ here reruns (a variant of a run without "
+      "redoing what it shares)", cxxopts::value<std::string>())(
       "dump-config", "print the config as run reads it (its \"extends\" chain applied: docs/configs.md) and exit")(
       "parallel-nets", "co-teaching pairs and the CM-MoE: their networks side by side on two threads, the same "
       "numbers: auto (when 2 x threads fits the cores; off in --jobs children) | on | off", cxxopts::value<std::string>());
@@ -52,6 +55,9 @@ int run_run(int argc, char** argv) {
   po.threads = resolve_threads(r["threads"].as<int>());
   if (r.count("parallel-nets")) po.parallel_nets = train::parse_parallel_nets(r["parallel-nets"].as<std::string>());
   if (r.count("only-stage")) po.only_stage = r["only-stage"].as<std::string>();
+  if (r.count("branch-from")) po.branch_from = r["branch-from"].as<std::string>();
+  NE_CHECK(!(r.count("branch-from") && r.count("list-stages")), ConfigError,
+           "--branch-from copies stages and --list-stages runs nothing: branch first, then list");
   {  // the device of the config's train section picks the default backend
     const auto j = read_config(po.config);
     std::string device = "cpu";

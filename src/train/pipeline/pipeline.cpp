@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include <fmt/ranges.h>
+
 #include "common/child_process.h"
 #include "common/config_extends.h"
 #include "common/config_root.h"
@@ -15,6 +17,7 @@
 #include "common/npy.h"
 #include "data/synth.h"
 #include "models/kinds.h"
+#include "train/pipeline/branch_run.h"
 #include "train/pipeline/noise_labels.h"
 #include "train/pipeline/stage_nodes.h"
 #include "train/pipeline/verdict.h"
@@ -112,6 +115,13 @@ nlohmann::json Pipeline::run() {
   NE_LOG_INFO("[run] pipeline {} -> {}", name_, ctx_.root.string());
   prepare(true);
   auto graph = build_stage_graph(ctx_);
+  if (!po_.branch_from.empty() && ctx_.process.writes()) {
+    const auto copied = branch_stages(po_.branch_from, ctx_.root, graph.names());
+    NE_LOG_INFO("[run] branched from {}: {} stage(s) copied ({}); each is checked like any other, so one whose "
+                "configuration or inputs differ here reruns", po_.branch_from.string(), copied.size(),
+                fmt::join(copied, ", "));
+  }
+  ctx_.process.parallel->barrier();
   if (!po_.only_stage.empty())
     return {{"only_stage", po_.only_stage}, {"result", graph.run_one(ctx_, po_.only_stage).result}};
   if (po_.jobs > 1 && !ctx_.process.parallel->multi())

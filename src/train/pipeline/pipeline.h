@@ -25,6 +25,7 @@ struct PipelineOptions {
   int threads = 1;                 // the threads to split between them
   std::string only_stage;          // --only-stage NAME: prepare, run that stage, stop (what --jobs children run)
   std::optional<ParallelNets> parallel_nets;  // --parallel-nets: every stage's parallel_nets
+  std::filesystem::path branch_from;  // --branch-from RUN_DIR: that run's finished stages copied first (branch_run.h)
 };
 
 class Pipeline {

@@ -123,6 +123,27 @@ TEST_CASE("run with pretrain: encoders shared across label files, +pretrain rows
   std::getline(csv, row1);
   CHECK_THAT(header, Catch::EndsWith(",knn_agreement"));
   CHECK(row1.back() != ',');  // the value is there
+
+  // run --branch-from: a variant (another gate dropout) reuses the first run's stages, reruns the moe
+  auto variant = json::read_file(cfg);
+  variant["name"] = "ptb";
+  variant["moe"]["gate_dropout"] = 0.2;
+  const auto vcfg = workdir() / "ptb.json";
+  json::write_file(vcfg, variant);
+  const auto branched = test::run_cli("run --threads 1 --seed 1 --config " + vcfg.string() + " --out " + out.string() +
+                                      " --branch-from " + root.string());
+  INFO(branched.output);
+  REQUIRE(branched.code == 0);
+  CHECK_THAT(branched.output, Catch::Contains("branched from"));
+  for (const char* st : {"ce-joint", "coteach-joint", "coteach-bone", "coteach-motion", "select", "knn"})
+    CHECK_THAT(branched.output, Catch::Contains(std::string("stage ") + st + ": done already"));
+  CHECK_THAT(branched.output, !Catch::Contains("stage moe: done already"));
+  const auto vroot = out / "ptb-seed1";
+  CHECK(json::read_file(vroot / "coteach-joint/result.json")["best_val"] ==
+        json::read_file(root / "coteach-joint/result.json")["best_val"]);
+  CHECK(json::read_file(vroot / "coteach-joint/config.json")["out"] == vroot.string());
+  CHECK(json::read_file(vroot / "moe/moe_config.json")["moe"]["gate_dropout"] == 0.2);
+  CHECK(json::read_file(root / "moe/moe_config.json")["moe"]["gate_dropout"] == 0.1);
 }
 
 TEST_CASE("run config: a kNN selection criterion without pretraining is refused naming the key", "[smoke][pretrain][config]") {

@@ -1,0 +1,83 @@
+#include "train/pipeline/branch_run.h"
+
+#include <system_error>
+
+#include "common/error.h"
+#include "common/json_util.h"
+#include "train/engine/run_lock.h"
+
+namespace ne::train {
+namespace fs = std::filesystem;
+
+nlohmann::json with_run_dir_replaced(nlohmann::json json, const std::string& from, const std::string& to) {
+  if (json.is_string()) {
+    const auto& s = json.get_ref<const std::string&>();
+    if (s == from) return to;
+    if (s.size() > from.size() && s.compare(0, from.size(), from) == 0 && s[from.size()] == '/')
+      return to + s.substr(from.size());
+    return json;
+  }
+  if (json.is_structured())
+    for (auto& v : json) v = with_run_dir_replaced(std::move(v), from, to);
+  return json;
+}
+
+namespace {
+
+// The run directory as the other run's stages wrote it: their config.json's "out" (the stage
+// folders' parent as the pipeline named it), else the path given.
+std::string written_run_dir(const fs::path& stage_dir, const fs::path& given) {
+  const auto cfg = stage_dir / "config.json";
+  if (fs::exists(cfg)) {
+    const auto j = json::read_file(cfg);
+    if (j.contains("out") && j["out"].is_string()) return j["out"].get<std::string>();
+  }
+  return given.string();
+}
+
+// dst: a copy of src's files (but its lock), file times kept, the run directory in JSON rewritten
+void copy_stage(const fs::path& src, const fs::path& dst, const std::string& from, const std::string& to) {
+  fs::create_directories(dst);
+  for (const auto& e : fs::recursive_directory_iterator(src)) {
+    const auto rel = fs::relative(e.path(), src);
+    const auto out = dst / rel;
+    if (e.is_directory()) {
+      fs::create_directories(out);
+      continue;
+    }
+    if (rel == "lock") continue;
+    const auto t = fs::last_write_time(e.path());
+    if (e.path().extension() == ".json") {
+      json::write_file(out, with_run_dir_replaced(json::read_file(e.path()), from, to));
+    } else {
+      std::error_code ec;
+      fs::copy_file(e.path(), out, fs::copy_options::overwrite_existing, ec);
+      NE_CHECK(!ec, DataError, "--branch-from: copying {} to {}: {}", e.path().string(), out.string(), ec.message());
+    }
+    fs::last_write_time(out, t);
+  }
+}
+
+}  // namespace
+
+std::vector<std::string> branch_stages(const fs::path& from, const fs::path& to, const std::vector<std::string>& stages) {
+  NE_CHECK(fs::is_directory(from), ConfigError, "--branch-from {}: no such run directory", from.string());
+  NE_CHECK(!fs::exists(to) || !fs::equivalent(from, to), ConfigError,
+           "--branch-from {}: that is this run's own directory", from.string());
+  fs::create_directories(to);
+  std::vector<std::string> copied;
+  for (const auto& name : stages) {
+    const auto src = from / name;
+    const auto dst = to / name;
+    if (!fs::is_directory(src) || fs::exists(dst)) continue;
+    RunLock hold(src);  // refuses a stage another process is writing; released after the copy
+    const auto tmp = to / (".branch-" + name + ".tmp");
+    fs::remove_all(tmp);
+    copy_stage(src, tmp, written_run_dir(src, from), to.string());
+    fs::rename(tmp, dst);
+    copied.push_back(name);
+  }
+  return copied;
+}
+
+}  // namespace ne::train

@@ -1,0 +1,84 @@
+// `run --branch-from` (pipeline/branch_run.h): the other run's stage folders copied with its
+// directory in their JSON paths replaced, file times kept, a stage being written refused, nothing
+// copied over a stage this run has.
+#include <catch2/catch.hpp>
+
+#include <fstream>
+
+#include "common/error.h"
+#include "common/json_util.h"
+#include "test_util.h"
+#include "train/engine/run_lock.h"
+#include "train/pipeline/branch_run.h"
+
+using namespace ne;
+using namespace ne::train;
+namespace fs = std::filesystem;
+
+TEST_CASE("branch: the run directory in JSON paths is replaced, other strings are not", "[unit][pipeline]") {
+  const nlohmann::json j = {{"out", "runs/a"},
+                            {"expert", "runs/a/coteach-joint/expert.pt"},
+                            {"near", "runs/ab/x"},          // another run whose name starts the same
+                            {"inside", "data/runs/a/x"},    // not at the start
+                            {"list", {"runs/a/select", 3, nullptr}},
+                            {"nested", {{"dataset", "data/nw-ucla"}, {"dir", "runs/a"}}}};
+  const auto r = with_run_dir_replaced(j, "runs/a", "runs/b");
+  CHECK(r["out"] == "runs/b");
+  CHECK(r["expert"] == "runs/b/coteach-joint/expert.pt");
+  CHECK(r["near"] == "runs/ab/x");
+  CHECK(r["inside"] == "data/runs/a/x");
+  CHECK(r["list"] == nlohmann::json({"runs/b/select", 3, nullptr}));
+  CHECK(r["nested"]["dataset"] == "data/nw-ucla");
+  CHECK(r["nested"]["dir"] == "runs/b");
+}
+
+TEST_CASE("branch: stages copied with their file times, paths rewritten, existing and locked ones refused or kept",
+          "[unit][pipeline]") {
+  test::TempDir d("ne-branch");
+  const auto from = d / "runs" / "a", to = d / "runs" / "b";
+  fs::create_directories(from / "coteach-joint" / "sub");
+  fs::create_directories(from / "select");
+  json::write_file(from / "coteach-joint" / "config.json", nlohmann::json{{"out", from.string()}, {"epochs", 3}});
+  json::write_file(from / "coteach-joint" / "result.json",
+                   nlohmann::json{{"expert", (from / "coteach-joint" / "expert.pt").string()}});
+  { std::ofstream(from / "coteach-joint" / "expert.pt") << "weights"; }
+  { std::ofstream(from / "coteach-joint" / "sub" / "x.bin") << "x"; }
+  json::write_file(from / "select" / "select_report.json", nlohmann::json{{"size", 7}});
+  const auto old = fs::last_write_time(from / "coteach-joint" / "result.json") - std::chrono::hours(5);
+  fs::last_write_time(from / "coteach-joint" / "result.json", old);
+  // this run already has its own select: kept; "moe" is not in the other run: nothing to copy
+  fs::create_directories(to / "select");
+  json::write_file(to / "select" / "select_report.json", nlohmann::json{{"size", 9}});
+  const auto copied = branch_stages(from, to, {"coteach-joint", "select", "moe"});
+  CHECK(copied == std::vector<std::string>{"coteach-joint"});
+  CHECK(json::read_file(to / "coteach-joint" / "config.json")["out"] == to.string());
+  CHECK(json::read_file(to / "coteach-joint" / "config.json")["epochs"] == 3);
+  CHECK(json::read_file(to / "coteach-joint" / "result.json")["expert"] == (to / "coteach-joint" / "expert.pt").string());
+  CHECK(fs::last_write_time(to / "coteach-joint" / "result.json") == old);
+  CHECK(fs::last_write_time(to / "coteach-joint" / "expert.pt") == fs::last_write_time(from / "coteach-joint" / "expert.pt"));
+  CHECK(fs::exists(to / "coteach-joint" / "sub" / "x.bin"));
+  CHECK(json::read_file(to / "select" / "select_report.json")["size"] == 9);
+  CHECK_FALSE(fs::exists(to / ".branch-coteach-joint.tmp"));
+  // the source is untouched
+  CHECK(json::read_file(from / "coteach-joint" / "config.json")["out"] == from.string());
+  CHECK_FALSE(fs::exists(from / "coteach-joint" / "lock"));
+  // a second branch copies nothing: the stage is there now
+  CHECK(branch_stages(from, to, {"coteach-joint"}).empty());
+
+  // a stage another process is writing is refused, naming it
+  fs::create_directories(from / "coteach-bone");
+  {
+    RunLock busy(from / "coteach-bone");
+    std::string what;
+    try {
+      branch_stages(from, d / "runs" / "c", {"coteach-bone"});
+    } catch (const Error& e) {
+      what = e.what();
+    }
+    CHECK_THAT(what, Catch::Contains("coteach-bone"));
+    CHECK_FALSE(fs::exists(d / "runs" / "c" / "coteach-bone"));
+  }
+  // a missing run and the run itself are refused
+  REQUIRE_THROWS_WITH(branch_stages(d / "runs" / "nope", to, {"x"}), Catch::Contains("nope") && Catch::Contains("no such run"));
+  REQUIRE_THROWS_WITH(branch_stages(from, from, {"x"}), Catch::Contains("this run's own directory"));
+}
