@@ -50,6 +50,13 @@ bool PipelineConfig::runs(RunMethod m) const {
   return std::find(methods.begin(), methods.end(), m) != methods.end();
 }
 
+MoeSection PipelineConfig::semi_moe_section(const std::string& what) const {
+  NE_CHECK(semi.has_value(), Error, "{}: moe-semi without a semi section", what);
+  auto m = moe;
+  config::merge_section(m, semi->moe, what + ": semi.moe");
+  return m;
+}
+
 std::vector<BaselineKind> PipelineConfig::baseline_methods() const {
   if (methods.empty()) return baselines ? baselines->methods : std::vector<BaselineKind>{};
   std::vector<BaselineKind> out;
@@ -107,6 +114,7 @@ PipelineConfig PipelineConfig::from_json(const nlohmann::json& j, const std::str
            "{}: semi.threshold must be in [0, 1], got {}", what, c.semi->threshold);
   NE_CHECK(!c.semi || c.runs(RunMethod::noiseerasar), ConfigError,
            "{}: semi pseudo-labels the samples NoiseEraSAR's selection rejects: methods must include noiseerasar", what);
+  if (c.semi) c.semi_moe_section(what);  // semi.moe's keys are the moe section's
   NE_CHECK(c.ensemble.weights.size() == c.modalities.size(), ConfigError,
            "{}: ensemble.weights needs one weight per modality ({}), got {}", what, c.modalities.size(),
            c.ensemble.weights.size());

@@ -118,9 +118,12 @@ struct SemiSection {
   // selection keeps some wrong labels); false: the clean set keeps its given labels
   bool refurbish = false;
   nlohmann::json train = nlohmann::json::object();  // TrainConfig overrides of the semi-<modality> stages
+  // keys of the moe section that moe-semi takes instead (each replaces that key; e.g.
+  // {"unfreeze_experts": false}: the semi experts kept as they were trained): semi_moe_section
+  nlohmann::json moe = nlohmann::json::object();
   template <class S, class V>
   static void fields(S& s, V&& v) {
-    v("threshold", s.threshold), v("refurbish", s.refurbish), v("train", s.train);
+    v("threshold", s.threshold), v("refurbish", s.refurbish), v("train", s.train), v("moe", s.moe);
   }
 };
 
@@ -180,6 +183,8 @@ struct PipelineConfig {
 
   bool runs(RunMethod m) const;                // this run trains method group m
   std::vector<BaselineKind> baseline_methods() const;  // the SOP/NPC stages this run trains
+  // moe-semi's section: the moe section with semi.moe's keys instead (semi set)
+  MoeSection semi_moe_section(const std::string& what) const;
 };
 
 }  // namespace ne::train

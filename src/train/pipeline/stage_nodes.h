@@ -66,8 +66,10 @@ std::unique_ptr<StageNode> make_ensemble_node(std::vector<std::string> coteach_n
 std::unique_ptr<StageNode> make_select_node(std::vector<std::string> coteach_nodes);
 // The CM-MoE on the clean set, with the three experts: node `name`, rows `method` (a candidate of
 // the verdict); the semi-supervised round's second one is ("moe-semi", "noiseerasar+semi").
+// `section`: its recipe (default: the run's moe section).
 std::unique_ptr<StageNode> make_moe_node(const RunContext& ctx, std::vector<std::string> expert_nodes,
-                                         std::string name = "moe", std::string method = "noiseerasar");
+                                         std::string name = "moe", std::string method = "noiseerasar",
+                                         const MoeSection* section = nullptr);
 // A TrainSetup (TrainNodeSpec::setup) whose validation hold-out is drawn by and scored on the
 // run's labels while the method learns from the config's label file (ce+pretrain+relabel).
 TrainSetup validated_on_run_labels(const TrainConfig& c, const RunContext& ctx);

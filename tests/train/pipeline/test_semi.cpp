@@ -166,7 +166,7 @@ std::filesystem::path semi_config(const test::TempDir& d, const std::string& ds,
                      << (pretrain ? R"("pretrain": {"out": ")" + (d / "encoders").string() +
                                         R"(", "knn_k": 5, "baselines": false, "train": {"epochs": 1, "batch_size": 16, "pretrain": {"queue": 32, "knn_every": 0}}},)"
                                   : std::string())
-                     << R"("semi": {"threshold": )" << threshold << "}}";
+                     << R"("semi": {"moe": {"unfreeze_experts": true}, "threshold": )" << threshold << "}}";
   return cfg;
 }
 }  // namespace
@@ -210,6 +210,10 @@ TEST_CASE("run with semi: pseudo-labels, semi-<modality> on the clean set plus t
     CHECK_THAT(c["init_from"].get<std::string>(), Catch::Contains("-" + m + "-"));
     CHECK(std::filesystem::exists(root / "moe-semi" / ("expert_" + m + ".pt")));
   }
+  // semi.moe: moe-semi's recipe is the moe section's with those keys instead
+  CHECK(json::read_file(root / "moe" / "moe_config.json")["moe"]["unfreeze_experts"] == false);
+  CHECK(json::read_file(root / "moe-semi" / "moe_config.json")["moe"]["unfreeze_experts"] == true);
+  CHECK(json::read_file(root / "moe-semi" / "moe_config.json")["moe"]["gate_base_channels"] == 8);
   // a second run reuses everything; a new threshold redoes the pseudo-labels and the round after them
   const auto again = test::run_cli("run --threads 1 --seed 1 --config " + cfg.string());
   INFO(again.output);
@@ -246,4 +250,7 @@ TEST_CASE("run config: semi.threshold outside [0, 1] and semi without noiseerasa
   const auto typo = list("typo", R"("semi": {"treshold": 0.5})");
   CHECK(typo.code != 0);
   CHECK_THAT(typo.output, Catch::Contains("treshold"));
+  const auto moe_typo = list("moetypo", R"("semi": {"moe": {"unfreez_experts": false}})");
+  CHECK(moe_typo.code != 0);
+  CHECK_THAT(moe_typo.output, Catch::Contains("semi.moe") && Catch::Contains("unfreez_experts"));
 }

@@ -15,12 +15,13 @@ namespace {
 
 class MoeNode : public StageNode {
  public:
-  MoeNode(const RunContext& ctx, std::vector<std::string> coteach, std::string name, std::string method)
+  MoeNode(const RunContext& ctx, std::vector<std::string> coteach, std::string name, std::string method,
+          const MoeSection& section)
       : StageNode(name, with_select(coteach), true), method_(std::move(method)) {
     cfg_ = moe_defaults(ctx.base);
     cfg_.name = name;
-    cfg_.merge_json(ctx.pc.moe.train, ctx.what + ": moe.train");
-    mc_ = ctx.pc.moe.options;
+    cfg_.merge_json(section.train, ctx.what + ": moe.train");
+    mc_ = section.options;
     NE_CHECK(coteach.size() == ctx.pc.modalities.size(), Error, "moe: {} expert stages for {} modalities",
              coteach.size(), ctx.pc.modalities.size());
     for (std::size_t k = 0; k < coteach.size(); ++k)
@@ -87,8 +88,9 @@ class MoeNode : public StageNode {
 }  // namespace
 
 std::unique_ptr<StageNode> make_moe_node(const RunContext& ctx, std::vector<std::string> expert_nodes, std::string name,
-                                         std::string method) {
-  return std::make_unique<MoeNode>(ctx, std::move(expert_nodes), std::move(name), std::move(method));
+                                         std::string method, const MoeSection* section) {
+  return std::make_unique<MoeNode>(ctx, std::move(expert_nodes), std::move(name), std::move(method),
+                                   section ? *section : ctx.pc.moe);
 }
 
 }  // namespace ne::train

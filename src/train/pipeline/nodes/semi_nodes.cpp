@@ -109,7 +109,8 @@ void add_semi_stages(StageGraph& g, const RunContext& ctx, const TrainConfig& ce
     g.add(make_train_node(c, std::move(spec)));
     semi.push_back(name);
   }
-  g.add(make_moe_node(ctx, semi, "moe-semi", "noiseerasar+semi"));
+  const auto section = ctx.pc.semi_moe_section(ctx.what);
+  g.add(make_moe_node(ctx, semi, "moe-semi", "noiseerasar+semi", &section));
 }
 
 }  // namespace ne::train
