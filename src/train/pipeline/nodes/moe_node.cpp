@@ -43,8 +43,12 @@ class MoeNode : public StageNode {
     const auto& clean = in.at("select").clean;
     const auto forget = forget_rate(in.at("select"));
     StageResult r;
-    r.result = run_stage(stage_, ctx.fresh_for(name()), ctx.process,
-                         [&](const RunOptions& ro) { return MoeFineTuner(cfg_, mc_, clean, forget).run(ro); });
+    r.result = run_stage(stage_, ctx.fresh_for(name()), ctx.process, [&](const RunOptions& ro) {
+      if (forget)
+        NE_LOG_INFO("[run] stage {}: small-loss fine-tuning forgets {:.3f} of each batch (the wrong labels the "
+                    "selection's noise rate leaves in its clean set of {})", name(), *forget, clean.size());
+      return MoeFineTuner(cfg_, mc_, clean, forget).run(ro);
+    });
     if (forget) r.summary[method_ + "_forget_rate"] = *forget;
     r.wall_s[name()] = r.result.value("wall_s", 0.0);
     r.rows.push_back(summary_row(method_, mc_.experts.names(), r.result["best_val"], "best-val"));
@@ -69,11 +73,8 @@ class MoeNode : public StageNode {
     const auto& rep = select.result;
     NE_CHECK(rep.contains("keep") && rep.contains("scored"), Error,
              "{}: moe.forget_residual needs the selection's keep and scored in select_report.json", name());
-    const auto rate = residual_noise_rate(rep.at("scored").get<std::int64_t>(), 1.0 - rep.at("keep").get<double>(),
-                                          static_cast<std::int64_t>(select.clean.size()));
-    NE_LOG_INFO("[run] stage {}: small-loss fine-tuning forgets {:.3f} of each batch (the wrong labels the noise rate "
-                "{:.3f} leaves in the clean set of {})", name(), rate, 1.0 - rep.at("keep").get<double>(), select.clean.size());
-    return rate;
+    return residual_noise_rate(rep.at("scored").get<std::int64_t>(), 1.0 - rep.at("keep").get<double>(),
+                               static_cast<std::int64_t>(select.clean.size()));
   }
   static std::vector<std::string> with_select(std::vector<std::string> v) {
     v.push_back("select");
