@@ -59,7 +59,7 @@ std::vector<std::int64_t> kept_by_votes(const std::vector<std::vector<std::int64
                                         int min_votes);
 
 // The share of wrong labels left in a clean set of `clean` of n samples when n * noise_rate of their
-// labels are wrong and the samples left out are all wrong ones (at NW-UCLA 50% they are 97-98%):
+// labels are wrong and the samples left out are all wrong ones (at NW-UCLA 50% they are 96-98%):
 // max(0, n * noise_rate - (n - clean)) / clean, 0 for an empty set. What the CM-MoE's small-loss
 // fine-tuning forgets with moe.forget_residual (noise_rate: the rate the selection used, 1 - keep).
 double residual_noise_rate(std::int64_t n, double noise_rate, std::int64_t clean);
