@@ -24,15 +24,17 @@ nlohmann::json with_run_dir_replaced(nlohmann::json json, const std::string& fro
 
 namespace {
 
-// The run directory as the other run's stages wrote it: their config.json's "out" (the stage
-// folders' parent as the pipeline named it), else the path given.
-std::string written_run_dir(const fs::path& stage_dir, const fs::path& given) {
-  const auto cfg = stage_dir / "config.json";
-  if (fs::exists(cfg)) {
+// The run directory as the other run's stages wrote it: the first of their config.json's "out"
+// (the stage folders' parent as the pipeline named it: stages without a config.json, such as
+// select or knn, wrote their paths the same way), else the path given.
+std::string written_run_dir(const fs::path& from, const std::vector<std::string>& stages) {
+  for (const auto& name : stages) {
+    const auto cfg = from / name / "config.json";
+    if (!fs::exists(cfg)) continue;
     const auto j = json::read_file(cfg);
     if (j.contains("out") && j["out"].is_string()) return j["out"].get<std::string>();
   }
-  return given.string();
+  return from.string();
 }
 
 // dst: a copy of src's files (but its lock), file times kept, the run directory in JSON rewritten
@@ -65,6 +67,7 @@ std::vector<std::string> branch_stages(const fs::path& from, const fs::path& to,
   NE_CHECK(!fs::exists(to) || !fs::equivalent(from, to), ConfigError,
            "--branch-from {}: that is this run's own directory", from.string());
   fs::create_directories(to);
+  const auto written = written_run_dir(from, stages);
   std::vector<std::string> copied;
   for (const auto& name : stages) {
     const auto src = from / name;
@@ -73,7 +76,7 @@ std::vector<std::string> branch_stages(const fs::path& from, const fs::path& to,
     RunLock hold(src);  // refuses a stage another process is writing; released after the copy
     const auto tmp = to / (".branch-" + name + ".tmp");
     fs::remove_all(tmp);
-    copy_stage(src, tmp, written_run_dir(src, from), to.string());
+    copy_stage(src, tmp, written, to.string());
     fs::rename(tmp, dst);
     copied.push_back(name);
   }

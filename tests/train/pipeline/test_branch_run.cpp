@@ -38,9 +38,12 @@ TEST_CASE("branch: stages copied with their file times, paths rewritten, existin
   const auto from = d / "runs" / "a", to = d / "runs" / "b";
   fs::create_directories(from / "coteach-joint" / "sub");
   fs::create_directories(from / "select");
-  json::write_file(from / "coteach-joint" / "config.json", nlohmann::json{{"out", from.string()}, {"epochs", 3}});
-  json::write_file(from / "coteach-joint" / "result.json",
-                   nlohmann::json{{"expert", (from / "coteach-joint" / "expert.pt").string()}});
+  // the other run wrote its paths relative to its config's root ("rel/a"), and is named here by its
+  // absolute path: the written form is what is replaced, in every stage (also those without a config)
+  json::write_file(from / "coteach-joint" / "config.json", nlohmann::json{{"out", "rel/a"}, {"epochs", 3}});
+  json::write_file(from / "coteach-joint" / "result.json", nlohmann::json{{"expert", "rel/a/coteach-joint/expert.pt"}});
+  fs::create_directories(from / "knn");
+  json::write_file(from / "knn" / "report.json", nlohmann::json{{"agreement", "rel/a/knn/agreement_joint.npy"}});
   { std::ofstream(from / "coteach-joint" / "expert.pt") << "weights"; }
   { std::ofstream(from / "coteach-joint" / "sub" / "x.bin") << "x"; }
   json::write_file(from / "select" / "select_report.json", nlohmann::json{{"size", 7}});
@@ -49,8 +52,9 @@ TEST_CASE("branch: stages copied with their file times, paths rewritten, existin
   // this run already has its own select: kept; "moe" is not in the other run: nothing to copy
   fs::create_directories(to / "select");
   json::write_file(to / "select" / "select_report.json", nlohmann::json{{"size", 9}});
-  const auto copied = branch_stages(from, to, {"coteach-joint", "select", "moe"});
-  CHECK(copied == std::vector<std::string>{"coteach-joint"});
+  const auto copied = branch_stages(from, to, {"knn", "coteach-joint", "select", "moe"});
+  CHECK(copied == std::vector<std::string>{"knn", "coteach-joint"});
+  CHECK(json::read_file(to / "knn" / "report.json")["agreement"] == (to / "knn" / "agreement_joint.npy").string());
   CHECK(json::read_file(to / "coteach-joint" / "config.json")["out"] == to.string());
   CHECK(json::read_file(to / "coteach-joint" / "config.json")["epochs"] == 3);
   CHECK(json::read_file(to / "coteach-joint" / "result.json")["expert"] == (to / "coteach-joint" / "expert.pt").string());
@@ -60,7 +64,7 @@ TEST_CASE("branch: stages copied with their file times, paths rewritten, existin
   CHECK(json::read_file(to / "select" / "select_report.json")["size"] == 9);
   CHECK_FALSE(fs::exists(to / ".branch-coteach-joint.tmp"));
   // the source is untouched
-  CHECK(json::read_file(from / "coteach-joint" / "config.json")["out"] == from.string());
+  CHECK(json::read_file(from / "coteach-joint" / "config.json")["out"] == "rel/a");
   CHECK_FALSE(fs::exists(from / "coteach-joint" / "lock"));
   // a second branch copies nothing: the stage is there now
   CHECK(branch_stages(from, to, {"coteach-joint"}).empty());
