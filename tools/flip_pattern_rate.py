@@ -18,12 +18,7 @@ from statistics import NormalDist
 
 import numpy as np
 
-
-def neighbours(emb, k):
-    e = emb / np.linalg.norm(emb, axis=1, keepdims=True)
-    s = e @ e.T
-    np.fill_diagonal(s, -np.inf)
-    return np.argsort(-s, axis=1, kind="stable")[:, :k]
+from knn_noise_rate_analysis import neighbours
 
 
 def cooccurrence(own, cnt, w, C):
