@@ -22,6 +22,16 @@ if(NE_FUZZ)
 endif()
 include(deps)
 
+# Unity ("jumbo") build: each target's sources compiled in batches of 8 per translation unit, so the
+# LibTorch PCH (629 MB, ~8 s of CPU to load) and the shared template instantiations are paid once
+# per batch rather than once per file. Cuts a fresh build on 2 cores (the CI machine); an edit then
+# recompiles its whole batch, so iterate with -DNE_UNITY=OFF (docs/build.md).
+option(NE_UNITY "Compile each target's sources in unity batches (faster fresh builds)" ON)
+if(NE_UNITY)
+  set(CMAKE_UNITY_BUILD ON)
+  set(CMAKE_UNITY_BUILD_BATCH_SIZE 8)
+endif()
+
 # Libraries, one per source folder; layering: common <- {noise, data, models, dist} <- train <- stream <- cli
 add_subdirectory(src/common)
 add_subdirectory(src/dist)

@@ -16,6 +16,9 @@ function(ne_add_test_folder folder)
   add_executable(${tgt} ${srcs} $<TARGET_OBJECTS:ne_catch_main>)
   target_link_libraries(${tgt} PRIVATE ${ARGN} Catch2::Catch2)
   target_include_directories(${tgt} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  # The test code itself at -O1 (after the build type's -O3, so it wins): the work a test does runs
+  # in the libraries, built at -O3; the tests' own code compiles 12-25% faster.
+  target_compile_options(${tgt} PRIVATE -O1)
   target_compile_definitions(${tgt} PRIVATE
     NE_BINARY="$<TARGET_FILE:noiseerasar>"
     NE_TEST_DATA="${CMAKE_CURRENT_SOURCE_DIR}/data"

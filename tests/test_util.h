@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <map>
 #include <memory>
 #include <stdexcept>
@@ -40,6 +42,18 @@ struct InDir {
   InDir(const InDir&) = delete;
   InDir& operator=(const InDir&) = delete;
 };
+
+// A file's bytes ("" when it cannot be opened).
+inline std::string read_file(const std::filesystem::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
+}
+
+// Writes bytes to p, creating its folder first.
+inline void write_file(const std::filesystem::path& p, const std::string& s) {
+  if (p.has_parent_path()) std::filesystem::create_directories(p.parent_path());
+  std::ofstream(p, std::ios::binary) << s;
+}
 
 struct RunResult {
   int code = -1;

@@ -152,17 +152,17 @@ const Kernels* supported(const std::string& isa) {
 }
 
 // The widest build this CPU runs, or the one NE_TOPO_ISA=plain|avx2|avx512 names.
-std::atomic<const Kernels*> g_active{nullptr};
+std::atomic<const Kernels*> g_kernels{nullptr};
 std::atomic<const char*> g_name{nullptr};
 
 const Kernels& kernels() {
-  if (const Kernels* k = g_active.load(std::memory_order_acquire)) return *k;
+  if (const Kernels* k = g_kernels.load(std::memory_order_acquire)) return *k;
   const char* env = std::getenv("NE_TOPO_ISA");
   if (!(env && use_isa(env))) {
     for (const char* isa : {"avx512", "avx2", "plain"})
       if (use_isa(isa)) break;
   }
-  return *g_active.load(std::memory_order_acquire);
+  return *g_kernels.load(std::memory_order_acquire);
 }
 
 }  // namespace
@@ -190,7 +190,7 @@ bool use_isa(const std::string& isa) {
     if (isa == n)
       if (const Kernels* k = supported(isa)) {
         g_name.store(n, std::memory_order_release);
-        g_active.store(k, std::memory_order_release);
+        g_kernels.store(k, std::memory_order_release);
         return true;
       }
   return false;

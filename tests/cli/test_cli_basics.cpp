@@ -13,11 +13,6 @@ using namespace ne;
 namespace sfs = std::filesystem;
 
 namespace {
-std::string slurp(const sfs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>()};
-}
-void write(const sfs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
 
 // Runs `noiseerasar <args>`, requires the exit code and that the output contains `text`.
 test::RunResult expect(const std::string& args, int code, const std::string& text) {
@@ -60,8 +55,8 @@ TEST_CASE("CLI: synth, info and noise: label files, report, test split untouched
   REQUIRE_THAT(info.output, Catch::Contains("classes") && Catch::Contains("25") && Catch::Contains("train"));
   REQUIRE_THAT(info.output, Catch::Contains("30"));  // split sizes
 
-  const std::string test_labels_before = slurp(d / "ds/test_label.npy");
-  const std::string test_data_before = slurp(d / "ds/test_data.npy");
+  const std::string test_labels_before = test::read_file(d / "ds/test_label.npy");
+  const std::string test_data_before = test::read_file(d / "ds/test_data.npy");
   auto n = test::run_cli("noise --dataset " + ds + " --type symmetric --ratio 0.4 --seed 5 --name sym40 --report");
   INFO(n.output);
   REQUIRE(n.code == 0);
@@ -89,8 +84,8 @@ TEST_CASE("CLI: synth, info and noise: label files, report, test split untouched
   expect("noise --dataset " + ds + " --type symmetric --ratio 0.4 --name bad --split test", 2,
          "refusing to corrupt the test split");
   REQUIRE(!sfs::exists(d / "ds/labels/bad.npy"));
-  REQUIRE(slurp(d / "ds/test_label.npy") == test_labels_before);
-  REQUIRE(slurp(d / "ds/test_data.npy") == test_data_before);
+  REQUIRE(test::read_file(d / "ds/test_label.npy") == test_labels_before);
+  REQUIRE(test::read_file(d / "ds/test_data.npy") == test_data_before);
   // report on the existing file
   auto again = test::run_cli("noise --dataset " + ds + " --report --name sym40");
   REQUIRE(again.code == 0);
@@ -99,7 +94,7 @@ TEST_CASE("CLI: synth, info and noise: label files, report, test split untouched
   expect("noise --dataset " + ds + " --type symmetric --ratio 0.4 --name ..", 2, "must be a plain file name");
 
   SECTION("asymmetric with a partner map, and bad maps named with their file") {
-    write(d / "partners.json", R"({"0": 2, "1": 0, "2": 1})");
+    test::write_file(d / "partners.json", R"({"0": 2, "1": 0, "2": 1})");
     auto a = test::run_cli("noise --dataset " + ds + " --type asymmetric --ratio 0.4 --partner-prob 1 --partners " +
                            (d / "partners.json").string() + " --name asym");
     INFO(a.output);
@@ -112,13 +107,13 @@ TEST_CASE("CLI: synth, info and noise: label files, report, test split untouched
       if (an[i] != truth[i]) REQUIRE(an[i] == partner[truth[i]]);
     // bad maps: the error names the file and the problem
     const std::string asym = "noise --dataset " + ds + " --type asymmetric --ratio 0.4 --name x --partners ";
-    write(d / "bad_key.json", R"({"a": 1})");
+    test::write_file(d / "bad_key.json", R"({"a": 1})");
     auto bk = expect(asym + (d / "bad_key.json").string(), 2, "not a 0-based class index");
     REQUIRE_THAT(bk.output, Catch::Contains("bad_key.json"));
-    write(d / "bad_val.json", R"({"0": "x"})");
+    test::write_file(d / "bad_val.json", R"({"0": "x"})");
     auto bv = expect(asym + (d / "bad_val.json").string(), 2, "must be an integer");
     REQUIRE_THAT(bv.output, Catch::Contains("bad_val.json"));
-    write(d / "self.json", R"([0, 2, 1])");
+    test::write_file(d / "self.json", R"([0, 2, 1])");
     expect(asym + (d / "self.json").string(), 2, "class 0 is its own partner");
     expect("noise --dataset " + ds + " --type symmetric --ratio 0.4 --name x --partners " +
                (d / "partners.json").string(),

@@ -21,17 +21,12 @@ namespace sfs = std::filesystem;
 
 namespace {
 
-const std::string kSynth = " --classes 3 --subjects 2 --views 1 --reps 10 --frames 32 --min-length 16 --max-length 32";
+const std::string kFailSynth = " --classes 3 --subjects 2 --views 1 --reps 10 --frames 32 --min-length 16 --max-length 32";
 const std::string kTrain = " --epochs 1 --batch-size 8 --base-channels 8 --window 16 --threads 1";
-
-std::string slurp(const sfs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(f), {}};
-}
 
 std::string make_dataset(const test::TempDir& tmp) {
   const auto ds = (tmp / "ds").string();
-  auto r = test::run_cli("synth --out " + ds + " --seed 2 --quiet" + kSynth);
+  auto r = test::run_cli("synth --out " + ds + " --seed 2 --quiet" + kFailSynth);
   REQUIRE(r.code == 0);
   return ds;
 }
@@ -113,7 +108,7 @@ TEST_CASE("failure: --nan-policy stop keeps the last checkpoint, skip-batch skip
   REQUIRE_FALSE(lines[0].contains("skipped_batches"));
   REQUIRE(lines[1].at("skipped_batches") == 1);
   REQUIRE(std::isfinite(lines[1].at("train_loss").get<double>()));
-  const auto res = nlohmann::json::parse(slurp(runs / "skip" / "result.json"));
+  const auto res = nlohmann::json::parse(test::read_file(runs / "skip" / "result.json"));
   REQUIRE(res.at("last").at("top1").get<double>() >= 0.0);
 
   // a batch that is never finite: every batch of epoch 1 skipped -> stop, non-zero
@@ -130,15 +125,15 @@ TEST_CASE("failure: a write that fails (file size limit, as on a full disk) keep
   test::TempDir tmp("ne-fail");
   const auto ds = make_dataset(tmp);
   const auto data = sfs::path(ds) / "train_data.npy";
-  const auto before = slurp(data);
+  const auto before = test::read_file(data);
   REQUIRE(before.size() > 64 * 1024);
   // rewrite the dataset under a 16 KiB file size limit
-  const auto r = run_with_size_limit(16, "synth --out " + ds + " --seed 3 --quiet" + kSynth);
+  const auto r = run_with_size_limit(16, "synth --out " + ds + " --seed 3 --quiet" + kFailSynth);
   const auto& out = r.output;
   INFO(out);
   REQUIRE(r.code == 1);
   REQUIRE_THAT(out, Catch::Contains(ds));  // the error names the file being written
-  REQUIRE(slurp(data) == before);           // the previous file is intact
+  REQUIRE(test::read_file(data) == before);           // the previous file is intact
   REQUIRE(temp_files(ds) == 0);             // and no temporary is left
 }
 
@@ -152,14 +147,14 @@ TEST_CASE("failure: a checkpoint that cannot be written stops the run, the previ
   REQUIRE(k.code == 128 + 9);
   const auto state = tmp / "runs" / "ck" / "state.pt";
   REQUIRE(sfs::exists(state));
-  const auto before = slurp(state);
+  const auto before = test::read_file(state);
   // resume under a 256 KiB file size limit: the end-of-epoch files (1.5 MB state, 0.4 MB nets) cannot be written
   const auto r = run_with_size_limit(256, "train" + common + " --resume");
   const auto& out = r.output;
   INFO(out);
   REQUIRE(r.code == 1);
   REQUIRE_THAT(out, Catch::Contains((tmp / "runs" / "ck").string()));  // names the file it could not write
-  REQUIRE(slurp(state) == before);                                      // the epoch-1 checkpoint is untouched
+  REQUIRE(test::read_file(state) == before);                                      // the epoch-1 checkpoint is untouched
   REQUIRE(temp_files(tmp.path) == 0);
   // with room again, the same command finishes the run from that checkpoint
   auto again = test::run_cli("train" + common + " --resume");
@@ -176,7 +171,7 @@ TEST_CASE("failure: an unwritable run directory is a clear error, its checkpoint
                              " --name ro --epochs 2 --batch-size 8 --base-channels 8 --window 16 --threads 1 --quiet";
   auto k = test::run_cli("train" + common + " --abort-after-steps 5");  // epoch 1 checkpointed, killed in epoch 2
   REQUIRE(k.code == 128 + 9);
-  const auto before = slurp(run / "state.pt");
+  const auto before = test::read_file(run / "state.pt");
   // r-x for everyone; root ignores permissions, so the resume then runs as user nobody (setpriv)
   using P = sfs::perms;
   sfs::permissions(run, P::owner_read | P::owner_exec | P::group_read | P::group_exec | P::others_read | P::others_exec);
@@ -194,7 +189,7 @@ TEST_CASE("failure: an unwritable run directory is a clear error, its checkpoint
   INFO(r.output);
   REQUIRE(r.code == 1);
   REQUIRE_THAT(r.output, Catch::Contains(run.string()) && Catch::Contains("Permission denied"));
-  REQUIRE(slurp(run / "state.pt") == before);
+  REQUIRE(test::read_file(run / "state.pt") == before);
   REQUIRE(temp_files(tmp.path) == 0);
   auto again = test::run_cli("train" + common + " --resume");  // writable again: the run finishes
   INFO(again.output);

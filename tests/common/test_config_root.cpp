@@ -13,11 +13,11 @@ namespace sfs = std::filesystem;
 namespace {
 
 // tmp/proj/configs/c.json (not written: only its folder matters) and an unrelated tmp/elsewhere.
-struct Tree {
+struct RootTree {
   test::TempDir tmp{"ne-config-root"};
   sfs::path proj = sfs::canonical(tmp.path) / "proj", elsewhere = sfs::canonical(tmp.path) / "elsewhere";
   sfs::path file = proj / "configs" / "c.json";
-  Tree() {
+  RootTree() {
     sfs::create_directories(proj / "configs");
     sfs::create_directories(elsewhere);
   }
@@ -27,7 +27,7 @@ struct Tree {
 
 TEST_CASE("config root: a relative path resolves against the config's \"root\", from any working directory",
           "[unit][config]") {
-  Tree t;
+  RootTree t;
   test::InDir in(t.elsewhere);
   Json j = {{"root", ".."}, {"dataset", "data/d"}, {"out", "/abs/runs"}, {"pretrain", {{"train", {{"dataset", "data/e"}}}}},
             {"train", {{"init_from", 3}}}};
@@ -47,7 +47,7 @@ TEST_CASE("config root: a relative path resolves against the config's \"root\", 
 
 TEST_CASE("config root: from the root itself paths stay as written, without a root the working directory is the base",
           "[unit][config]") {
-  Tree t;
+  RootTree t;
   {
     test::InDir in(t.proj);  // the repository's case: configs/*.json with "root": ".." run from the root
     Json j = {{"root", ".."}};
@@ -68,7 +68,7 @@ TEST_CASE("config root: from the root itself paths stay as written, without a ro
 }
 
 TEST_CASE("config root: a \"root\" that is no folder, or not a string, is a ConfigError naming it", "[unit][config]") {
-  Tree t;
+  RootTree t;
   test::InDir in(t.elsewhere);
   Json j = {{"root", "../nope"}};
   REQUIRE_THROWS_WITH(ConfigRoot::take(j, t.file),

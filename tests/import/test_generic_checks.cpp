@@ -17,24 +17,14 @@ namespace sfs = std::filesystem;
 using Catch::Contains;
 
 namespace {
-const sfs::path kGeneric = sfs::path(__FILE__).parent_path() / "data" / "generic";
-
-void write(const sfs::path& p, const std::string& s) {
-  sfs::create_directories(p.parent_path());
-  std::ofstream(p, std::ios::binary) << s;
-}
-
-std::string read(const sfs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), {}};
-}
+const sfs::path kGenericFixtures = sfs::path(__FILE__).parent_path() / "data" / "generic";
 
 // Every file under d (relative path -> contents).
 std::vector<std::pair<std::string, std::string>> tree(const sfs::path& d) {
   std::vector<std::pair<std::string, std::string>> v;
   if (sfs::exists(d))
     for (const auto& e : sfs::recursive_directory_iterator(d))
-      if (e.is_regular_file()) v.emplace_back(sfs::relative(e.path(), d).string(), read(e.path()));
+      if (e.is_regular_file()) v.emplace_back(sfs::relative(e.path(), d).string(), test::read_file(e.path()));
   std::sort(v.begin(), v.end());
   return v;
 }
@@ -51,7 +41,7 @@ std::string manifest(const std::string& skeleton, const std::string& samples, co
          R"(, "samples": [)" + samples + "]}";
 }
 
-imp::GenericOptions options(const sfs::path& m, const sfs::path& out) {
+imp::GenericOptions generic_options(const sfs::path& m, const sfs::path& out) {
   imp::GenericOptions o;
   o.manifest = m;
   o.out = out;
@@ -61,11 +51,11 @@ imp::GenericOptions options(const sfs::path& m, const sfs::path& out) {
 
 TEST_CASE("generic skeleton: undirected 'edges' are oriented breadth-first from the centre", "[smoke][generic]") {
   test::TempDir d("gen-undirected");
-  write(d / "a.csv", frame4(0) + frame4(1));
+  test::write_file(d / "a.csv", frame4(0) + frame4(1));
   // the chain 1 - 2 - 3 - 4 around the centre 2, pairs written in mixed directions
-  write(d / "m.json", manifest(R"({"num_joints": 4, "center": 2, "index_base": 1, "edges": [[2, 1], [2, 3], [4, 3]]})",
+  test::write_file(d / "m.json", manifest(R"({"num_joints": 4, "center": 2, "index_base": 1, "edges": [[2, 1], [2, 3], [4, 3]]})",
                                R"({"file": "a.csv", "label": 0, "split": "train"})"));
-  imp::import_generic(options(d / "m.json", d / "out"));
+  imp::import_generic(generic_options(d / "m.json", d / "out"));
   data::Dataset ds(d / "out");
   using Pairs = std::vector<std::pair<int, int>>;
   REQUIRE(ds.meta().layout.inward == Pairs{{0, 1}, {2, 1}, {3, 2}});  // (child, parent), 0-based
@@ -82,11 +72,11 @@ TEST_CASE("generic skeleton: undirected 'edges' are oriented breadth-first from 
 TEST_CASE("generic skeleton: directed edges must point to the centre - two parents, cycles, bad joints are errors",
           "[unit][generic]") {
   test::TempDir d("gen-directed");
-  write(d / "a.csv", frame4(0) + frame4(1));
+  test::write_file(d / "a.csv", frame4(0) + frame4(1));
   auto error_of = [&](const std::string& skeleton) -> std::string {
-    write(d / "m.json", manifest(skeleton, R"({"file": "a.csv", "label": 0, "split": "train"})"));
+    test::write_file(d / "m.json", manifest(skeleton, R"({"file": "a.csv", "label": 0, "split": "train"})"));
     try {
-      imp::import_generic(options(d / "m.json", d / "out"));
+      imp::import_generic(generic_options(d / "m.json", d / "out"));
     } catch (const DataError& e) {
       return e.what();
     }
@@ -128,12 +118,12 @@ TEST_CASE("generic skeleton: directed edges must point to the centre - two paren
 TEST_CASE("generic frames: a sequence with all-zero frames in the middle keeps its full length", "[unit][generic]") {
   test::TempDir d("gen-frames");
   const std::string zero = "0 0 0 0 0 0 0 0 0 0 0 0\n";
-  write(d / "a.csv", frame4(0) + frame4(1) + zero + zero + frame4(4) + frame4(5));  // a tracking dropout
-  write(d / "b.csv", frame4(0) + frame4(1) + frame4(2));
-  write(d / "m.json", manifest(R"({"num_joints": 4, "center": 1, "index_base": 1, "inward_edges": [[2, 1], [3, 2], [4, 3]]})",
+  test::write_file(d / "a.csv", frame4(0) + frame4(1) + zero + zero + frame4(4) + frame4(5));  // a tracking dropout
+  test::write_file(d / "b.csv", frame4(0) + frame4(1) + frame4(2));
+  test::write_file(d / "m.json", manifest(R"({"num_joints": 4, "center": 1, "index_base": 1, "inward_edges": [[2, 1], [3, 2], [4, 3]]})",
                                R"({"file": "a.csv", "label": 0, "split": "train"},
                                   {"file": "b.csv", "label": 1, "split": "train"})"));
-  imp::import_generic(options(d / "m.json", d / "out"));
+  imp::import_generic(generic_options(d / "m.json", d / "out"));
   data::Dataset ds(d / "out");
   const auto& tr = ds.split("train");
   REQUIRE(ds.meta().max_frames == 6);
@@ -142,14 +132,14 @@ TEST_CASE("generic frames: a sequence with all-zero frames in the middle keeps i
   const int T = 6, V = 4;
   REQUIRE(tr.sample(0)[(0 * T + 5) * V + 0] == 5.f);  // x of joint 1 in the last frame is there
   REQUIRE(tr.sample(0)[(0 * T + 3) * V + 1] == 0.f);  // the dropout stays zero
-  REQUIRE_THAT(read(d / "out" / "train_samples.tsv"), Contains("a\t0\t0\t0\t6\n"));
+  REQUIRE_THAT(test::read_file(d / "out" / "train_samples.tsv"), Contains("a\t0\t0\t0\t6\n"));
 }
 
 TEST_CASE("generic split_by: samples in no split are counted and reported, --strict fails", "[smoke][generic]") {
   test::TempDir d("gen-unmatched");
-  write(d / "a.csv", frame4(0) + frame4(1));
+  test::write_file(d / "a.csv", frame4(0) + frame4(1));
   const std::string sk = R"({"num_joints": 4, "center": 1, "index_base": 1, "inward_edges": [[2, 1], [3, 2], [4, 3]]})";
-  write(d / "m.json", manifest(sk,
+  test::write_file(d / "m.json", manifest(sk,
                                R"({"name": "x1", "file": "a.csv", "label": 0, "subject": 1},
                                   {"name": "x2", "file": "a.csv", "label": 1, "subject": 2},
                                   {"name": "x7", "file": "a.csv", "label": 1, "subject": 7},
@@ -172,20 +162,20 @@ TEST_CASE("generic split_by: samples in no split are counted and reported, --str
                              Contains("--strict"));
   REQUIRE(!sfs::exists(d / "strict"));
   // every sample in a split: the summary says so
-  write(d / "m2.json", manifest(sk, R"({"name": "x1", "file": "a.csv", "label": 0, "subject": 1})",
+  test::write_file(d / "m2.json", manifest(sk, R"({"name": "x1", "file": "a.csv", "label": 0, "subject": 1})",
                                 R"("split_by": {"key": "subject", "train": [1], "test": [2]}, )"));
   auto n = test::run_cli("prepare generic --strict --manifest " + (d / "m2.json").string() + " --out " +
                          (d / "o2").string());
   REQUIRE(n.code == 0);
   REQUIRE_THAT(n.output, Contains("samples in no split: none"));
   // an id in two splits, and two samples with one name, are errors
-  write(d / "m3.json", manifest(sk, R"({"name": "x1", "file": "a.csv", "label": 0, "subject": 1})",
+  test::write_file(d / "m3.json", manifest(sk, R"({"name": "x1", "file": "a.csv", "label": 0, "subject": 1})",
                                 R"("split_by": {"key": "subject", "train": [1, 2], "test": [2]}, )"));
-  REQUIRE_THROWS_WITH(imp::import_generic(options(d / "m3.json", d / "o3")),
+  REQUIRE_THROWS_WITH(imp::import_generic(generic_options(d / "m3.json", d / "o3")),
                       Contains("split_by: subject 2 is listed in two splits, 'test' and 'train'"));
-  write(d / "m4.json", manifest(sk, R"({"name": "x1", "file": "a.csv", "label": 0, "split": "train"},
+  test::write_file(d / "m4.json", manifest(sk, R"({"name": "x1", "file": "a.csv", "label": 0, "split": "train"},
                                        {"name": "x1", "file": "a.csv", "label": 1, "split": "test"})"));
-  REQUIRE_THROWS_WITH(imp::import_generic(options(d / "m4.json", d / "o4")),
+  REQUIRE_THROWS_WITH(imp::import_generic(generic_options(d / "m4.json", d / "o4")),
                       Contains("samples[1]: sample name 'x1' is already used by samples[0]"));
 }
 
@@ -194,7 +184,7 @@ TEST_CASE("generic order: a shuffled manifest gives identical output files", "[u
   const std::string sk = R"({"num_joints": 4, "center": 1, "index_base": 1, "inward_edges": [[2, 1], [3, 2], [4, 3]]})";
   std::vector<std::string> samples;
   for (int i = 0; i < 7; ++i) {
-    write(d / "seq" / fmt::format("q{}.csv", i), frame4(static_cast<float>(i)) + (i % 2 ? frame4(9) : std::string()));
+    test::write_file(d / "seq" / fmt::format("q{}.csv", i), frame4(static_cast<float>(i)) + (i % 2 ? frame4(9) : std::string()));
     const std::string split = i == 6 ? R"(, "split": "val")" : "";  // one explicit split besides split_by
     samples.push_back(fmt::format(R"({{"name": "q{}", "file": "seq/q{}.csv", "label": {}, "subject": {}{}}})", i, i,
                                   i % 2, 1 + i % 3, split));
@@ -205,13 +195,13 @@ TEST_CASE("generic order: a shuffled manifest gives identical output files", "[u
     return s;
   };
   const std::string rule = R"("split_by": {"key": "subject", "train": [1, 3], "test": [2]}, )";
-  write(d / "m.json", manifest(sk, join(samples), rule));
-  imp::import_generic(options(d / "m.json", d / "a"));
+  test::write_file(d / "m.json", manifest(sk, join(samples), rule));
+  imp::import_generic(generic_options(d / "m.json", d / "a"));
   const std::vector<int> perm = {4, 6, 0, 3, 5, 1, 2};
   std::vector<std::string> shuffled;
   for (int k : perm) shuffled.push_back(samples[k]);
-  write(d / "m.json", manifest(sk, join(shuffled), rule));  // same path: meta.json records it
-  imp::import_generic(options(d / "m.json", d / "b"));
+  test::write_file(d / "m.json", manifest(sk, join(shuffled), rule));  // same path: meta.json records it
+  imp::import_generic(generic_options(d / "m.json", d / "b"));
   const auto a = tree(d / "a"), b = tree(d / "b");
   REQUIRE(a.size() >= 15);  // meta.json + 3 splits x (data, label, frames, names, samples.tsv)
   for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
@@ -229,8 +219,8 @@ TEST_CASE("generic order: a shuffled manifest gives identical output files", "[u
 
 TEST_CASE("generic 2-D skeletons: the import warns which training options need 3 channels", "[smoke][generic]") {
   test::TempDir d("gen-2d");
-  write(d / "a.csv", "1 2 3 4\n5 6 7 8\n");
-  write(d / "m.json", R"({"name": "flat", "num_classes": 2, "channels": 2,
+  test::write_file(d / "a.csv", "1 2 3 4\n5 6 7 8\n");
+  test::write_file(d / "m.json", R"({"name": "flat", "num_classes": 2, "channels": 2,
       "skeleton": {"num_joints": 2, "center": 0, "index_base": 0, "edges": [[0, 1]]},
       "samples": [{"file": "a.csv", "label": 0, "split": "train"}]})");
   auto r = test::run_cli("prepare generic --manifest " + (d / "m.json").string() + " --out " + (d / "out").string());
@@ -243,8 +233,8 @@ TEST_CASE("generic 2-D skeletons: the import warns which training options need 3
 
 TEST_CASE("generic --dry-run prints what would be imported and writes nothing", "[smoke][generic]") {
   test::TempDir d("gen-dry");
-  const auto before = tree(kGeneric);
-  auto r = test::run_cli("prepare generic --dry-run --manifest " + (kGeneric / "manifest.json").string() + " --out " +
+  const auto before = tree(kGenericFixtures);
+  auto r = test::run_cli("prepare generic --dry-run --manifest " + (kGenericFixtures / "manifest.json").string() + " --out " +
                          (d / "toy").string());
   INFO(r.output);
   REQUIRE(r.code == 0);
@@ -260,11 +250,11 @@ TEST_CASE("generic --dry-run prints what would be imported and writes nothing", 
   // nothing written: no output folder, no temporary beside it, the manifest's folder unchanged
   REQUIRE(tree(d.path).empty());
   REQUIRE(sfs::is_empty(d.path));
-  REQUIRE(tree(kGeneric) == before);
+  REQUIRE(tree(kGenericFixtures) == before);
   // a manifest with samples in no split lists them
   test::TempDir m("gen-dry-m");
-  write(m / "a.csv", frame4(0));
-  write(m / "m.json", manifest(R"({"num_joints": 4, "center": 1, "index_base": 1, "edges": [[2, 1], [3, 2], [4, 3]]})",
+  test::write_file(m / "a.csv", frame4(0));
+  test::write_file(m / "m.json", manifest(R"({"num_joints": 4, "center": 1, "index_base": 1, "edges": [[2, 1], [3, 2], [4, 3]]})",
                                R"({"name": "in", "file": "a.csv", "label": 0, "subject": 1},
                                   {"name": "out", "file": "a.csv", "label": 0, "subject": 5})",
                                R"("split_by": {"key": "subject", "train": [1]}, )"));
@@ -280,16 +270,16 @@ TEST_CASE("generic manifest: integers out of range are errors, not conversions",
   // found by the generic_manifest fuzz target (corpus/generic_manifest/regress-split-id-out-of-range.json):
   // nlohmann's get<std::vector<int>> of 1.4e20 is undefined behaviour
   test::TempDir d("gen-range");
-  write(d / "a.csv", frame4(0));
+  test::write_file(d / "a.csv", frame4(0));
   const std::string sk = R"({"num_joints": 4, "center": 1, "index_base": 1, "inward_edges": [[2, 1], [3, 2], [4, 3]]})";
   const std::string samples = R"({"name": "x1", "file": "a.csv", "label": 0, "subject": 1})";
   for (const std::string split : {R"([144444444444444444444])", R"([1e300])", R"([1.5])"}) {
     INFO(split);
-    write(d / "m.json", manifest(sk, samples, R"("split_by": {"key": "subject", "train": )" + split + R"(}, )"));
-    REQUIRE_THROWS_WITH(imp::dry_run_generic(options(d / "m.json", d / "out")),
+    test::write_file(d / "m.json", manifest(sk, samples, R"("split_by": {"key": "subject", "train": )" + split + R"(}, )"));
+    REQUIRE_THROWS_WITH(imp::dry_run_generic(generic_options(d / "m.json", d / "out")),
                         Contains("m.json") && Contains("'train' is not an integer in range"));
   }
-  write(d / "m.json", manifest(sk, R"({"name": "x1", "file": "a.csv", "label": 1e19, "subject": 1})"));
-  REQUIRE_THROWS_WITH(imp::dry_run_generic(options(d / "m.json", d / "out")), Contains("'label' is not an integer in range"));
+  test::write_file(d / "m.json", manifest(sk, R"({"name": "x1", "file": "a.csv", "label": 1e19, "subject": 1})"));
+  REQUIRE_THROWS_WITH(imp::dry_run_generic(generic_options(d / "m.json", d / "out")), Contains("'label' is not an integer in range"));
   REQUIRE_FALSE(sfs::exists(d / "out"));
 }

@@ -55,7 +55,7 @@ float at(const float* s, int T, int M, int c, int t, int v, int m) { return s[((
 float px(double x0, int v) { return v == 3 ? 0.f : static_cast<float>(x0 + 0.01 * v - 0.5); }
 float py(double y0, int v) { return v == 3 ? 0.f : static_cast<float>(y0 + 0.02 * v - 0.5); }
 
-imp::KineticsOptions options(const test::TempDir& d) {
+imp::KineticsOptions kinetics_options(const test::TempDir& d) {
   imp::KineticsOptions o;
   o.root = d / "root";
   o.labels = {d / "labels.json"};
@@ -77,7 +77,7 @@ TEST_CASE("kinetics-skeleton: frame_index rows, the first 5 persons, centring, s
                         person(0.5, 0.5, 0.05), person(0.9, 0.9, 1.0)})});
   write_clip(d / "root/val/clipB.json", 1, "clap", {frame(0, {person(0.5, 0.5, 0.7)})});
   write_text(d / "labels.json", Json{{"clipB", entry(true, "clap", 1)}, {"gone", entry(false, "wave", 2)}}.dump());
-  auto o = options(d);
+  auto o = kinetics_options(d);
   const auto rep = imp::import_kinetics_skeleton(o);
   data::Dataset ds(o.out);
   const auto& m = ds.meta();
@@ -115,7 +115,7 @@ TEST_CASE("kinetics-skeleton: has_skeleton false is left out and counted, split 
   write_text(d / "root/kinetics_train/gone.json", "not even JSON");  // never read
   write_text(d / "labels.json", Json{{"a", entry(true, "x", 0)}, {"empty", entry(true, "x", 0)},
                                      {"gone", entry(false, "x", 0)}}.dump());
-  auto o = options(d);
+  auto o = kinetics_options(d);
   const auto rep = imp::import_kinetics_skeleton(o);
   REQUIRE_THAT(rep.summary(), Catch::Contains("train 2 test 0") &&
                                   Catch::Contains("1 clips left out: has_skeleton false in the label file (as the feeder): gone") &&
@@ -166,7 +166,7 @@ TEST_CASE("kinetics-skeleton: every hostile clip is a DataError naming the file,
     write_text(one / "root/val/good.json", good);
     write_text(one / "root/val" / (b.name + ".json"), b.text);
     write_text(one / "labels.json", labels.dump());
-    auto o = options(one);
+    auto o = kinetics_options(one);
     const std::string msg = data_error([&] { imp::import_kinetics_skeleton(o); });
     INFO(b.name << ": " << msg);
     CHECK_THAT(msg, Catch::Contains(b.name + ".json") && Catch::Contains(b.message));
@@ -175,7 +175,7 @@ TEST_CASE("kinetics-skeleton: every hostile clip is a DataError naming the file,
   }
   write_text(d / "root/val/good.json", good);
   write_text(d / "labels.json", labels.dump());
-  auto o = options(d);
+  auto o = kinetics_options(d);
   o.skip_bad = true;
   const auto rep = imp::import_kinetics_skeleton(o);
   REQUIRE(rep.skipped.size() == bad.size());

@@ -13,13 +13,13 @@
 
 using namespace ne;
 namespace imp = ne::data::import;
-namespace fs = std::filesystem;
+namespace stdfs = std::filesystem;  // not "fs": ne::fs exists, and unity batches share a scope
 
 namespace {
 
-const fs::path kFixtures = fs::path(__FILE__).parent_path() / "data" / "ntu";
+const stdfs::path kFixtures = stdfs::path(__FILE__).parent_path() / "data" / "ntu";
 
-std::vector<std::string> text_lines(const fs::path& p) {
+std::vector<std::string> text_lines(const stdfs::path& p) {
   std::ifstream in(p, std::ios::binary);
   std::vector<std::string> v;
   std::string l;
@@ -45,7 +45,7 @@ TEST_CASE("NTU parser reads all 21 real files: frames, bodies, first and last jo
     WARN("skipped: " NE_SHARED_DATA "/ntu-rgbd-60-raw-samples is absent");
     return;
   }
-  const fs::path dir = fs::path(NE_SHARED_DATA) / "ntu-rgbd-60-raw-samples/nturgb+d_skeletons";
+  const stdfs::path dir = stdfs::path(NE_SHARED_DATA) / "ntu-rgbd-60-raw-samples/nturgb+d_skeletons";
   // frames and bodies per frame, from SOURCE.md
   const std::map<std::string, std::pair<int, int>> table = {
       {"S001C001P001R001A001", {103, 1}}, {"S001C001P001R001A002", {158, 1}}, {"S001C001P001R001A003", {104, 1}},
@@ -58,8 +58,8 @@ TEST_CASE("NTU parser reads all 21 real files: frames, bodies, first and last jo
   int seen = 0;
   for (const auto& [name, fb] : table) {
     INFO(name);
-    const fs::path file = dir / (name + ".skeleton");
-    REQUIRE(fs::exists(file));
+    const stdfs::path file = dir / (name + ".skeleton");
+    REQUIRE(stdfs::exists(file));
     auto s = imp::read_ntu_skeleton(file);
     ++seen;
     REQUIRE(s.name == name);
@@ -142,7 +142,7 @@ TEST_CASE("NTU parser: each corrupt file is an error naming the file and line", 
   };
   for (const auto& c : cases) {
     INFO(c.file);
-    const fs::path file = kFixtures / c.file;
+    const stdfs::path file = kFixtures / c.file;
     REQUIRE_THROWS_AS(imp::read_ntu_skeleton(file), DataError);
     REQUIRE_THROWS_WITH(imp::read_ntu_skeleton(file), file.string() + c.message);
   }
@@ -151,7 +151,7 @@ TEST_CASE("NTU parser: each corrupt file is an error naming the file and line", 
 }
 
 TEST_CASE("NTU denoising: a file with no non-zero frame left is an error naming the file", "[unit][ntu][denoise]") {
-  const fs::path file = kFixtures / "all_zero.skeleton";
+  const stdfs::path file = kFixtures / "all_zero.skeleton";
   auto s = imp::read_ntu_skeleton(file);  // parses: 12 frames, two bodies of 12 all-zero frames
   REQUIRE(s.valid_frames == 12);
   REQUIRE(s.bodies.size() == 2);

@@ -47,7 +47,7 @@ void write_frame(const sfs::path& root, const std::string& sample, int n, const 
 
 float at(const float* s, int T, int V, int M, int c, int t, int v, int m) { return s[((c * T + t) * V + v) * M + m]; }
 
-imp::OpenposeOptions options(const test::TempDir& d) {
+imp::OpenposeOptions openpose_options(const test::TempDir& d) {
   imp::OpenposeOptions o;
   o.root = d / "root";
   o.labels = d / "labels.csv";
@@ -68,7 +68,7 @@ TEST_CASE("openpose BODY_25: frame numbers with gaps, --image-size normalisation
   write_frame(d / "root", "s2", 0, {person(25, 10, 10, 0.9)});
   sfs::create_directories(d / "root/unlisted");
   write_text(d / "labels.csv", "sample,label,split\ns1,jump,train\ns2,sit,test\n");
-  auto o = options(d);
+  auto o = openpose_options(d);
   o.image_w = 640, o.image_h = 480;
   const auto rep = imp::import_openpose(o);
   data::Dataset ds(o.out);
@@ -100,7 +100,7 @@ TEST_CASE("openpose COCO-18: raw pixels with a warning, --classes and index labe
   write_frame(d / "root", "b", 0, {person(18, 1, 2, 0.5), person(18, 3, 4, 0.7)});
   write_text(d / "labels.csv", "sample,label\r\na,2\r\nb,walk\r\n");
   write_text(d / "classes.txt", "sit\nstand\nrun\nwalk\n");
-  auto o = options(d);
+  auto o = openpose_options(d);
   o.classes = d / "classes.txt";
   o.persons = 1;
   const auto rep = imp::import_openpose(o);
@@ -195,7 +195,7 @@ TEST_CASE("openpose: every hostile frame or folder is a DataError naming the fil
     };
     put(one / "root");
     put(d / "root");
-    auto o = options(one);
+    auto o = openpose_options(one);
     const std::string msg = data_error([&] { imp::import_openpose(o); });
     INFO(b.sample << ": " << msg);
     CHECK_THAT(msg, Catch::Contains(b.message));
@@ -203,7 +203,7 @@ TEST_CASE("openpose: every hostile frame or folder is a DataError naming the fil
   }
   write_frame(d / "root", "good", 0, {person(25, 10, 10, 0.5)});
   write_text(d / "labels.csv", csv);
-  auto o = options(d);
+  auto o = openpose_options(d);
   o.skip_bad = true;
   const auto rep = imp::import_openpose(o);
   REQUIRE(rep.skipped.size() == bad.size());
@@ -213,12 +213,12 @@ TEST_CASE("openpose: every hostile frame or folder is a DataError naming the fil
   write_text(e / "root/x/x_12_keypoints.json", good);
   write_text(e / "labels.csv", "sample,label\nx,a\ny,b\n");
   write_frame(e / "root", "y", 0, {person(25, 1, 1, 0.5)});
-  CHECK_THAT(data_error([&] { imp::import_openpose(options(e)); }),
+  CHECK_THAT(data_error([&] { imp::import_openpose(openpose_options(e)); }),
              Catch::Contains("x_12_keypoints.json: no 12-digit frame number"));
   sfs::remove(e / "root/x/x_12_keypoints.json");
   write_frame(e / "root", "x", 0, {});
   write_frame(e / "root", "y", 0, {});
-  CHECK_THAT(data_error([&] { imp::import_openpose(options(e)); }), Catch::Contains("cannot tell BODY_25 from COCO-18"));
+  CHECK_THAT(data_error([&] { imp::import_openpose(openpose_options(e)); }), Catch::Contains("cannot tell BODY_25 from COCO-18"));
 }
 
 TEST_CASE("prepare openpose through the binary: options checked, the summary", "[smoke][openpose]") {

@@ -13,9 +13,7 @@ namespace sfs = std::filesystem;
 namespace {
 const sfs::path kData = sfs::path(__FILE__).parent_path() / "data";
 
-void write(const sfs::path& p, const std::string& s) { std::ofstream(p, std::ios::binary) << s; }
-
-std::string read(const sfs::path& p) {
+std::string read_existing(const sfs::path& p) {
   REQUIRE(sfs::is_regular_file(p));
   std::ifstream in(p, std::ios::binary);
   return {std::istreambuf_iterator<char>(in), {}};
@@ -32,12 +30,12 @@ std::vector<std::string> entries(const sfs::path& d) {
 
 void tiny_stats(const sfs::path& d) {
   sfs::create_directories(d);
-  write(d / "skes_available_name.txt", "S001C001P001R001A001\nS001C002P003R001A002\nS001C003P001R001A003");
-  write(d / "label.txt", "1\n2\n3\n");
-  write(d / "performer.txt", "1\n3\n1\n");
-  write(d / "camera.txt", "1\n2\n3\n");
-  write(d / "setup.txt", "1\n1\n1\n");
-  write(d / "replication.txt", "1\n1\n1\n");
+  test::write_file(d / "skes_available_name.txt", "S001C001P001R001A001\nS001C002P003R001A002\nS001C003P001R001A003");
+  test::write_file(d / "label.txt", "1\n2\n3\n");
+  test::write_file(d / "performer.txt", "1\n3\n1\n");
+  test::write_file(d / "camera.txt", "1\n2\n3\n");
+  test::write_file(d / "setup.txt", "1\n1\n1\n");
+  test::write_file(d / "replication.txt", "1\n1\n1\n");
 }
 }  // namespace
 
@@ -63,12 +61,12 @@ TEST_CASE("prepare ntu: a corrupt file stops the import naming file and line and
   REQUIRE(xsub.split("train").size() == 1);
   REQUIRE(xsub.split("test").size() == 0);
   REQUIRE(xsub.split("train").names()[0] == "S001C001P001R001A001");
-  REQUIRE(read(d / "out2/xsub/test_names.txt").empty());  // the empty split has its (empty) names file
-  REQUIRE_THAT(read(d / "out2/xsub/skipped.txt"), Catch::Contains("S001C002P003R001A002.skeleton:10: bad token"));
+  REQUIRE(read_existing(d / "out2/xsub/test_names.txt").empty());  // the empty split has its (empty) names file
+  REQUIRE_THAT(read_existing(d / "out2/xsub/skipped.txt"), Catch::Contains("S001C002P003R001A002.skeleton:10: bad token"));
   data::Dataset xview(d / "out2/xview");
   REQUIRE(xview.split("train").size() == 0);
   REQUIRE(xview.split("test").size() == 1);
-  REQUIRE(read(d / "out2/xview/train_names.txt").empty());
+  REQUIRE(read_existing(d / "out2/xview/train_names.txt").empty());
   REQUIRE(entries(d / "out2") == std::vector<std::string>{"xsub", "xview"});
   // A failing rerun leaves the complete datasets of the earlier run as they were.
   auto again = test::run_cli(base + " --out " + (d / "out2").string());
@@ -77,14 +75,14 @@ TEST_CASE("prepare ntu: a corrupt file stops the import naming file and line and
   REQUIRE(data::Dataset(d / "out2/xsub").split("train").names() == std::vector<std::string>{"S001C001P001R001A001"});
   // A successful rerun replaces the folder and keeps its noisy labels.
   sfs::create_directories(d / "out2/xsub/labels");
-  write(d / "out2/xsub/labels/sym20.npy", "x");
+  test::write_file(d / "out2/xsub/labels/sym20.npy", "x");
   sfs::remove(d / "raw/S001C002P003R001A002.skeleton");
   auto ok2 = test::run_cli(base + " --out " + (d / "out2").string());
   INFO(ok2.output);
   REQUIRE(ok2.code == 0);
   REQUIRE_THAT(ok2.output, Catch::Contains("skipped files: none"));
   REQUIRE_FALSE(sfs::exists(d / "out2/xsub/skipped.txt"));  // the earlier run's list is gone
-  REQUIRE(read(d / "out2/xsub/labels/sym20.npy") == "x");
+  REQUIRE(read_existing(d / "out2/xsub/labels/sym20.npy") == "x");
   REQUIRE(entries(d / "out2") == std::vector<std::string>{"xsub", "xview"});
   auto bad = test::run_cli(base + " --out " + (d / "out3").string() + " --benchmarks xset");
   REQUIRE(bad.code == 2);
@@ -93,7 +91,7 @@ TEST_CASE("prepare ntu: a corrupt file stops the import naming file and line and
 TEST_CASE("prepare ntu: names in samples_with_missing_skeletons.txt are excluded and listed", "[smoke][cli][ntu]") {
   test::TempDir d("prep-ntu-missing");
   tiny_stats(d / "stats");
-  write(d / "stats/samples_with_missing_skeletons.txt", "S001C002P005R002A008\r\nS001C002P003R001A002\r\n");
+  test::write_file(d / "stats/samples_with_missing_skeletons.txt", "S001C002P005R002A008\r\nS001C002P003R001A002\r\n");
   sfs::create_directories(d / "raw");
   sfs::copy_file(kData / "ntu/valid.skeleton", d / "raw/S001C001P001R001A001.skeleton");
   sfs::copy_file(kData / "ntu/valid.skeleton", d / "raw/S001C002P003R001A002.skeleton");
@@ -107,9 +105,9 @@ TEST_CASE("prepare ntu: names in samples_with_missing_skeletons.txt are excluded
   data::Dataset xsub(d / "out/xsub"), xview(d / "out/xview");
   REQUIRE(xsub.split("train").names() == std::vector<std::string>{"S001C001P001R001A001"});
   REQUIRE(xsub.split("test").size() == 0);  // P003 (test) was the excluded one
-  REQUIRE(read(d / "out/xsub/test_names.txt").empty());
+  REQUIRE(read_existing(d / "out/xsub/test_names.txt").empty());
   REQUIRE(xview.split("test").names() == std::vector<std::string>{"S001C001P001R001A001"});
-  REQUIRE(read(d / "out/xview/train_names.txt").empty());
+  REQUIRE(read_existing(d / "out/xview/train_names.txt").empty());
 }
 
 TEST_CASE("prepare ntu on NTU-120 names: xsub and xset, 120 classes, the official subject and setup splits",
@@ -119,12 +117,12 @@ TEST_CASE("prepare ntu on NTU-120 names: xsub and xset, 120 classes, the officia
   // P001, P045, P103 are NTU-120 X-Sub training subjects, P041 is not; X-Set trains on even setups.
   const std::vector<std::string> names = {"S001C001P001R001A001", "S018C001P045R001A061", "S019C002P041R002A100",
                                           "S032C003P103R001A120"};
-  write(d / "stats/skes_available_name.txt", names[0] + "\n" + names[1] + "\n" + names[2] + "\n" + names[3] + "\n");
-  write(d / "stats/label.txt", "1\n61\n100\n120\n");
-  write(d / "stats/performer.txt", "1\n45\n41\n103\n");
-  write(d / "stats/camera.txt", "1\n1\n2\n3\n");
-  write(d / "stats/setup.txt", "1\n18\n19\n32\n");
-  write(d / "stats/replication.txt", "1\n1\n2\n1\n");
+  test::write_file(d / "stats/skes_available_name.txt", names[0] + "\n" + names[1] + "\n" + names[2] + "\n" + names[3] + "\n");
+  test::write_file(d / "stats/label.txt", "1\n61\n100\n120\n");
+  test::write_file(d / "stats/performer.txt", "1\n45\n41\n103\n");
+  test::write_file(d / "stats/camera.txt", "1\n1\n2\n3\n");
+  test::write_file(d / "stats/setup.txt", "1\n18\n19\n32\n");
+  test::write_file(d / "stats/replication.txt", "1\n1\n2\n1\n");
   sfs::create_directories(d / "raw");
   for (const auto& n : names) sfs::copy_file(kData / "ntu/valid.skeleton", d / ("raw/" + n + ".skeleton"));
   auto r = test::run_cli("prepare ntu --raw " + (d / "raw").string() + " --stats " + (d / "stats").string() +

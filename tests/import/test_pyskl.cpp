@@ -23,7 +23,7 @@ namespace {
 
 const stdfs::path kDir = stdfs::path(__FILE__).parent_path() / "data" / "pyskl";
 
-imp::PysklOptions options(const std::string& file, const stdfs::path& out, std::vector<std::string> splits) {
+imp::PysklOptions pyskl_options(const std::string& file, const stdfs::path& out, std::vector<std::string> splits) {
   imp::PysklOptions o;
   o.ann = kDir / file;
   o.out = out;
@@ -47,7 +47,7 @@ std::string error_of(const imp::PysklOptions& o) {
 
 TEST_CASE("pyskl 3D NTU pickle (protocol 2) imports bit-exact with splits by name", "[unit][pyskl]") {
   test::TempDir d("pyskl");
-  auto rep = imp::import_pyskl(options("ntu3d_p2.pkl", d / "ntu", {"xsub_train", "xsub_val"}));
+  auto rep = imp::import_pyskl(pyskl_options("ntu3d_p2.pkl", d / "ntu", {"xsub_train", "xsub_val"}));
   REQUIRE(rep.datasets.size() == 1);
   REQUIRE(rep.datasets[0].splits == std::vector<std::pair<std::string, std::int64_t>>{{"train", 2}, {"test", 1}});
   data::Dataset ds(d / "ntu");
@@ -66,7 +66,7 @@ TEST_CASE("pyskl 2D COCO pickles (protocols 4 and 5, float16) import bit-exact: 
   test::TempDir d("pyskl");
   for (const char* f : {"coco2d_p4.pkl", "coco2d_p5.pkl"}) {
     const stdfs::path out = d / f;
-    imp::import_pyskl(options(f, out, {"train", "val"}));
+    imp::import_pyskl(pyskl_options(f, out, {"train", "val"}));
     data::Dataset ds(out);
     REQUIRE(ds.meta().layout.name == "coco17");
     REQUIRE(ds.meta().channels == 3);  // x, y, keypoint_score
@@ -76,7 +76,7 @@ TEST_CASE("pyskl 2D COCO pickles (protocols 4 and 5, float16) import bit-exact: 
     require_same(out / "test_data.npy", kDir / "coco2d_expected_test.npy");
   }
   // without the score channel: two channels, the coordinates unchanged
-  auto o = options("coco2d_p4.pkl", d / "noscore", {"train", "val"});
+  auto o = pyskl_options("coco2d_p4.pkl", d / "noscore", {"train", "val"});
   o.score = false;
   imp::import_pyskl(o);
   std::vector<std::int64_t> s;
@@ -90,26 +90,26 @@ TEST_CASE("pyskl 2D COCO pickles (protocols 4 and 5, float16) import bit-exact: 
 TEST_CASE("pyskl hostile files name the file and the sample", "[unit][pyskl]") {
   test::TempDir d("pyskl");
   const std::vector<std::string> splits = {"train", "val"};
-  auto e = error_of(options("truncated.pkl", d / "a", splits));
+  auto e = error_of(pyskl_options("truncated.pkl", d / "a", splits));
   CHECK(e.find("truncated.pkl: truncated pickle") != std::string::npos);
-  e = error_of(options("short_array.pkl", d / "b", splits));
+  e = error_of(pyskl_options("short_array.pkl", d / "b", splits));
   CHECK(e.find("short_array.pkl: sample 'clip1': 'keypoint': the array declares shape (1, 4, 17, 2)") !=
         std::string::npos);
   CHECK(e.find("holds 16 bytes") != std::string::npos);
-  e = error_of(options("joint_count.pkl", d / "c", splits));
+  e = error_of(pyskl_options("joint_count.pkl", d / "c", splits));
   CHECK(e.find("sample 'clip2' has 16 joints") != std::string::npos);
-  auto o = options("label_range.pkl", d / "d", splits);
+  auto o = pyskl_options("label_range.pkl", d / "d", splits);
   o.classes = kDir / "classes2.txt";
   e = error_of(o);
   CHECK(e.find("label_range.pkl: sample 'clip2': label 5 is outside the class list (0..1)") != std::string::npos);
-  e = error_of(options("coco2d_p4.pkl", d / "e", {"train", "xsub_val"}));
+  e = error_of(pyskl_options("coco2d_p4.pkl", d / "e", {"train", "xsub_val"}));
   CHECK(e.find("no split 'xsub_val' (the file has: train, val)") != std::string::npos);
   for (const char* out : {"a", "b", "c", "d", "e"}) REQUIRE_FALSE(stdfs::exists(d / out));  // nothing half-written
 }
 
 TEST_CASE("pyskl --skip-bad leaves the bad sample out and lists it", "[unit][pyskl]") {
   test::TempDir d("pyskl");
-  auto o = options("short_array.pkl", d / "ok", {"train", "val"});
+  auto o = pyskl_options("short_array.pkl", d / "ok", {"train", "val"});
   o.skip_bad = true;
   auto rep = imp::import_pyskl(o);
   REQUIRE(rep.skipped.size() == 1);

@@ -44,7 +44,6 @@ sfs::path tiny_dataset(const sfs::path& dir) {
   return dir;
 }
 
-void write(const sfs::path& p, const std::string& s) { std::ofstream(p) << s; }
 
 }  // namespace
 
@@ -71,15 +70,15 @@ TEST_CASE("draw_per_class keeps N of every class, in split order, the same for a
 TEST_CASE("rows_from_names_file reads names in split order and names the bad line", "[unit]") {
   test::TempDir d("ne-subset-names");
   const std::vector<std::string> names = {"x", "y", "z", "w"};
-  write(d / "ok.txt", "# picked\nw\n\n  y\r\n");
+  test::write_file(d / "ok.txt", "# picked\nw\n\n  y\r\n");
   CHECK(data::import::rows_from_names_file(d / "ok.txt", names) == std::vector<std::int64_t>{1, 3});
-  write(d / "unknown.txt", "x\nq\n");
+  test::write_file(d / "unknown.txt", "x\nq\n");
   CHECK_THROWS_WITH(data::import::rows_from_names_file(d / "unknown.txt", names),
                     Catch::Contains("unknown.txt:2: sample 'q' is not in the split"));
-  write(d / "twice.txt", "x\ny\nx\n");
+  test::write_file(d / "twice.txt", "x\ny\nx\n");
   CHECK_THROWS_WITH(data::import::rows_from_names_file(d / "twice.txt", names),
                     Catch::Contains("twice.txt:3: sample 'x' listed twice (first on line 1)"));
-  write(d / "empty.txt", "# nothing\n");
+  test::write_file(d / "empty.txt", "# nothing\n");
   CHECK_THROWS_WITH(data::import::rows_from_names_file(d / "empty.txt", names), Catch::Contains("lists no sample names"));
   CHECK_THROWS_WITH(data::import::rows_from_names_file(d / "missing.txt", names), Catch::Contains("missing.txt"));
 }

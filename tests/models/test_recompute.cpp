@@ -80,7 +80,7 @@ void require_same(const Step& a, const Step& b, double tol) {
   }
 }
 
-torch::Tensor seeded_input(int64_t c, int64_t seed) {
+torch::Tensor recompute_input(int64_t c, int64_t seed) {
   auto g = at::make_generator<at::CPUGeneratorImpl>(seed);
   return torch::randn({4, c, 16, 25, 2}, g);
 }
@@ -89,7 +89,7 @@ torch::Tensor seeded_input(int64_t c, int64_t seed) {
 
 TEST_CASE("recompute: a training step of each backbone gives the same loss, gradients and BatchNorm statistics",
           "[unit][recompute]") {
-  const auto x = seeded_input(3, 7);
+  const auto x = recompute_input(3, 7);
   const auto y = torch::tensor({0, 1, 2, 3}, torch::kLong);
   for (auto b : {Backbone::ctrgcn, Backbone::stgcn, Backbone::hdgcn}) {
     for (auto p : {Precision::fp32, Precision::bf16}) {
@@ -121,7 +121,7 @@ TEST_CASE("recompute: a training step of each backbone gives the same loss, grad
 
 TEST_CASE("recompute: the MoE gate's step is the same, and evaluation ignores it",
           "[unit][recompute]") {
-  const auto x = seeded_input(9, 3);
+  const auto x = recompute_input(9, 3);
   Gate g{nullptr};
   auto make = [&]() -> std::shared_ptr<torch::nn::Module> {
     GateOptions o;

@@ -11,25 +11,25 @@
 #include "data/dataset.h"
 
 namespace ne::data::import {
-namespace fs = std::filesystem;
+namespace stdfs = std::filesystem;  // not "fs": ne::fs exists, and unity batches share a scope
 using Json = nlohmann::json;
 
 namespace {
 
-constexpr int kJoints = 18;
+constexpr int kKineticsJoints = 18;
 
 // One person {"pose": [x0, y0, ..., x17, y17], "score": [s0 .. s17]} into slot p of frame t
 // (p < 0: checked only; persons beyond the 5th are dropped, as the feeder).
 void read_person(const Json& s, const std::string& where, PoseBuffer& buf, int t, int p) {
   NE_CHECK(s.is_object(), DataError, "{}: not an object with 'pose' and 'score'", where);
   const auto pose = s.find("pose"), score = s.find("score");
-  NE_CHECK(pose != s.end() && pose->is_array() && pose->size() == 2 * kJoints, DataError,
-           "{}: 'pose' must hold {} numbers (x, y of {} joints), got {}", where, 2 * kJoints, kJoints,
+  NE_CHECK(pose != s.end() && pose->is_array() && pose->size() == 2 * kKineticsJoints, DataError,
+           "{}: 'pose' must hold {} numbers (x, y of {} joints), got {}", where, 2 * kKineticsJoints, kKineticsJoints,
            pose != s.end() && pose->is_array() ? std::to_string(pose->size()) : std::string("none"));
-  NE_CHECK(score != s.end() && score->is_array() && score->size() == kJoints, DataError,
-           "{}: 'score' must hold {} numbers, got {}", where, kJoints,
+  NE_CHECK(score != s.end() && score->is_array() && score->size() == kKineticsJoints, DataError,
+           "{}: 'score' must hold {} numbers, got {}", where, kKineticsJoints,
            score != s.end() && score->is_array() ? std::to_string(score->size()) : std::string("none"));
-  for (int j = 0; j < kJoints; ++j) {
+  for (int j = 0; j < kKineticsJoints; ++j) {
     const double x = finite_number((*pose)[2 * j], fmt::format("{}: pose x of joint {}", where, j));
     const double y = finite_number((*pose)[2 * j + 1], fmt::format("{}: pose y of joint {}", where, j));
     const double c = finite_number((*score)[j], fmt::format("{}: score of joint {}", where, j));
@@ -61,24 +61,24 @@ bool same(const KineticsLabel& a, const KineticsLabel& b) {
 }
 
 // train/ or kinetics_train/ -> "train", val/ or kinetics_val/ -> "test"; an absent one: empty path.
-std::vector<std::pair<std::string, fs::path>> split_dirs(const fs::path& root) {
+std::vector<std::pair<std::string, stdfs::path>> split_dirs(const stdfs::path& root) {
   const char* names[2][3] = {{"train", "train", "kinetics_train"}, {"test", "val", "kinetics_val"}};
-  std::vector<std::pair<std::string, fs::path>> out;
+  std::vector<std::pair<std::string, stdfs::path>> out;
   for (auto& n : names) {
-    const bool a = fs::is_directory(root / n[1]), b = fs::is_directory(root / n[2]);
+    const bool a = stdfs::is_directory(root / n[1]), b = stdfs::is_directory(root / n[2]);
     NE_CHECK(!(a && b), ConfigError, "--root {}: both {}/ and {}/ exist (one split folder each)", root.string(), n[1],
              n[2]);
-    out.emplace_back(n[0], a ? root / n[1] : b ? root / n[2] : fs::path());
+    out.emplace_back(n[0], a ? root / n[1] : b ? root / n[2] : stdfs::path());
   }
   NE_CHECK(!out[0].second.empty() || !out[1].second.empty(), ConfigError,
            "--root {}: no split folder (train/ or kinetics_train/, val/ or kinetics_val/)", root.string());
   return out;
 }
 
-std::vector<fs::path> json_files(const fs::path& dir) {
-  std::vector<fs::path> files;
+std::vector<stdfs::path> json_files(const stdfs::path& dir) {
+  std::vector<stdfs::path> files;
   if (dir.empty()) return files;
-  for (const auto& e : fs::directory_iterator(dir))
+  for (const auto& e : stdfs::directory_iterator(dir))
     if (e.is_regular_file() && e.path().extension() == ".json") files.push_back(e.path());
   std::sort(files.begin(), files.end());
   return files;
@@ -94,15 +94,15 @@ struct KineticsRun {
   std::vector<std::string> no_skeleton, unlisted;
 
   explicit KineticsRun(const KineticsOptions& o)
-      : opt(o), labels(read_kinetics_labels(o.labels)), buf(o.max_frames, kJoints),
-        sample(static_cast<std::size_t>(3) * o.max_frames * kJoints * o.persons) {}
-  bool clip(DatasetWriter& w, const fs::path& file);
-  void write(const fs::path& dir, const std::vector<std::pair<std::string, fs::path>>& splits);
+      : opt(o), labels(read_kinetics_labels(o.labels)), buf(o.max_frames, kKineticsJoints),
+        sample(static_cast<std::size_t>(3) * o.max_frames * kKineticsJoints * o.persons) {}
+  bool clip(DatasetWriter& w, const stdfs::path& file);
+  void write(const stdfs::path& dir, const std::vector<std::pair<std::string, stdfs::path>>& splits);
   void notes();
 };
 
 // Imports one clip file; false when it was left out (has_skeleton false, or skipped under --skip-bad).
-bool KineticsRun::clip(DatasetWriter& w, const fs::path& file) {
+bool KineticsRun::clip(DatasetWriter& w, const stdfs::path& file) {
   const std::string id = file.stem().string(), what = file.string();
   const auto it = labels.by_id.find(id);
   if (it != labels.by_id.end() && !it->second.has_skeleton) {
@@ -140,9 +140,9 @@ DatasetMeta kinetics_meta(const KineticsOptions& opt) {
   meta.benchmark = "train/val";
   meta.layout = openpose18_layout();
   std::vector<std::string> labels;
-  for (const auto& l : opt.labels) labels.push_back(fs::absolute(l).string());
+  for (const auto& l : opt.labels) labels.push_back(stdfs::absolute(l).string());
   meta.provenance = {{"importer", "prepare kinetics-skeleton"},
-                     {"source", fs::absolute(opt.root).string()},
+                     {"source", stdfs::absolute(opt.root).string()},
                      {"label_files", labels},
                      {"splits", "train/ or kinetics_train/ -> train, val/ or kinetics_val/ -> test"},
                      {"order", "sorted by clip id"},
@@ -151,7 +151,7 @@ DatasetMeta kinetics_meta(const KineticsOptions& opt) {
   return meta;
 }
 
-void KineticsRun::write(const fs::path& dir, const std::vector<std::pair<std::string, fs::path>>& splits) {
+void KineticsRun::write(const stdfs::path& dir, const std::vector<std::pair<std::string, stdfs::path>>& splits) {
   DatasetWriter w(dir, kinetics_meta(opt));
   Report::Written written{opt.out, {}};
   for (const auto& [split, folder] : splits) {
@@ -215,12 +215,12 @@ int ClassNames::named(int num_classes) const {
   return n;
 }
 
-KineticsLabels read_kinetics_labels(const std::vector<fs::path>& files) {
+KineticsLabels read_kinetics_labels(const std::vector<stdfs::path>& files) {
   KineticsLabels out;
   std::map<std::string, std::string> from;  // id -> the file that listed it first
   for (const auto& f : files) {
     const std::string what = f.string();
-    NE_CHECK(fs::is_regular_file(f), ConfigError, "--labels {}: no such file", what);
+    NE_CHECK(stdfs::is_regular_file(f), ConfigError, "--labels {}: no such file", what);
     const auto j = json::read_file(f);
     NE_CHECK(j.is_object(), DataError, "{}: expected an object {{\"<id>\": {{has_skeleton, label, label_index}}}}",
              what);
@@ -239,7 +239,7 @@ KineticsLabels read_kinetics_labels(const std::vector<fs::path>& files) {
   return out;
 }
 
-KineticsClip read_kinetics_clip(const fs::path& file, PoseBuffer& buf) {
+KineticsClip read_kinetics_clip(const stdfs::path& file, PoseBuffer& buf) {
   const std::string what = file.string();
   KineticsClip c;
   c.id = file.stem().string();
@@ -257,7 +257,7 @@ KineticsClip read_kinetics_clip(const fs::path& file, PoseBuffer& buf) {
 }
 
 Report import_kinetics_skeleton(const KineticsOptions& opt) {
-  NE_CHECK(fs::is_directory(opt.root), ConfigError, "--root {}: not a folder", opt.root.string());
+  NE_CHECK(stdfs::is_directory(opt.root), ConfigError, "--root {}: not a folder", opt.root.string());
   NE_CHECK(opt.num_classes >= 2 && opt.num_classes <= DatasetMeta::kMaxClasses, ConfigError,
            "--num-classes must be in 2..{}, got {}", DatasetMeta::kMaxClasses, opt.num_classes);
   NE_CHECK(opt.max_frames >= 1 && opt.max_frames <= DatasetMeta::kMaxFrames, ConfigError,

@@ -13,7 +13,7 @@
 #include "data/importers/ntu_stats.h"
 
 namespace ne::data::import {
-namespace fs = std::filesystem;
+namespace stdfs = std::filesystem;  // not "fs": ne::fs exists, and unity batches share a scope
 
 namespace {
 
@@ -36,8 +36,8 @@ DatasetMeta ntu_meta(const NtuOptions& opt, const NtuStats& st, const std::strin
   meta.benchmark = benchmark;
   meta.layout = ntu25_layout();
   meta.provenance = {{"importer", "prepare ntu"},
-                     {"raw", fs::absolute(opt.raw).string()},
-                     {"stats", fs::absolute(opt.stats).string()},
+                     {"raw", stdfs::absolute(opt.raw).string()},
+                     {"stats", stdfs::absolute(opt.stats).string()},
                      {"pipeline", "CTR-GCN data/ntu(120) get_raw_skes_data + get_raw_denoised_data + seq_transformation"},
                      {"second_actor_padding", pad == NtuPad::zeros ? "zeros" : "copy of actor 1"},
                      {"order", "official: grouped by training subject / camera / setup ID, file order within"}};
@@ -63,7 +63,7 @@ struct NtuWriter {
       const auto& e = present[i];
       ++done;
       if (bad.count(e.name)) continue;
-      fs::path file = opt.raw / (e.name + ".skeleton");
+      stdfs::path file = opt.raw / (e.name + ".skeleton");
       try {
         auto seq = read_ntu_skeleton(file);
         auto actors = ntu_denoise(seq, file.string());
@@ -89,7 +89,7 @@ struct NtuWriter {
 }  // namespace
 
 Report import_ntu(const NtuOptions& opt) {
-  NE_CHECK(fs::is_directory(opt.raw), ConfigError, "--raw {}: not a folder", opt.raw.string());
+  NE_CHECK(stdfs::is_directory(opt.raw), ConfigError, "--raw {}: not a folder", opt.raw.string());
   NE_CHECK(opt.max_frames >= 1 && opt.max_frames <= 100000, ConfigError, "--max-frames must be in 1..100000");
   NtuStats st = load_ntu_stats(opt.stats);
   const std::string ds_name = st.ntu120 ? "ntu120" : "ntu60";
@@ -99,7 +99,7 @@ Report import_ntu(const NtuOptions& opt) {
   // The listed names present in SKELETON_DIR (a subset of NTU is fine).
   std::vector<NtuEntry> present;
   for (const auto& e : st.entries)
-    if (fs::exists(opt.raw / (e.name + ".skeleton"))) present.push_back(e);
+    if (stdfs::exists(opt.raw / (e.name + ".skeleton"))) present.push_back(e);
   NE_LOG_INFO("[prepare ntu] {}: {} names in the statistics ({} excluded by the missing-skeleton list), {} found in {}",
               ds_name, st.entries.size() + st.excluded.size(), st.excluded.size(), present.size(), opt.raw.string());
   NE_CHECK(!present.empty(), DataError, "{}: none of the {} names of {} has a .skeleton file here", opt.raw.string(),
@@ -114,9 +114,9 @@ Report import_ntu(const NtuOptions& opt) {
                rep};
   for (std::size_t bi = 0; bi < benchmarks.size(); ++bi) {
     const DatasetMeta meta = ntu_meta(opt, st, benchmarks[bi], pad);
-    fs::path dir = opt.out / benchmarks[bi];
+    stdfs::path dir = opt.out / benchmarks[bi];
     staged.push_back(std::make_unique<StagedDir>(dir));
-    const fs::path tmp = staged.back()->temp_path();
+    const stdfs::path tmp = staged.back()->temp_path();
     DatasetWriter w(tmp, meta);
     Report::Written written{dir, {}};
     for (const auto& [split, idx] : {std::pair{std::string("train"), &splits[bi].train}, {"test", &splits[bi].test}})

@@ -11,12 +11,12 @@
 #include "data/importers/import_common.h"
 
 namespace ne::data::import {
-namespace fs = std::filesystem;
+namespace stdfs = std::filesystem;  // not "fs": ne::fs exists, and unity batches share a scope
 
 namespace {
 
 // Whitespace-separated tokens of a text file with the line of each (CRLF or LF, final newline optional).
-std::vector<std::pair<std::string, int>> read_tokens(const fs::path& p) {
+std::vector<std::pair<std::string, int>> read_tokens(const stdfs::path& p) {
   std::ifstream in(p, std::ios::binary);
   NE_CHECK(in, DataError, "{}: cannot open (the statistics folder needs it)", p.string());
   std::vector<std::pair<std::string, int>> out;
@@ -31,7 +31,7 @@ std::vector<std::pair<std::string, int>> read_tokens(const fs::path& p) {
   return out;
 }
 
-std::vector<int> read_ints(const fs::path& p, std::size_t n, int lo, int hi) {
+std::vector<int> read_ints(const stdfs::path& p, std::size_t n, int lo, int hi) {
   auto toks = read_tokens(p);
   NE_CHECK(toks.size() == n, DataError, "{}: {} values but skes_available_name.txt has {} names", p.string(),
            toks.size(), n);
@@ -53,8 +53,8 @@ bool parse_ntu_name(const std::string& name, NtuName& o) {
                                           &o.replication, &o.action, &tail) == 5;
 }
 
-NtuStats load_ntu_stats(const fs::path& dir) {
-  NE_CHECK(fs::is_directory(dir), ConfigError, "--stats {}: not a folder", dir.string());
+NtuStats load_ntu_stats(const stdfs::path& dir) {
+  NE_CHECK(stdfs::is_directory(dir), ConfigError, "--stats {}: not a folder", dir.string());
   auto names = read_tokens(dir / "skes_available_name.txt");
   NE_CHECK(!names.empty(), DataError, "{}: no sample names", (dir / "skes_available_name.txt").string());
   const std::size_t n = names.size();
@@ -73,7 +73,7 @@ NtuStats load_ntu_stats(const fs::path& dir) {
   auto repl = read_ints(dir / "replication.txt", n, 1, 2);
   std::set<std::string> missing;
   auto missing_file = dir / (st.ntu120 ? "NTU_RGBD120_samples_with_missing_skeletons.txt" : "samples_with_missing_skeletons.txt");
-  if (fs::exists(missing_file))
+  if (stdfs::exists(missing_file))
     for (auto& [t, ln] : read_tokens(missing_file)) missing.insert(t);
   for (std::size_t i = 0; i < n; ++i) {
     const auto& id = ids[i];

@@ -13,17 +13,17 @@
 #include "data/importers/import_common.h"
 
 namespace ne::data::import {
-namespace fs = std::filesystem;
+namespace stdfs = std::filesystem;  // not "fs": ne::fs exists, and unity batches share a scope
 
 namespace {
 
-constexpr int kJoints = 20;
+constexpr int kUclaJoints = 20;
 
 bool contains(const std::vector<int>& v, int x) { return std::find(v.begin(), v.end(), x) != v.end(); }
 
 }  // namespace
 
-UclaSequence read_ucla_sequence(const fs::path& file) {
+UclaSequence read_ucla_sequence(const stdfs::path& file) {
   const std::string what = file.string();
   UclaSequence s;
   s.name = file.stem().string();
@@ -41,12 +41,12 @@ UclaSequence read_ucla_sequence(const fs::path& file) {
   NE_CHECK(!sk.empty(), DataError, "{}: 'skeletons' has no frames", what);
   NE_CHECK(sk.size() <= 100000, DataError, "{}: absurd frame count {}", what, sk.size());
   s.frames = static_cast<int>(sk.size());
-  s.tvc.reserve(sk.size() * kJoints * 3);
+  s.tvc.reserve(sk.size() * kUclaJoints * 3);
   for (std::size_t t = 0; t < sk.size(); ++t) {
     const auto& fr = sk[t];
-    NE_CHECK(fr.is_array() && fr.size() == kJoints, DataError, "{}: frame {} has {} joints, expected {}", what, t,
-             fr.is_array() ? fr.size() : 0, kJoints);
-    for (std::size_t v = 0; v < kJoints; ++v) {
+    NE_CHECK(fr.is_array() && fr.size() == kUclaJoints, DataError, "{}: frame {} has {} joints, expected {}", what, t,
+             fr.is_array() ? fr.size() : 0, kUclaJoints);
+    for (std::size_t v = 0; v < kUclaJoints; ++v) {
       const auto& p = fr[v];
       NE_CHECK(p.is_array() && p.size() == 3, DataError, "{}: frame {} joint {} is not [x, y, z]", what, t, v + 1);
       for (int c = 0; c < 3; ++c) {
@@ -83,9 +83,9 @@ const std::vector<std::string>& ucla_class_names() {
 }
 
 Report import_nw_ucla(const UclaOptions& opt) {
-  NE_CHECK(fs::is_directory(opt.raw), ConfigError, "--raw {}: not a folder", opt.raw.string());
-  std::vector<fs::path> files;
-  for (const auto& e : fs::directory_iterator(opt.raw))
+  NE_CHECK(stdfs::is_directory(opt.raw), ConfigError, "--raw {}: not a folder", opt.raw.string());
+  std::vector<stdfs::path> files;
+  for (const auto& e : stdfs::directory_iterator(opt.raw))
     if (e.is_regular_file() && e.path().extension() == ".json") files.push_back(e.path());
   std::sort(files.begin(), files.end());
   NE_CHECK(!files.empty(), DataError, "{}: no .json files", opt.raw.string());
@@ -117,7 +117,7 @@ Report import_nw_ucla(const UclaOptions& opt) {
   meta.benchmark = "xview";
   meta.layout = ucla20_layout();
   meta.provenance = {{"importer", "prepare nw-ucla"},
-                     {"source", fs::absolute(opt.raw).string()},
+                     {"source", stdfs::absolute(opt.raw).string()},
                      {"train_views", opt.train_views},
                      {"test_views", opt.test_views},
                      {"order", "sorted by sample name"},
@@ -125,14 +125,14 @@ Report import_nw_ucla(const UclaOptions& opt) {
                      {"skipped", rep.skipped}};
   StagedDir staged(opt.out);  // written under a temp name, renamed into place at the end
   DatasetWriter w(staged.temp_path(), meta);
-  std::vector<float> sample(static_cast<std::size_t>(3) * max_frames * kJoints);
+  std::vector<float> sample(static_cast<std::size_t>(3) * max_frames * kUclaJoints);
   Report::Written written{opt.out, {}};
   for (const auto& [split, views] : {std::pair{std::string("train"), opt.train_views}, {"test", opt.test_views}}) {
     w.begin_split(split);
     std::int64_t n = 0;
     for (const auto& s : seqs) {
       if (!contains(views, s.id.view)) continue;
-      tmvc_to_ctvm(s.tvc.data(), s.frames, max_frames, kJoints, 1, 3, sample.data());
+      tmvc_to_ctvm(s.tvc.data(), s.frames, max_frames, kUclaJoints, 1, 3, sample.data());
       w.add(sample.data(), s.label, s.name);
       ++n;
     }

@@ -18,7 +18,7 @@
 #include "data/importers/generic_skeleton.h"
 
 namespace ne::data::import {
-namespace fs = std::filesystem;
+namespace stdfs = std::filesystem;  // not "fs": ne::fs exists, and unity batches share a scope
 using pickle::NdArray;
 using pickle::Value;
 
@@ -285,7 +285,7 @@ DatasetMeta make_meta(const PysklOptions& opt, const Picked& p, const Shape& sha
   meta.benchmark = opt.splits.empty() ? "all" : opt.splits[0];
   meta.layout = layout_for(p.joints, p.coords, opt);
   meta.provenance = {{"importer", "prepare pyskl"},
-                     {"source", fs::absolute(opt.ann).string()},
+                     {"source", stdfs::absolute(opt.ann).string()},
                      {"splits", opt.splits},
                      {"channels", p.coords == 2 ? (shape.C == 3 ? "x, y, keypoint_score" : "x, y") : "x, y, z"},
                      {"persons", "top M by mean keypoint_score (file order without scores)"},

@@ -7,7 +7,7 @@
 #include "train/engine/run_lock.h"
 
 namespace ne::train {
-namespace fs = std::filesystem;
+namespace stdfs = std::filesystem;  // not "fs": ne::fs exists, and unity batches share a scope
 
 nlohmann::json with_run_dir_replaced(nlohmann::json json, const std::string& from, const std::string& to) {
   if (json.is_string()) {
@@ -27,10 +27,10 @@ namespace {
 // The run directory as the other run's stages wrote it: the first of their config.json's "out"
 // (the stage folders' parent as the pipeline named it: stages without a config.json, such as
 // select or knn, wrote their paths the same way), else the path given.
-std::string written_run_dir(const fs::path& from, const std::vector<std::string>& stages) {
+std::string written_run_dir(const stdfs::path& from, const std::vector<std::string>& stages) {
   for (const auto& name : stages) {
     const auto cfg = from / name / "config.json";
-    if (!fs::exists(cfg)) continue;
+    if (!stdfs::exists(cfg)) continue;
     const auto j = json::read_file(cfg);
     if (j.contains("out") && j["out"].is_string()) return j["out"].get<std::string>();
   }
@@ -38,46 +38,46 @@ std::string written_run_dir(const fs::path& from, const std::vector<std::string>
 }
 
 // dst: a copy of src's files (but its lock), file times kept, the run directory in JSON rewritten
-void copy_stage(const fs::path& src, const fs::path& dst, const std::string& from, const std::string& to) {
-  fs::create_directories(dst);
-  for (const auto& e : fs::recursive_directory_iterator(src)) {
-    const auto rel = fs::relative(e.path(), src);
+void copy_stage(const stdfs::path& src, const stdfs::path& dst, const std::string& from, const std::string& to) {
+  stdfs::create_directories(dst);
+  for (const auto& e : stdfs::recursive_directory_iterator(src)) {
+    const auto rel = stdfs::relative(e.path(), src);
     const auto out = dst / rel;
     if (e.is_directory()) {
-      fs::create_directories(out);
+      stdfs::create_directories(out);
       continue;
     }
     if (rel == "lock") continue;
-    const auto t = fs::last_write_time(e.path());
+    const auto t = stdfs::last_write_time(e.path());
     if (e.path().extension() == ".json") {
       json::write_file(out, with_run_dir_replaced(json::read_file(e.path()), from, to));
     } else {
       std::error_code ec;
-      fs::copy_file(e.path(), out, fs::copy_options::overwrite_existing, ec);
+      stdfs::copy_file(e.path(), out, stdfs::copy_options::overwrite_existing, ec);
       NE_CHECK(!ec, DataError, "--branch-from: copying {} to {}: {}", e.path().string(), out.string(), ec.message());
     }
-    fs::last_write_time(out, t);
+    stdfs::last_write_time(out, t);
   }
 }
 
 }  // namespace
 
-std::vector<std::string> branch_stages(const fs::path& from, const fs::path& to, const std::vector<std::string>& stages) {
-  NE_CHECK(fs::is_directory(from), ConfigError, "--branch-from {}: no such run directory", from.string());
-  NE_CHECK(!fs::exists(to) || !fs::equivalent(from, to), ConfigError,
+std::vector<std::string> branch_stages(const stdfs::path& from, const stdfs::path& to, const std::vector<std::string>& stages) {
+  NE_CHECK(stdfs::is_directory(from), ConfigError, "--branch-from {}: no such run directory", from.string());
+  NE_CHECK(!stdfs::exists(to) || !stdfs::equivalent(from, to), ConfigError,
            "--branch-from {}: that is this run's own directory", from.string());
-  fs::create_directories(to);
+  stdfs::create_directories(to);
   const auto written = written_run_dir(from, stages);
   std::vector<std::string> copied;
   for (const auto& name : stages) {
     const auto src = from / name;
     const auto dst = to / name;
-    if (!fs::is_directory(src) || fs::exists(dst)) continue;
+    if (!stdfs::is_directory(src) || stdfs::exists(dst)) continue;
     RunLock hold(src);  // refuses a stage another process is writing; released after the copy
     const auto tmp = to / (".branch-" + name + ".tmp");
-    fs::remove_all(tmp);
+    stdfs::remove_all(tmp);
     copy_stage(src, tmp, written, to.string());
-    fs::rename(tmp, dst);
+    stdfs::rename(tmp, dst);
     copied.push_back(name);
   }
   return copied;

@@ -18,7 +18,7 @@ using namespace ne;
 using namespace ne::train;
 
 namespace {
-models::ModelSpec tiny_spec(int K) {
+models::ModelSpec npc_spec(int K) {
   models::ModelSpec s;
   s.num_classes = K;
   s.base_channels = 8;
@@ -28,7 +28,7 @@ models::ModelSpec tiny_spec(int K) {
 
 TEST_CASE("NPC calibrated prediction on a constructed encoder", "[unit][npc]") {
   const int K = 3;
-  NpcModel m(models::make_classifier(tiny_spec(K)), K);
+  NpcModel m(models::make_classifier(npc_spec(K)), K);
   // the encoder ignores the FE logits and maps yhat = j to a Dirichlet concentrated on pi(j):
   // pi = (0 -> 1, 1 -> 2, 2 -> 2)
   {

@@ -31,14 +31,14 @@ using namespace ne::train;
 using test::tiny_spec;
 
 namespace {
-const char* kSynth = "--classes 4 --subjects 4 --views 2 --reps 4 --frames 48 --min-length 32 --max-length 48";
+const char* kFaultSynth = "--classes 4 --subjects 4 --views 2 --reps 4 --frames 48 --min-length 32 --max-length 48";
 
 bool same(const EpochSums& a, const EpochSums& b) {
   return a.loss == b.loss && a.samples == b.samples && a.correct == b.correct && a.steps == b.steps &&
          a.skipped == b.skipped && a.seconds == b.seconds;
 }
 
-data::Batch batch(std::int64_t index) {
+data::Batch fault_batch(std::int64_t index) {
   data::Batch b;
   b.x = {torch::ones({2, 3, 8, 25, 1})};
   b.y = torch::zeros({2}, torch::kLong);
@@ -88,7 +88,7 @@ TEST_CASE("faults: a default Trainer has no fault hook, FaultInjection alone put
   for (auto& o : observers) CHECK(dynamic_cast<FaultInjection*>(o.get()) == nullptr);
 
   // the nan-policy tests' dataset (test_nan_policy.cpp): made once per process
-  data::Dataset ds(test::synth_dataset(kSynth));
+  data::Dataset ds(test::synth_dataset(kFaultSynth));
   TrainConfig cfg;
   CeMethod m(tiny_spec(), cfg, torch::kCPU);
   data::Loader test_loader(ds.split("test"), ds.meta().layout, loader_options(cfg, false, {data::Modality::joint}));
@@ -99,7 +99,7 @@ TEST_CASE("faults: a default Trainer has no fault hook, FaultInjection alone put
   const TrainContext ctx{cfg, "", ds, ds.split("train"), m, nullptr, test_loader, ds.meta().num_classes,
                          /*batches_per_epoch=*/4, none, none, mods, proc, planner};
   for (auto& o : observers) {
-    auto b = batch(1);
+    auto b = fault_batch(1);
     o->before_step(ctx, 0, b);
     CHECK(torch::isfinite(b.x[0]).all().item<bool>());
   }
@@ -109,7 +109,7 @@ TEST_CASE("faults: a default Trainer has no fault hook, FaultInjection alone put
   REQUIRE(faults != nullptr);
   for (int e = 0; e < 3; ++e)
     for (std::int64_t i = 0; i < 4; ++i) {
-      auto b = batch(i);
+      auto b = fault_batch(i);
       const auto input = b.x[0];
       faults->before_step(ctx, e, b);
       const bool poisoned = !torch::isfinite(b.x[0]).all().item<bool>();
@@ -142,7 +142,7 @@ std::map<std::string, std::string> snapshot(const std::filesystem::path& dir) {
 
 TEST_CASE("who writes is the run's ProcessContext: a process that does not write trains, scores and selects but "
           "changes no file", "[unit][dist]") {
-  data::Dataset ds(test::synth_dataset(kSynth));
+  data::Dataset ds(test::synth_dataset(kFaultSynth));
   test::TempDir tmp("ne-writes");
   TrainConfig cfg;
   cfg.dataset = ds.dir().string();

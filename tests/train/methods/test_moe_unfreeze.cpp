@@ -36,7 +36,7 @@ void save_experts(const test::TempDir& dir, const models::ModelSpec& spec, int s
                 {data::Modality::motion, dir / "motion.pt"}};
 }
 // A width-8, single-person NW-UCLA-layout classifier spec.
-models::ModelSpec tiny_spec(int classes, int channels) {
+models::ModelSpec moe_spec(int classes, int channels) {
   models::ModelSpec spec;
   spec.base_channels = 8;
   spec.num_classes = classes;
@@ -68,7 +68,7 @@ data::Batch random_batch(int channels, const std::vector<std::int64_t>& labels) 
 
 TEST_CASE("moe.unfreeze_experts: experts change when on, stay bit-identical when off", "[unit][moe]") {
   test::TempDir dir("ne-moe-unfreeze");
-  const auto spec = tiny_spec(4, 3);
+  const auto spec = moe_spec(4, 3);
   auto mc = tiny_moe(dir, spec, 10);
   TrainConfig cfg;
   cfg.optim.lr = 0.05;
@@ -98,7 +98,7 @@ TEST_CASE("moe.unfreeze_experts: experts change when on, stay bit-identical when
 TEST_CASE("MoE with the gate and joint expert beside the bone and motion experts on two threads: the same weights",
           "[unit][moe][parallel]") {
   test::TempDir dir("ne-moe-parallel");
-  const auto spec = tiny_spec(4, 3);
+  const auto spec = moe_spec(4, 3);
   MoeConfig mc;
   save_experts(dir, spec, 20, mc);
   mc.gate_base_channels = 8;
@@ -134,7 +134,7 @@ TEST_CASE("MoE with the gate and joint expert beside the bone and motion experts
 
 TEST_CASE("moe on 2-D skeletons: the gate takes 3 x 2 channels, trains, saves and loads", "[unit][moe]") {
   test::TempDir dir("ne-moe-2d");
-  auto spec = tiny_spec(3, 2);
+  auto spec = moe_spec(3, 2);
   MoeConfig mc;
   save_experts(dir, spec, 20, mc);
   mc.gate_base_channels = 8;
@@ -167,7 +167,7 @@ TEST_CASE("moe on 2-D skeletons: the gate takes 3 x 2 channels, trains, saves an
 
 TEST_CASE("moe.forget_rate: the largest losses of a batch are forgotten, the rest train as before", "[unit][moe]") {
   test::TempDir dir("ne-moe-forget");
-  const auto spec = tiny_spec(4, 3);
+  const auto spec = moe_spec(4, 3);
   auto mc = tiny_moe(dir, spec, 30);
   mc.gate_dropout = 0;  // a deterministic forward, so the losses below are the step's
   mc.unfreeze_experts = true;

@@ -23,8 +23,8 @@
 using namespace ne;
 
 namespace {
-const test::TempDir& workdir() { return test::process_dir("ne-e2e"); }
-std::string tiny_dataset() {
+const test::TempDir& e2e_workdir() { return test::process_dir("ne-e2e"); }
+std::string e2e_dataset() {
   return test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 8 --frames 48 --min-length 32 "
                                "--max-length 48 --distractor-prob 0");
 }
@@ -57,8 +57,8 @@ std::string coteach_flags(const std::string& ds, const std::string& out, int epo
 }  // namespace
 
 TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights", "[e2e][resume]") {
-  const auto ds = tiny_dataset();
-  const auto out = (workdir() / "runs").string();
+  const auto ds = e2e_dataset();
+  const auto out = (e2e_workdir() / "runs").string();
   const std::string common = coteach_flags(ds, out, 3);
   auto a = test::run_cli("train" + common + " --name straight");
   INFO(a.output);
@@ -66,20 +66,20 @@ TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights"
   // 122 training samples / batch 16 = 7 steps per epoch: killed in epoch 2, resumes from the end of epoch 1
   auto k = test::run_cli("train" + common + " --name killed --abort-after-steps 9");
   REQUIRE(k.code == 128 + 9);
-  REQUIRE(std::filesystem::exists(workdir().path / "runs/killed/state.pt"));
-  REQUIRE_FALSE(std::filesystem::exists(workdir().path / "runs/killed/result.json"));
+  REQUIRE(std::filesystem::exists(e2e_workdir().path / "runs/killed/state.pt"));
+  REQUIRE_FALSE(std::filesystem::exists(e2e_workdir().path / "runs/killed/result.json"));
   auto again = test::run_cli("train" + common + " --name killed");
   REQUIRE(again.code == 2);  // refuses to clobber a run without --resume/--overwrite
   REQUIRE(again.output.find("--resume") != std::string::npos);
   // the killed process left its lock behind: the resume takes it over (its pid is gone)
-  REQUIRE(std::filesystem::exists(workdir().path / "runs/killed/lock"));
+  REQUIRE(std::filesystem::exists(e2e_workdir().path / "runs/killed/lock"));
   auto res = test::run_cli("train" + common + " --name killed --resume");
   INFO(res.output);
   REQUIRE(res.output.find("taking over a stale lock") != std::string::npos);
-  REQUIRE_FALSE(std::filesystem::exists(workdir().path / "runs/killed/lock"));  // released at the end
+  REQUIRE_FALSE(std::filesystem::exists(e2e_workdir().path / "runs/killed/lock"));  // released at the end
   REQUIRE(res.code == 0);
   for (const char* f : {"net0_last.pt", "net1_last.pt", "expert.pt"})
-    require_same_weights(workdir().path / "runs/straight" / f, workdir().path / "runs/killed" / f);
+    require_same_weights(e2e_workdir().path / "runs/straight" / f, e2e_workdir().path / "runs/killed" / f);
   // mid-epoch checkpoints every 4 steps: killed at epoch 2 step 5 -> resumes at epoch 2 batch 4
   auto k2 = test::run_cli("train" + common + " --name mid --checkpoint-every 4 --abort-after-steps 12");
   REQUIRE(k2.code == 128 + 9);
@@ -87,13 +87,13 @@ TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights"
   REQUIRE(r2.code == 0);
   REQUIRE(r2.output.find("resuming") != std::string::npos);
   REQUIRE(r2.output.find("at epoch 2 batch 4") != std::string::npos);
-  require_same_weights(workdir().path / "runs/straight/net0_last.pt", workdir().path / "runs/mid/net0_last.pt");
+  require_same_weights(e2e_workdir().path / "runs/straight/net0_last.pt", e2e_workdir().path / "runs/mid/net0_last.pt");
   // a changed configuration is refused
   auto bad = test::run_cli("train" + common + " --name mid --resume --lr 0.5");
   REQUIRE(bad.code == 1);
   REQUIRE(bad.output.find("another configuration") != std::string::npos);
   // metrics: one line per epoch with the co-teaching fields
-  std::ifstream m(workdir().path / "runs/killed/metrics.jsonl");
+  std::ifstream m(e2e_workdir().path / "runs/killed/metrics.jsonl");
   std::string line;
   int lines = 0;
   while (std::getline(m, line)) {
@@ -107,8 +107,8 @@ TEST_CASE("SIGKILL mid-epoch then --resume reproduces the uninterrupted weights"
 
 TEST_CASE("co-teaching with its two networks on two threads gives the weights of one after the other",
           "[e2e][coteach][parallel]") {
-  const auto ds = tiny_dataset();
-  const auto out = (workdir() / "runs").string();
+  const auto ds = e2e_dataset();
+  const auto out = (e2e_workdir() / "runs").string();
   const std::string common = coteach_flags(ds, out, 2) + " --threads 1";
   auto serial = test::run_cli("train" + common + " --name pair-serial --parallel-nets off");
   INFO(serial.output);
@@ -119,9 +119,9 @@ TEST_CASE("co-teaching with its two networks on two threads gives the weights of
   REQUIRE(par.code == 0);
   REQUIRE(par.output.find("side by side on two threads, 1 intra-op thread(s) each") != std::string::npos);
   for (const char* f : {"net0_last.pt", "net1_last.pt", "expert.pt"})
-    require_same_weights(workdir().path / "runs/pair-serial" / f, workdir().path / "runs/pair-parallel" / f);
+    require_same_weights(e2e_workdir().path / "runs/pair-serial" / f, e2e_workdir().path / "runs/pair-parallel" / f);
   // the per-epoch metrics too (all but the timings)
-  std::ifstream ms(workdir().path / "runs/pair-serial/metrics.jsonl"), mp(workdir().path / "runs/pair-parallel/metrics.jsonl");
+  std::ifstream ms(e2e_workdir().path / "runs/pair-serial/metrics.jsonl"), mp(e2e_workdir().path / "runs/pair-parallel/metrics.jsonl");
   std::string ls, lp;
   int lines = 0;
   while (std::getline(ms, ls)) {
@@ -149,7 +149,7 @@ TEST_CASE("co-teaching with its two networks on two threads gives the weights of
 
 TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[e2e][pipeline]") {
   const auto ds = easy_dataset();
-  const auto cfg = workdir() / "tiny.json";
+  const auto cfg = e2e_workdir() / "tiny.json";
   {
     std::ofstream f(cfg);
     f << R"({"name": "tiny", "dataset": ")" << ds << R"(",
@@ -160,10 +160,10 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[e2e][pipeline
       "coteach": {"method": {"num_gradual": 3}},
       "moe": {"train": {"epochs": 2, "batch_size": 16}, "cache_experts": true, "gate_base_channels": 8}})";
   }
-  auto r = test::run_cli("run --config " + cfg.string() + " --out " + (workdir() / "pipe").string());
+  auto r = test::run_cli("run --config " + cfg.string() + " --out " + (e2e_workdir() / "pipe").string());
   INFO(r.output);
   REQUIRE(r.code == 0);
-  const auto root = workdir().path / "pipe/tiny";
+  const auto root = e2e_workdir().path / "pipe/tiny";
   auto s = json::read_file(root / "summary.json");
   REQUIRE(s["noise"]["ratio"] == 0.5);
   std::set<std::string> methods;
@@ -253,12 +253,12 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[e2e][pipeline
     for (auto& p : before->named_buffers(true)) REQUIRE(torch::equal(p.value(), bufs[p.key()]));
   }
   // stage-level resume: a second run skips every finished stage
-  auto again = test::run_cli("run --config " + cfg.string() + " --out " + (workdir() / "pipe").string());
+  auto again = test::run_cli("run --config " + cfg.string() + " --out " + (e2e_workdir() / "pipe").string());
   REQUIRE(again.code == 0);
   REQUIRE(again.output.find("stage moe: done already") != std::string::npos);
   REQUIRE(again.output.find("stage coteach-motion: done already") != std::string::npos);
   // --list-stages: every node with its inputs and state, nothing run
-  const auto listed = test::run_cli("run --list-stages --config " + cfg.string() + " --out " + (workdir() / "pipe").string());
+  const auto listed = test::run_cli("run --list-stages --config " + cfg.string() + " --out " + (e2e_workdir() / "pipe").string());
   INFO(listed.output);
   REQUIRE(listed.code == 0);
   for (const std::string stage : {"ce-joint", "coteach-joint", "coteach-bone", "coteach-motion", "select", "moe"})
@@ -275,15 +275,15 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[e2e][pipeline
     const std::string from = R"("cache_experts": true,)";
     REQUIRE(text.find(from) != std::string::npos);
     text.replace(text.find(from), from.size(), R"("cache_experts": true, "fuse": "probs",)");
-    std::ofstream(workdir() / "tiny-probs.json") << text;
+    std::ofstream(e2e_workdir() / "tiny-probs.json") << text;
   }
-  const auto stale = test::run_cli("run --list-stages --config " + (workdir() / "tiny-probs.json").string() + " --out " +
-                                   (workdir() / "pipe").string());
+  const auto stale = test::run_cli("run --list-stages --config " + (e2e_workdir() / "tiny-probs.json").string() + " --out " +
+                                   (e2e_workdir() / "pipe").string());
   INFO(stale.output);
   CHECK_THAT(test::stage_line(stale.output, "moe"), Catch::EndsWith("stale: its configuration changed"));
   CHECK_THAT(test::stage_line(stale.output, "coteach-motion"), Catch::EndsWith(" done"));
-  auto probs = test::run_cli("run --config " + (workdir() / "tiny-probs.json").string() + " --out " +
-                             (workdir() / "pipe").string());
+  auto probs = test::run_cli("run --config " + (e2e_workdir() / "tiny-probs.json").string() + " --out " +
+                             (e2e_workdir() / "pipe").string());
   INFO(probs.output);
   REQUIRE(probs.code == 0);
   REQUIRE(probs.output.find("stage coteach-motion: done already") != std::string::npos);
@@ -292,7 +292,7 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[e2e][pipeline
   REQUIRE(json::read_file(root / "moe/moe_config.json")["moe"]["fuse"] == "probs");
   // eval --moe --each-expert: the MoE's own (here frozen) experts score the test split alone as
   // the co-teaching stages' experts did
-  const auto ev = workdir() / "eval-each";
+  const auto ev = e2e_workdir() / "eval-each";
   auto each = test::run_cli("eval --moe --each-expert --ckpt " + (root / "moe/expert.pt").string() + " --config " +
                             (root / "coteach-joint/config.json").string() + " --eval-out " + ev.string());
   INFO(each.output);
@@ -312,7 +312,7 @@ TEST_CASE("run: the whole pipeline on a tiny synthetic dataset", "[e2e][pipeline
 TEST_CASE("run --jobs 2: the independent stages as child processes give the summary of one after another",
           "[e2e][pipeline]") {
   const auto ds = easy_dataset();
-  const auto cfg = workdir() / "tiny-jobs.json";
+  const auto cfg = e2e_workdir() / "tiny-jobs.json";
   {
     std::ofstream f(cfg);
     f << R"({"name": "tj", "dataset": ")" << ds << R"(",
@@ -324,23 +324,23 @@ TEST_CASE("run --jobs 2: the independent stages as child processes give the summ
       "moe": {"train": {"epochs": 1, "batch_size": 16}, "cache_experts": true, "gate_base_channels": 8}})";
   }
   // one thread everywhere (ctest sets NE_THREADS=1): the same numbers in a child as in one process
-  const auto seq = test::run_cli("run --threads 1 --config " + cfg.string() + " --out " + (workdir() / "seq").string());
+  const auto seq = test::run_cli("run --threads 1 --config " + cfg.string() + " --out " + (e2e_workdir() / "seq").string());
   INFO(seq.output);
   REQUIRE(seq.code == 0);
-  const auto par = test::run_cli("run --threads 1 --jobs 2 --config " + cfg.string() + " --out " + (workdir() / "par").string());
+  const auto par = test::run_cli("run --threads 1 --jobs 2 --config " + cfg.string() + " --out " + (e2e_workdir() / "par").string());
   INFO(par.output);
   REQUIRE(par.code == 0);
   for (const std::string stage : {"ce-joint", "sop-joint", "coteach-joint", "coteach-bone", "coteach-motion"}) {
     CHECK(par.output.find("stage " + stage + ": started in a child process") != std::string::npos);
-    CHECK(std::filesystem::exists(workdir().path / "par/tj" / (stage + ".log")));
+    CHECK(std::filesystem::exists(e2e_workdir().path / "par/tj" / (stage + ".log")));
     // the pass after the children finds their stages done
     CHECK(par.output.find("stage " + stage + ": done already") != std::string::npos);
   }
   // the MoE, the only training stage left once they are done, runs in the pipeline's own process
   CHECK(par.output.find("stage moe: started in a child process") == std::string::npos);
   CHECK(par.output.find("stage moe: starting") != std::string::npos);
-  const auto a = json::read_file(workdir().path / "seq/tj/summary.json");
-  const auto b = json::read_file(workdir().path / "par/tj/summary.json");
+  const auto a = json::read_file(e2e_workdir().path / "seq/tj/summary.json");
+  const auto b = json::read_file(e2e_workdir().path / "par/tj/summary.json");
   REQUIRE(a["rows"].size() == b["rows"].size());
   for (std::size_t i = 0; i < a["rows"].size(); ++i) {
     INFO(a["rows"][i].dump() << " vs " << b["rows"][i].dump());
@@ -350,27 +350,27 @@ TEST_CASE("run --jobs 2: the independent stages as child processes give the summ
   }
   CHECK(a["selection"] == b["selection"]);
   // a stage name the config does not run is refused
-  const auto bad = test::run_cli("run --config " + cfg.string() + " --out " + (workdir() / "par").string() +
+  const auto bad = test::run_cli("run --config " + cfg.string() + " --out " + (e2e_workdir() / "par").string() +
                                  " --only-stage coteach-elbow");
   CHECK(bad.code != 0);
   CHECK_THAT(bad.output, Catch::Contains("--only-stage coteach-elbow"));
   // one node whose training inputs are not done is refused, naming the input; nothing is trained
-  const auto early = test::run_cli("run --config " + cfg.string() + " --out " + (workdir() / "early").string() +
+  const auto early = test::run_cli("run --config " + cfg.string() + " --out " + (e2e_workdir() / "early").string() +
                                    " --only-stage moe");
   INFO(early.output);
   CHECK(early.code != 0);
   CHECK_THAT(early.output, Catch::Contains("--only-stage moe: its input stage coteach-joint is not done (not run yet)"));
-  CHECK(!std::filesystem::exists(workdir().path / "early/tj/coteach-joint/metrics.jsonl"));
+  CHECK(!std::filesystem::exists(e2e_workdir().path / "early/tj/coteach-joint/metrics.jsonl"));
   // a done node asked for alone is read back, not retrained
-  const auto one = test::run_cli("run --config " + cfg.string() + " --out " + (workdir() / "seq").string() +
+  const auto one = test::run_cli("run --config " + cfg.string() + " --out " + (e2e_workdir() / "seq").string() +
                                  " --only-stage ce-joint");
   CHECK(one.code == 0);
   CHECK_THAT(one.output, Catch::Contains("stage ce-joint: done already"));
 }
 
 TEST_CASE("a run directory in use by a live process is refused, naming the holder", "[e2e][lock]") {
-  const auto ds = tiny_dataset();
-  const auto dir = workdir().path / "runs-lock/busy";
+  const auto ds = e2e_dataset();
+  const auto dir = e2e_workdir().path / "runs-lock/busy";
   std::filesystem::create_directories(dir);
   char host[256] = {0};
   ::gethostname(host, sizeof host - 1);
@@ -379,7 +379,7 @@ TEST_CASE("a run directory in use by a live process is refused, naming the holde
     std::ofstream(dir / "lock") << ::getpid() << " " << host << "\n";
   }
   const std::string args = "train --dataset " + ds + " --base-channels 8 --window 16 --batch-size 16 --epochs 1 --out " +
-                           (workdir().path / "runs-lock").string() + " --name busy";
+                           (e2e_workdir().path / "runs-lock").string() + " --name busy";
   auto r = test::run_cli(args);
   INFO(r.output);
   REQUIRE(r.code == 2);

@@ -20,14 +20,14 @@
 using namespace ne;
 
 namespace {
-const test::TempDir& workdir() { return test::process_dir("ne-pt-pipe"); }
+const test::TempDir& pipe_workdir() { return test::process_dir("ne-pt-pipe"); }
 }  // namespace
 
 TEST_CASE("run with pretrain: encoders shared across label files, +pretrain rows, kNN tau and selection", "[e2e][pretrain]") {
   const auto ds = test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 12 --frames 32 --min-length 24 "
                                       "--max-length 32 --persons 1 --jitter 0.004 --distractor-prob 0");
-  const auto cfg = workdir() / "pt.json";
-  const auto shared = workdir() / "encoders";
+  const auto cfg = pipe_workdir() / "pt.json";
+  const auto shared = pipe_workdir() / "encoders";
   {
     std::ofstream f(cfg);
     f << R"({"name": "pt", "dataset": ")" << ds << R"(",
@@ -42,7 +42,7 @@ TEST_CASE("run with pretrain: encoders shared across label files, +pretrain rows
       "moe": {"train": {"epochs": 1, "batch_size": 16}, "cache_experts": true, "gate_base_channels": 8,
               "forget_residual": true}})";
   }
-  const auto out = workdir() / "runs";
+  const auto out = pipe_workdir() / "runs";
   const auto first = test::run_cli("run --threads 1 --seed 1 --config " + cfg.string() + " --out " + out.string());
   INFO(first.output);
   REQUIRE(first.code == 0);
@@ -128,7 +128,7 @@ TEST_CASE("run with pretrain: encoders shared across label files, +pretrain rows
   auto variant = json::read_file(cfg);
   variant["name"] = "ptb";
   variant["moe"]["gate_dropout"] = 0.2;
-  const auto vcfg = workdir() / "ptb.json";
+  const auto vcfg = pipe_workdir() / "ptb.json";
   json::write_file(vcfg, variant);
   const auto branched = test::run_cli("run --threads 1 --seed 1 --config " + vcfg.string() + " --out " + out.string() +
                                       " --branch-from " + root.string());

@@ -22,7 +22,7 @@ using namespace ne::train;
 
 namespace {
 torch::Tensor rows2(std::initializer_list<float> v) { return torch::tensor(std::vector<float>(v)).view({-1, 2}); }
-models::ModelSpec tiny_spec() {
+models::ModelSpec pretrain_spec() {
   models::ModelSpec s;
   s.num_classes = 4;
   s.base_channels = 8;
@@ -68,7 +68,7 @@ TEST_CASE("momentum update: key = m * key + (1 - m) * query exactly, the key sid
   p.queue = 8;
   p.proj_hidden = 16;
   p.proj_out = 8;
-  MocoNet net(tiny_spec(), p, 3);
+  MocoNet net(pretrain_spec(), p, 3);
   auto kp = net->encoder_k->named_parameters(true);
   for (auto& q : net->encoder_q->named_parameters(true)) {
     REQUIRE(torch::equal(q.value(), kp[q.key()]));

@@ -21,8 +21,8 @@
 using namespace ne;
 
 namespace {
-const test::TempDir& workdir() { return test::process_dir("ne-pretrain"); }
-std::string tiny_dataset() {
+const test::TempDir& pretrain_workdir() { return test::process_dir("ne-pretrain"); }
+std::string pretrain_dataset() {
   static const std::string ds = [] {
     const auto dir = test::synth_dataset("--classes 4 --subjects 4 --views 2 --reps 8 --frames 48 --min-length 32 "
                                          "--max-length 48 --distractor-prob 0");
@@ -35,11 +35,11 @@ std::string tiny_dataset() {
   return ds;
 }
 std::string pretrain_flags(const std::string& name, int epochs) {
-  return "pretrain --dataset " + tiny_dataset() + " --base-channels 8 --window 16 --batch-size 16 --queue 32 "
-         "--knn-k 5 --knn-every 1 --epochs " + std::to_string(epochs) + " --out " + (workdir() / "runs").string() +
+  return "pretrain --dataset " + pretrain_dataset() + " --base-channels 8 --window 16 --batch-size 16 --queue 32 "
+         "--knn-k 5 --knn-every 1 --epochs " + std::to_string(epochs) + " --out " + (pretrain_workdir() / "runs").string() +
          " --name " + name;
 }
-std::filesystem::path run_dir(const std::string& name) { return workdir() / ("runs/" + name); }
+std::filesystem::path run_dir(const std::string& name) { return pretrain_workdir() / ("runs/" + name); }
 // Pretrains `name` once per test process (2 epochs, clean labels for the readout).
 std::filesystem::path encoder(const std::string& name, const std::string& extra = "") {
   static std::set<std::string> done;
@@ -63,7 +63,7 @@ void require_same_entries(const std::filesystem::path& a, const std::filesystem:
 }
 // eval --knn of `enc` with k 5 against the n50 labels into `out` (knn.json, knn_agreement.npy)
 test::RunResult eval_knn(const std::filesystem::path& enc, const std::filesystem::path& out) {
-  auto r = test::run_cli("eval --ckpt " + enc.string() + " --knn --knn-k 5 --dataset " + tiny_dataset() +
+  auto r = test::run_cli("eval --ckpt " + enc.string() + " --knn --knn-k 5 --dataset " + pretrain_dataset() +
                          " --labels n50 --window 16 --eval-out " + out.string() + " --agreement-out " +
                          (out / "knn_agreement.npy").string());
   INFO(r.output);
@@ -72,7 +72,7 @@ test::RunResult eval_knn(const std::filesystem::path& enc, const std::filesystem
 }
 train::TrainConfig init_config(const std::string& enc) {
   train::TrainConfig c;
-  c.dataset = tiny_dataset();
+  c.dataset = pretrain_dataset();
   c.model.base_channels = 8;
   c.data.window = 16;
   c.init_from = enc;
@@ -133,7 +133,7 @@ TEST_CASE("init_from: backbone bit-exact in every network, head at its fresh ini
           "[smoke][pretrain][init]") {
   const auto enc = encoder("clean");
   const auto file = models::read_backbone_file(enc);
-  data::Dataset ds(tiny_dataset());
+  data::Dataset ds(pretrain_dataset());
   auto cfg = init_config(enc.string());
   cfg.method.name = train::MethodKind::coteach;
   auto m = train::make_method(cfg, ds, torch::kCPU);
@@ -174,7 +174,7 @@ TEST_CASE("init_from: backbone bit-exact in every network, head at its fresh ini
 TEST_CASE("eval --knn: kNN top-1 against given and true labels, agreement file and noise-rate estimate",
           "[smoke][pretrain][knn]") {
   const auto enc = encoder("clean");
-  const auto out = workdir() / "knn";
+  const auto out = pretrain_workdir() / "knn";
   const auto r = eval_knn(enc, out);
   CHECK(r.output.find("true training labels") != std::string::npos);
   CHECK(r.output.find("noise-rate estimate") != std::string::npos);
@@ -183,13 +183,13 @@ TEST_CASE("eval --knn: kNN top-1 against given and true labels, agreement file a
   CHECK(j.contains("knn_test_top1_true_labels"));
   CHECK(j["agreement"]["noise_rate"]["value"].get<double>() >= 0);
   const auto a = npy::load<float>(out / "knn_agreement.npy");
-  data::Dataset ds(tiny_dataset());
+  data::Dataset ds(pretrain_dataset());
   REQUIRE(static_cast<std::int64_t>(a.size()) == ds.split("train").size());
   for (float v : a) CHECK((v >= 0 && v <= 1 && std::abs(v * 5 - std::round(v * 5)) < 1e-5));
   // a warm-started training run through the binary
-  auto t = test::run_cli("train --dataset " + tiny_dataset() + " --labels n50 --init-from " + enc.string() +
+  auto t = test::run_cli("train --dataset " + pretrain_dataset() + " --labels n50 --init-from " + enc.string() +
                          " --base-channels 8 --window 16 --batch-size 16 --epochs 1 --out " +
-                         (workdir() / "runs").string() + " --name warm");
+                         (pretrain_workdir() / "runs").string() + " --name warm");
   INFO(t.output);
   CHECK(t.code == 0);
   CHECK(t.output.find("init_from") != std::string::npos);
@@ -199,15 +199,15 @@ TEST_CASE("train --forget-rate knn / auto with --init-from: tau is the encoder's
           "[smoke][pretrain][knn]") {
   const auto enc = encoder("clean");
   // the estimate eval --knn reports for the same encoder, labels and k
-  const auto kdir = workdir() / "knn-rate";
+  const auto kdir = pretrain_workdir() / "knn-rate";
   eval_knn(enc, kdir);
   const auto knn = json::read_file(kdir / "knn.json");
   // the default estimator is the co-occurrence test; Dawid-Skene is reported beside it
   const double want = knn["agreement"]["cooccurrence"]["value"];
   const double want_ds = knn["agreement"]["noise_rate"]["value"];
-  const std::string base = "train --method coteach --dataset " + tiny_dataset() + " --labels n50 --init-from " +
+  const std::string base = "train --method coteach --dataset " + pretrain_dataset() + " --labels n50 --init-from " +
                            enc.string() + " --base-channels 8 --window 16 --batch-size 16 --epochs 1 --set "
-                           "method.knn_k=5 --out " + (workdir() / "runs").string();
+                           "method.knn_k=5 --out " + (pretrain_workdir() / "runs").string();
   auto check_rate = [&](const std::string& name) {
     const auto dir = run_dir(name);
     const auto rep = json::read_file(dir / "noise_rate_knn.json");
@@ -243,8 +243,8 @@ TEST_CASE("train --forget-rate knn / auto with --init-from: tau is the encoder's
   CHECK(unknown.code != 0);
   CHECK_THAT(unknown.output, Catch::Contains("method.knn_estimator") && Catch::Contains("median"));
   // without an encoder "knn" is refused, naming what it needs
-  auto bad = test::run_cli("train --method coteach --dataset " + tiny_dataset() + " --labels n50 --forget-rate knn "
-                           "--base-channels 8 --window 16 --epochs 1 --out " + (workdir() / "runs").string() +
+  auto bad = test::run_cli("train --method coteach --dataset " + pretrain_dataset() + " --labels n50 --forget-rate knn "
+                           "--base-channels 8 --window 16 --epochs 1 --out " + (pretrain_workdir() / "runs").string() +
                            " --name rate-bad");
   CHECK(bad.code != 0);
   CHECK_THAT(bad.output, Catch::Contains("train.init_from") && Catch::Contains("forget_rate \"knn\""));
@@ -256,7 +256,7 @@ TEST_CASE("pretrain and init_from through the same code for ST-GCN: its head fcn
   const auto file = models::read_backbone_file(enc);
   CHECK(file.spec.backbone == models::Backbone::stgcn);
   for (const auto& [k, v] : file.entries) CHECK(k.rfind("fcn.", 0) != 0);
-  data::Dataset ds(tiny_dataset());
+  data::Dataset ds(pretrain_dataset());
   auto cfg = init_config(enc.string());
   cfg.model.backbone = models::Backbone::stgcn;
   auto m = train::make_method(cfg, ds, torch::kCPU);
