@@ -26,7 +26,9 @@ int run_moe(int argc, char** argv) {
       "unfreeze-experts", "train the experts with the gate (the reference code)")(
       "cache-experts", "frozen experts: compute their logits once on the un-augmented clean set")(
       "fuse", "logits (reference code) | probs (paper Eq. 2)", cxxopts::value<std::string>()->default_value("logits"))(
-      "gate-width", "gate base channels", cxxopts::value<int>()->default_value("64"));
+      "gate-width", "gate base channels", cxxopts::value<int>()->default_value("64"))(
+      "noise-correction", "forward loss correction for symmetric noise at this rate left in the clean set "
+                          "(0: plain cross-entropy)", cxxopts::value<double>()->default_value("0"));
   add_train_flags(opts);
   add_dist_flags(opts);
   add_common(opts);
@@ -43,6 +45,7 @@ int run_moe(int argc, char** argv) {
   mc.cache_experts = r.count("cache-experts") > 0;
   mc.fuse = models::parse_moe_fuse(r["fuse"].as<std::string>());
   mc.gate_base_channels = r["gate-width"].as<int>();
+  mc.noise_correction = r["noise-correction"].as<double>();
   if (r.count("forget-rate")) {  // the training flag: here the share of each batch's largest losses dropped
     NE_CHECK(cfg.method.forget_rate.is_given(), ConfigError,
              "moe --forget-rate takes a number in [0, 1) (small-loss fine-tuning; 0: every sample), not \"{}\"",

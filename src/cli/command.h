@@ -34,4 +34,5 @@ void apply_common(const cxxopts::ParseResult& r);
 
 #define NE_CONCAT_INNER(a, b) a##b
 #define NE_CONCAT(a, b) NE_CONCAT_INNER(a, b)
-#define NE_COMMAND(name, summary, fn) static ::ne::cli::Registrar NE_CONCAT(ne_cmd_, __LINE__)(name, summary, fn)
+// __COUNTER__, not __LINE__: two commands of one unity batch may sit on the same line of their files
+#define NE_COMMAND(name, summary, fn) static ::ne::cli::Registrar NE_CONCAT(ne_cmd_, __COUNTER__)(name, summary, fn)

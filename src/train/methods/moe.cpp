@@ -20,6 +20,8 @@ constexpr int kMoeFormat = 1;
 void MoeConfig::validate() const {
   NE_CHECK(std::isfinite(forget_rate) && forget_rate >= 0 && forget_rate < 1, ConfigError,
            "moe.forget_rate {} is outside [0, 1)", forget_rate);
+  NE_CHECK(std::isfinite(noise_correction) && noise_correction >= 0 && noise_correction < 1, ConfigError,
+           "moe.noise_correction {} is outside [0, 1)", noise_correction);
 }
 
 MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const SkeletonLayout& layout, int persons,
@@ -63,6 +65,10 @@ MoeMethod::MoeMethod(const MoeConfig& mc, const TrainConfig& cfg, const Skeleton
     if (p.requires_grad()) params.push_back(p);
   opt_ = make_optimizer(params, cfg.optim);
   NE_CHECK(!(mc.cache_experts && mc.unfreeze_experts), ConfigError, "--cache-experts needs frozen experts");
+  NE_CHECK(mc.noise_correction < double(num_classes_ - 1) / double(num_classes_), ConfigError,
+           "moe.noise_correction {} must be below (C - 1) / C = {:.3f} for {} classes: at or above it the observed "
+           "label says nothing about the true one", mc.noise_correction,
+           double(num_classes_ - 1) / double(num_classes_), num_classes_);
 }
 
 void MoeMethod::build_cache(data::Loader& loader) {
@@ -94,6 +100,16 @@ models::MoeOutput MoeMethod::fused(const data::Batch& b, bool use_cache) {
   std::vector<torch::Tensor> per_expert;
   for (std::size_t k = 0; k < E; ++k) per_expert.push_back(logits.select(1, static_cast<std::int64_t>(k)));
   return moe_->fuse_outputs(per_expert, w);
+}
+
+torch::Tensor MoeMethod::per_sample_loss(const torch::Tensor& logits, const torch::Tensor& y) const {
+  namespace F = torch::nn::functional;
+  auto ce = F::cross_entropy(logits, y, F::CrossEntropyFuncOptions().reduction(torch::kNone));
+  const double rho = mc_.noise_correction;
+  if (rho <= 0) return ce;
+  const double C = static_cast<double>(num_classes_);
+  const double floor = rho / (C - 1), slope = 1.0 - rho * C / (C - 1);  // q_y = floor + slope p_y
+  return -torch::logaddexp(-ce + std::log(slope), torch::full_like(ce, std::log(floor)));
 }
 
 torch::Tensor MoeMethod::predict(const data::Batch& b, int) { return fused(b, false).logits; }
@@ -141,10 +157,9 @@ StepStats MoeMethod::train_step(const data::Batch& b, int) {
   }
   // with forget_rate the batch's loss is the mean over its small-loss samples (`per`: every sample's)
   torch::Tensor per, loss;
-  if (mc_.forget_rate > 0) {
-    per = torch::nn::functional::cross_entropy(out.logits, y,
-                                               torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kNone));
-    loss = per.index_select(0, small_loss_indices(per, mc_.forget_rate)).mean();
+  if (mc_.forget_rate > 0 || mc_.noise_correction > 0) {
+    per = per_sample_loss(out.logits, y);
+    loss = mc_.forget_rate > 0 ? per.index_select(0, small_loss_indices(per, mc_.forget_rate)).mean() : per.mean();
   } else {
     loss = torch::nn::functional::cross_entropy(out.logits, y);
   }

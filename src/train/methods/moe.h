@@ -29,13 +29,22 @@ struct MoeConfig {
   // (select/selector.h residual_noise_rate), computed when the stage runs.
   double forget_rate = 0;
   bool forget_residual = false;
-  void validate() const;  // forget_rate in [0, 1)
+  // Forward loss correction (Patrini et al. 2017) for symmetric noise of rate rho left in the clean
+  // set: the loss is -log q_y, q_y = rho / (C - 1) + p_y (1 - rho C / (C - 1)), the probability the
+  // fused prediction p gives the observed label through the noise. A sample whose label the model
+  // contradicts (p_y -> 0) stops pulling (its gradient vanishes); one it agrees with trains as with
+  // cross-entropy. Unlike forget_rate it drops no hard sample outright. 0 = plain cross-entropy.
+  // correct_residual (the pipeline's moe stage): rho = the residual rate as for forget_residual.
+  double noise_correction = 0;
+  bool correct_residual = false;
+  void validate() const;  // forget_rate in [0, 1), noise_correction in [0, 1)
   // the options a run config sets (the run's "moe" section; the expert paths are wiring)
   template <class S, class V>
   static void fields(S& s, V&& v) {
     v("unfreeze_experts", s.unfreeze_experts), v("cache_experts", s.cache_experts), v("fuse", s.fuse),
         v("gate_base_channels", s.gate_base_channels), v("gate_dropout", s.gate_dropout),
-        v("forget_rate", s.forget_rate), v("forget_residual", s.forget_residual);
+        v("forget_rate", s.forget_rate), v("forget_residual", s.forget_residual),
+        v("noise_correction", s.noise_correction), v("correct_residual", s.correct_residual);
   }
 };
 
@@ -66,6 +75,8 @@ class MoeMethod : public Method {
 
  private:
   models::MoeOutput fused(const data::Batch& b, bool use_cache);
+  // every sample's training loss: cross-entropy, or with noise_correction the forward-corrected one
+  torch::Tensor per_sample_loss(const torch::Tensor& logits, const torch::Tensor& y) const;
   MoeConfig mc_;
   torch::Device device_;
   std::int64_t num_classes_ = 0;

@@ -39,7 +39,8 @@ TrainSetup MoeFineTuner::setup(const ProcessContext& proc) const {
   setup.modalities = mc_.experts.modalities();
   setup.subset = clean_;
   auto method_mc = mc_;
-  if (forget_rate_) method_mc.forget_rate = *forget_rate_;
+  if (residual_.forget_rate) method_mc.forget_rate = *residual_.forget_rate;
+  if (residual_.noise_correction) method_mc.noise_correction = *residual_.noise_correction;
   setup.factory = [mc = std::move(method_mc), clean = clean_, par = proc.parallel](const TrainConfig& c, const data::Dataset& ds,
                                                                  torch::Device d) -> std::unique_ptr<Method> {
     auto m = std::make_unique<MoeMethod>(mc, c, ds.meta().layout, ds.meta().persons, d);

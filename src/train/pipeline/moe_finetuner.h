@@ -23,10 +23,14 @@ nlohmann::json moe_identity(const TrainConfig& cfg, const MoeConfig& mc);
 nlohmann::json complete_moe_identity(const nlohmann::json& stored);
 class MoeFineTuner {
  public:
-  // forget_rate (the pipeline's moe.forget_residual): the method's forget rate for this run, not
-  // part of the identity (mc's forget_residual is; the value follows from the stage's inputs)
-  MoeFineTuner(TrainConfig cfg, MoeConfig mc, std::vector<std::int64_t> clean, std::optional<double> forget_rate = {})
-      : cfg_(std::move(cfg)), mc_(std::move(mc)), clean_(std::move(clean)), forget_rate_(forget_rate) {}
+  // The values the pipeline's moe.forget_residual / moe.correct_residual set for this run: not part
+  // of the identity (mc's flags are; the values follow from the stage's inputs)
+  struct Residual {
+    std::optional<double> forget_rate;       // the method's forget rate
+    std::optional<double> noise_correction;  // the method's forward-correction rate
+  };
+  MoeFineTuner(TrainConfig cfg, MoeConfig mc, std::vector<std::int64_t> clean, Residual residual = {})
+      : cfg_(std::move(cfg)), mc_(std::move(mc)), clean_(std::move(clean)), residual_(residual) {}
   TrainOutcome run(const RunOptions& ro);
 
  private:
@@ -36,7 +40,7 @@ class MoeFineTuner {
   TrainConfig cfg_;
   MoeConfig mc_;
   std::vector<std::int64_t> clean_;
-  std::optional<double> forget_rate_;
+  Residual residual_;
 };
 
 }  // namespace ne::train

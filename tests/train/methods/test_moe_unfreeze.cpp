@@ -54,6 +54,38 @@ MoeConfig tiny_moe(const test::TempDir& dir, const models::ModelSpec& spec, int 
   return mc;
 }
 
+// tiny_moe with the experts trained and no gate dropout: a deterministic forward, so the logits
+// a probe computes in training mode are those of a training step from the same start.
+MoeConfig unfrozen_moe(const test::TempDir& dir, const models::ModelSpec& spec, int seed0) {
+  auto mc = tiny_moe(dir, spec, seed0);
+  mc.gate_dropout = 0;
+  mc.unfreeze_experts = true;
+  return mc;
+}
+// The fused logits of a fresh MoeMethod of mc on b, in training mode, without a step.
+torch::Tensor probe_logits(const MoeConfig& mc, const TrainConfig& cfg, const models::ModelSpec& spec,
+                           const data::Batch& b) {
+  MoeMethod probe(mc, cfg, spec.layout, 1, torch::kCPU);
+  probe.set_train(true);
+  torch::NoGradGuard ng;
+  return probe.predict(b, 0);
+}
+
+// One training step of a fresh MoeMethod of mc on b at lr: the step's statistics and the MoE's
+// parameters after it.
+std::pair<StepStats, std::vector<torch::Tensor>> one_step(const MoeConfig& mc, const TrainConfig& cfg,
+                                                          const models::ModelSpec& spec, const data::Batch& b,
+                                                          double lr) {
+  MoeMethod m(mc, cfg, spec.layout, 1, torch::kCPU);
+  m.set_train(true);
+  m.begin_epoch(EpochPlan{0, lr, 0.9});
+  const auto st = m.train_step(b, 0);
+  REQUIRE_FALSE(st.skipped);
+  std::vector<torch::Tensor> v;
+  for (auto& p : m.net_module(0).named_parameters(true)) v.push_back(p.value().detach().clone());
+  return {st, v};
+}
+
 // A batch of random joint/bone/motion inputs (N = labels.size(), 12 frames) with these labels.
 data::Batch random_batch(int channels, const std::vector<std::int64_t>& labels) {
   const auto n = static_cast<std::int64_t>(labels.size());
@@ -168,9 +200,7 @@ TEST_CASE("moe on 2-D skeletons: the gate takes 3 x 2 channels, trains, saves an
 TEST_CASE("moe.forget_rate: the largest losses of a batch are forgotten, the rest train as before", "[unit][moe]") {
   test::TempDir dir("ne-moe-forget");
   const auto spec = moe_spec(4, 3);
-  auto mc = tiny_moe(dir, spec, 30);
-  mc.gate_dropout = 0;  // a deterministic forward, so the losses below are the step's
-  mc.unfreeze_experts = true;
+  auto mc = unfrozen_moe(dir, spec, 30);
   TrainConfig cfg;
   cfg.optim.lr = 0.05;
   torch::manual_seed(7);
@@ -179,10 +209,7 @@ TEST_CASE("moe.forget_rate: the largest losses of a batch are forgotten, the res
   // the sample with the largest loss, and a label that makes it larger still
   std::int64_t worst = 0, worse_label = 0;
   {
-    MoeMethod probe(mc, cfg, spec.layout, 1, torch::kCPU);
-    probe.set_train(true);
-    torch::NoGradGuard ng;
-    const auto logits = probe.predict(b, 0);
+    const auto logits = probe_logits(mc, cfg, spec, b);
     const auto ce = torch::nn::functional::cross_entropy(
         logits, b.y, torch::nn::functional::CrossEntropyFuncOptions().reduction(torch::kNone));
     worst = ce.argmax().item<std::int64_t>();
@@ -195,14 +222,8 @@ TEST_CASE("moe.forget_rate: the largest losses of a batch are forgotten, the res
   auto params_after = [&](double forget, const data::Batch& batch) {
     auto c = mc;
     c.forget_rate = forget;
-    MoeMethod m(c, cfg, spec.layout, 1, torch::kCPU);
-    m.set_train(true);
-    m.begin_epoch(EpochPlan{0, 0.05, 0.9});
-    const auto st = m.train_step(batch, 0);
-    REQUIRE_FALSE(st.skipped);
+    const auto [st, v] = one_step(c, cfg, spec, batch, 0.05);
     REQUIRE(st.samples == 8);
-    std::vector<torch::Tensor> v;
-    for (auto& p : m.net_module(0).named_parameters(true)) v.push_back(p.value().detach().clone());
     return std::make_pair(v, st.loss);
   };
   auto same = [](const std::vector<torch::Tensor>& a, const std::vector<torch::Tensor>& b) {
@@ -224,4 +245,38 @@ TEST_CASE("moe.forget_rate: the largest losses of a batch are forgotten, the res
   CHECK_FALSE(same(kept, all));
   mc.forget_rate = 1.0;
   REQUIRE_THROWS_WITH(MoeMethod(mc, cfg, spec.layout, 1, torch::kCPU), Catch::Contains("moe.forget_rate"));
+}
+
+TEST_CASE("moe.noise_correction: the forward-corrected loss, by hand; 0 is cross-entropy", "[unit][moe]") {
+  test::TempDir dir("ne-moe-fwdcorr");
+  const auto spec = moe_spec(4, 3);
+  auto mc = unfrozen_moe(dir, spec, 40);
+  TrainConfig cfg;
+  torch::manual_seed(9);
+  const std::vector<std::int64_t> y = {0, 1, 2, 3, 3, 2, 1, 0};
+  const auto b = random_batch(3, y);
+  const auto p = torch::softmax(probe_logits(mc, cfg, spec, b).to(torch::kDouble), 1);
+  auto step_loss = [&](double rho) {
+    auto c = mc;
+    c.noise_correction = rho;
+    return one_step(c, cfg, spec, b, 0.01).first.loss;  // every sample's, summed
+  };
+  const double C = 4, rho = 0.3;
+  double ce = 0, corrected = 0;
+  for (std::int64_t i = 0; i < 8; ++i) {
+    const double py = p[i][y[static_cast<std::size_t>(i)]].item<double>();
+    ce += -std::log(py);
+    const double q = rho / (C - 1) + py * (1 - rho * C / (C - 1));  // P(observed label) through symmetric noise
+    corrected += -std::log(q);
+    CHECK(-std::log(q) < -std::log(rho / (C - 1)));  // bounded: a contradicted label cannot pull without limit
+  }
+  CHECK(step_loss(0.0) == Approx(ce).epsilon(1e-5));
+  CHECK(step_loss(rho) == Approx(corrected).epsilon(1e-5));
+  CHECK(corrected < ce);
+  // at (C - 1) / C the observed label carries nothing: refused, naming the option and the bound
+  mc.noise_correction = 0.75;
+  REQUIRE_THROWS_WITH(MoeMethod(mc, cfg, spec.layout, 1, torch::kCPU),
+                      Catch::Contains("moe.noise_correction") && Catch::Contains("(C - 1) / C"));
+  mc.noise_correction = 1.0;
+  REQUIRE_THROWS_WITH(mc.validate(), Catch::Contains("moe.noise_correction"));
 }

@@ -40,7 +40,7 @@ TEST_CASE("run with pretrain: encoders shared across label files, +pretrain rows
       "select": {"criterion": "loss+knn", "min_votes": 2},
       "coteach": {"method": {"num_gradual": 1}},
       "moe": {"train": {"epochs": 1, "batch_size": 16}, "cache_experts": true, "gate_base_channels": 8,
-              "forget_residual": true}})";
+              "forget_residual": true, "correct_residual": true}})";
   }
   const auto out = pipe_workdir() / "runs";
   const auto first = test::run_cli("run --threads 1 --seed 1 --config " + cfg.string() + " --out " + out.string());
@@ -86,6 +86,9 @@ TEST_CASE("run with pretrain: encoders shared across label files, +pretrain rows
   CHECK(s["noiseerasar_forget_rate"].get<double>() ==
         Approx(train::residual_noise_rate(sel["scored"].get<std::int64_t>(), 1.0 - sel["keep"].get<double>(), clean_size)));
   CHECK(json::read_file(root / "moe/moe_config.json")["moe"]["forget_residual"] == true);
+  // moe.correct_residual: the forward correction's rate is the same residual share
+  CHECK(s["noiseerasar_noise_correction"].get<double>() == Approx(s["noiseerasar_forget_rate"].get<double>()));
+  CHECK(json::read_file(root / "moe/moe_config.json")["moe"]["correct_residual"] == true);
   CHECK(json::read_file(root / "ce-pretrain-joint/config.json")["init_from"].get<std::string>().find("-joint-") !=
         std::string::npos);
   // the pretraining never reads a label: its stage config has none

@@ -41,15 +41,22 @@ class MoeNode : public StageNode {
   }
   StageResult run(RunContext& ctx, const StageResults& in) override {
     const auto& clean = in.at("select").clean;
-    const auto forget = forget_rate(in.at("select"));
+    MoeFineTuner::Residual res;
+    if (mc_.forget_residual) res.forget_rate = residual_rate(in.at("select"), "forget_residual");
+    if (mc_.correct_residual) res.noise_correction = residual_rate(in.at("select"), "correct_residual");
     StageResult r;
     r.result = run_stage(stage_, ctx.fresh_for(name()), ctx.process, [&](const RunOptions& ro) {
-      if (forget)
+      if (res.forget_rate)
         NE_LOG_INFO("[run] stage {}: small-loss fine-tuning forgets {:.3f} of each batch (the wrong labels the "
-                    "selection's noise rate leaves in its clean set of {})", name(), *forget, clean.size());
-      return MoeFineTuner(cfg_, mc_, clean, forget).run(ro);
+                    "selection's noise rate leaves in its clean set of {})", name(), *res.forget_rate, clean.size());
+      if (res.noise_correction)
+        NE_LOG_INFO("[run] stage {}: forward loss correction for symmetric noise at {:.3f} (the wrong labels the "
+                    "selection's noise rate leaves in its clean set of {})", name(), *res.noise_correction,
+                    clean.size());
+      return MoeFineTuner(cfg_, mc_, clean, res).run(ro);
     });
-    if (forget) r.summary[method_ + "_forget_rate"] = *forget;
+    if (res.forget_rate) r.summary[method_ + "_forget_rate"] = *res.forget_rate;
+    if (res.noise_correction) r.summary[method_ + "_noise_correction"] = *res.noise_correction;
     r.wall_s[name()] = r.result.value("wall_s", 0.0);
     r.rows.push_back(summary_row(method_, mc_.experts.names(), r.result["best_val"], "best-val"));
     r.rows.push_back(summary_row(method_, mc_.experts.names(), r.result["last"], "last"));
@@ -67,12 +74,12 @@ class MoeNode : public StageNode {
   }
 
  private:
-  // moe.forget_residual: the wrong labels the selection's noise rate (1 - keep) leaves in the clean set
-  std::optional<double> forget_rate(const StageResult& select) const {
-    if (!mc_.forget_residual) return std::nullopt;
+  // moe.forget_residual / correct_residual (`key`): the wrong labels the selection's noise rate
+  // (1 - keep) leaves in the clean set
+  double residual_rate(const StageResult& select, const char* key) const {
     const auto& rep = select.result;
     NE_CHECK(rep.contains("keep") && rep.contains("scored"), Error,
-             "{}: moe.forget_residual needs the selection's keep and scored in select_report.json", name());
+             "{}: moe.{} needs the selection's keep and scored in select_report.json", name(), key);
     return residual_noise_rate(rep.at("scored").get<std::int64_t>(), 1.0 - rep.at("keep").get<double>(),
                                static_cast<std::int64_t>(select.clean.size()));
   }
