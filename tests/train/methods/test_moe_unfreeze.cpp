@@ -247,7 +247,7 @@ TEST_CASE("moe.forget_rate: the largest losses of a batch are forgotten, the res
   REQUIRE_THROWS_WITH(MoeMethod(mc, cfg, spec.layout, 1, torch::kCPU), Catch::Contains("moe.forget_rate"));
 }
 
-TEST_CASE("moe.noise_correction: the forward-corrected loss, by hand; 0 is cross-entropy", "[unit][moe]") {
+TEST_CASE("moe.noise_correction: the forward-corrected loss by hand, and 0 is cross-entropy", "[unit][moe]") {
   test::TempDir dir("ne-moe-fwdcorr");
   const auto spec = moe_spec(4, 3);
   auto mc = unfrozen_moe(dir, spec, 40);
