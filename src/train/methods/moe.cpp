@@ -109,7 +109,7 @@ torch::Tensor MoeMethod::per_sample_loss(const torch::Tensor& logits, const torc
   if (rho <= 0) return ce;
   const double C = static_cast<double>(num_classes_);
   const double floor = rho / (C - 1), slope = 1.0 - rho * C / (C - 1);  // q_y = floor + slope p_y
-  return -torch::logaddexp(-ce + std::log(slope), torch::full_like(ce, std::log(floor)));
+  return -torch::log(slope * torch::exp(-ce) + floor);  // floor > 0: never log(0)
 }
 
 torch::Tensor MoeMethod::predict(const data::Batch& b, int) { return fused(b, false).logits; }

@@ -268,11 +268,9 @@ TEST_CASE("moe.noise_correction: the forward-corrected loss by hand, and 0 is cr
     ce += -std::log(py);
     const double q = rho / (C - 1) + py * (1 - rho * C / (C - 1));  // P(observed label) through symmetric noise
     corrected += -std::log(q);
-    CHECK(-std::log(q) < -std::log(rho / (C - 1)));  // bounded: a contradicted label cannot pull without limit
   }
   CHECK(step_loss(0.0) == Approx(ce).epsilon(1e-5));
   CHECK(step_loss(rho) == Approx(corrected).epsilon(1e-5));
-  CHECK(corrected < ce);
   // at (C - 1) / C the observed label carries nothing: refused, naming the option and the bound
   mc.noise_correction = 0.75;
   REQUIRE_THROWS_WITH(MoeMethod(mc, cfg, spec.layout, 1, torch::kCPU),

@@ -42,8 +42,11 @@ class MoeNode : public StageNode {
   StageResult run(RunContext& ctx, const StageResults& in) override {
     const auto& clean = in.at("select").clean;
     MoeFineTuner::Residual res;
-    if (mc_.forget_residual) res.forget_rate = residual_rate(in.at("select"), "forget_residual");
-    if (mc_.correct_residual) res.noise_correction = residual_rate(in.at("select"), "correct_residual");
+    if (mc_.forget_residual || mc_.correct_residual) {
+      const double rate = residual_rate(in.at("select"));
+      if (mc_.forget_residual) res.forget_rate = rate;
+      if (mc_.correct_residual) res.noise_correction = rate;
+    }
     StageResult r;
     r.result = run_stage(stage_, ctx.fresh_for(name()), ctx.process, [&](const RunOptions& ro) {
       if (res.forget_rate)
@@ -74,12 +77,13 @@ class MoeNode : public StageNode {
   }
 
  private:
-  // moe.forget_residual / correct_residual (`key`): the wrong labels the selection's noise rate
-  // (1 - keep) leaves in the clean set
-  double residual_rate(const StageResult& select, const char* key) const {
+  // moe.forget_residual / correct_residual: the wrong labels the selection's noise rate (1 - keep)
+  // leaves in the clean set
+  double residual_rate(const StageResult& select) const {
     const auto& rep = select.result;
     NE_CHECK(rep.contains("keep") && rep.contains("scored"), Error,
-             "{}: moe.{} needs the selection's keep and scored in select_report.json", name(), key);
+             "{}: moe.{} needs the selection's keep and scored in select_report.json", name(),
+             mc_.forget_residual ? "forget_residual" : "correct_residual");
     return residual_noise_rate(rep.at("scored").get<std::int64_t>(), 1.0 - rep.at("keep").get<double>(),
                                static_cast<std::int64_t>(select.clean.size()));
   }
